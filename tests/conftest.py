@@ -1,0 +1,19 @@
+import numpy as np
+import pytest
+
+from flexarm_env.model import ArmParameters
+
+
+def bang_bang(t, state=None):
+    """The issue's open-loop slew: +4.66 N m on [0, 0.5), -4.66 on [0.5, 1.0), then 0."""
+    return 4.66 if t < 0.5 else (-4.66 if t < 1.0 else 0.0)
+
+
+@pytest.fixture
+def paper():
+    return ArmParameters()
+
+
+@pytest.fixture
+def rng():
+    return np.random.default_rng(12345)
