@@ -4,12 +4,16 @@ The generalized coordinates follow the paper's ordering,
 ``q = [q_r^1 ... q_r^N, q_f^1 ... q_f^N]``: the reference coordinates ``(R_x, R_y, theta)``
 of every body first, then the modal coordinates of every flexible body.
 
-Welds are eliminated exactly where the physics allows it (``merge_welds=True``): a rigid
-body welded at its centre of mass to a beam axis point becomes a lumped mass and rotary
-inertia of the beam, and a rigid body welded to another rigid body is merged into it.
-Substituting a weld's three linear-in-the-deformation constraint equations into the
-kinetic energy gives exactly those lumped terms, so merging changes the number of
-coordinates, not the model; other welds stay as constraint rows.
+Welds are eliminated where the physics allows it (``merge_welds=True``): a rigid body
+welded at its centre of mass to a beam axis point becomes a lumped mass and rotary
+inertia of the beam. Substituting the weld's constraint equations into the rigid body's
+kinetic energy gives exactly those lumped terms, kept, like the beam's own energy, to
+second order in the deformation. For the linear-elastic model (no foreshortening) that is
+the whole energy, and merged and constrained assemblies are one model (the tests show
+their difference closing at second order in the step). With geometric stiffening the
+constrained payload also keeps its kinetic-energy terms of third and fourth order in the
+deformation, which the consistently truncated model drops: about 2e-5 rad of joint angle
+on the paper's 90-degree slew. Other welds stay as constraint rows.
 """
 
 from __future__ import annotations

@@ -24,18 +24,7 @@ import scipy.linalg
 from . import kernel
 from .system import MultibodySystem
 
-__all__ = ["linearize", "independent_coordinates"]
-
-
-def independent_coordinates(system: MultibodySystem, q) -> list[int]:
-    """Indices of coordinates left independent by a pivoted QR of phi_q(q)."""
-    m = system.n_constraints
-    if m == 0:
-        return list(range(system.n_coordinates))
-    phiq = system.constraint_jacobian(q)
-    _, _, piv = scipy.linalg.qr(phiq, pivoting=True)
-    dependent = set(piv[:m].tolist())
-    return [i for i in range(system.n_coordinates) if i not in dependent]
+__all__ = ["linearize"]
 
 
 def linearize(system: MultibodySystem, q, qd, u, independent=None, drive=None):
@@ -48,10 +37,7 @@ def linearize(system: MultibodySystem, q, qd, u, independent=None, drive=None):
     qd = np.asarray(qd, dtype=float)
     u = np.atleast_1d(np.asarray(u, dtype=float))
     n, m, na = system.n_coordinates, system.n_constraints, system.n_inputs
-    if independent is None:
-        idx = independent_coordinates(system, q)
-    else:
-        idx = [system.coordinate_index(c) if isinstance(c, str) else int(c) for c in independent]
+    idx = system._indices(independent, q)
     dep = [i for i in range(n) if i not in idx]
     if len(idx) != n - m:
         raise ValueError(f"need {n - m} independent coordinates, got {len(idx)}")

@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import scipy.linalg
 
 from . import kernel
 
@@ -173,6 +174,56 @@ class MultibodySystem:
         A[n:, :n] = e.phi_q
         sol = np.linalg.solve(A, np.concatenate([-e.f, e.gamma]))
         return sol[:n], sol[n:]
+
+    # -- consistent configurations -----------------------------------------------
+    def independent_coordinates(self, q) -> list[int]:
+        """Coordinates left independent by a pivoted QR of phi_q(q) (coordinate partitioning)."""
+        m = self.n_constraints
+        if m == 0:
+            return list(range(self.n_coordinates))
+        _, _, piv = scipy.linalg.qr(self.constraint_jacobian(q), pivoting=True)
+        dependent = set(piv[:m].tolist())
+        return [i for i in range(self.n_coordinates) if i not in dependent]
+
+    def _indices(self, independent, q) -> list[int]:
+        if independent is None:
+            return self.independent_coordinates(q)
+        return [self.coordinate_index(c) if isinstance(c, str) else int(c) for c in independent]
+
+    def assemble(self, q, qd, independent=None, drive=None, tol: float = 1e-13, max_iterations: int = 50):
+        """Consistent (q, qd): solve phi(q, t) = 0 and phi_q qd = -phi_t for the dependent
+        coordinates, keeping the ``independent`` ones (names or indices) as given.
+
+        Raises ValueError when the constraints cannot be met from this guess.
+        """
+        q = np.array(q, dtype=float)
+        qd = np.array(qd, dtype=float)
+        if self.n_constraints == 0:
+            return q, qd
+        idx = self._indices(independent, q)
+        dep = [i for i in range(self.n_coordinates) if i not in idx]
+        drive = np.zeros((self.n_drivers, 3)) if drive is None else np.asarray(drive, dtype=float).reshape(-1, 3)
+        residual = np.inf
+        for _ in range(max_iterations):
+            e = self.evaluate(q, drive=drive, tangents=False)
+            residual = np.abs(e.phi).max()
+            if residual <= tol * max(1.0, np.abs(q).max()):
+                break
+            q[dep] -= np.linalg.lstsq(e.phi_q[:, dep], e.phi, rcond=None)[0]
+        else:
+            raise ValueError(
+                f"cannot satisfy the constraints from this configuration (|phi| = {residual:.3g} after "
+                f"{max_iterations} Newton iterations); independent coordinates: "
+                f"{[self.coordinate_names[i] for i in idx]}"
+            )
+        e = self.evaluate(q, drive=drive, tangents=False)
+        phi_t = np.zeros(self.n_constraints)
+        phi_t[self.model.dr_row] = -drive[:, 1]
+        rhs = -phi_t - e.phi_q[:, idx] @ qd[idx]
+        qd[dep] = np.linalg.lstsq(e.phi_q[:, dep], rhs, rcond=None)[0]
+        if np.abs(e.phi_q @ qd + phi_t).max() > 1e-9 * max(1.0, np.abs(qd).max()):
+            raise ValueError("the velocity constraints have no solution for these independent velocities")
+        return q, qd
 
     # -- read-outs ------------------------------------------------------------------
     def point_data(self, body: str, x: float):

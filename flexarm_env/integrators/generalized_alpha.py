@@ -1,0 +1,376 @@
+r"""Newmark, HHT-alpha and generalized-alpha integration of index-3 mechanical DAEs.
+
+The integrators know nothing about arms or bodies: they see a system
+
+.. math::
+
+    M(q)\,\ddot q + f(q, \dot q, \lambda, t) = 0, \qquad \varphi(q, t) = 0,
+
+through an ``evaluate`` function (signature of :func:`flexarm_env.model.kernel.evaluate`)
+that returns :math:`M, f, \varphi, \varphi_q, \gamma` and the tangents
+:math:`\partial(M a)/\partial q`, :math:`\partial f/\partial q`, :math:`\partial f/\partial\dot q`.
+
+One step from :math:`t_n` to :math:`t_{n+1} = t_n + h` solves, for
+:math:`(\ddot q_{n+1}, \lambda_{n+1})`, with Newmark's formulas (eq. 21)
+
+.. math::
+
+    q_{n+1} = q_n + h\dot q_n + h^2[(\tfrac12 - \beta)\ddot q_n + \beta\ddot q_{n+1}], \qquad
+    \dot q_{n+1} = \dot q_n + h[(1-\gamma)\ddot q_n + \gamma\ddot q_{n+1}],
+
+the equations (eq. 22 generalized to the alpha family)
+
+.. math::
+
+    (1-\alpha_m) M_{n+1}\ddot q_{n+1} + \alpha_m M_n\ddot q_n
+      + (1-\alpha_f) f_{n+1} + \alpha_f f_n = 0, \qquad \varphi(q_{n+1}, t_{n+1}) / (\beta h^2) = 0.
+
+Newmark is :math:`\alpha_m = \alpha_f = 0`; HHT-alpha (Hilber, Hughes and Taylor 1977, the
+form of Negrut et al. 2007 for index-3 DAEs) is :math:`\alpha_m = 0,\ \alpha_f = -\alpha`
+with :math:`\alpha \in [-1/3, 0]`, :math:`\beta = (1-\alpha)^2/4`, :math:`\gamma = 1/2 - \alpha`;
+generalized-alpha (Chung and Hulbert 1993) sets all four from the spectral radius at
+infinity. The constraint rows are divided by :math:`\beta h^2` so the iteration matrix
+(eq. 23)
+
+.. math::
+
+    J = \begin{bmatrix}
+      (1-\alpha_m)(M + \beta h^2 \partial_q(M a)) + (1-\alpha_f)(\beta h^2 \partial_q f + \gamma h \partial_{\dot q} f)
+      & (1-\alpha_f)\varphi_q^T \\
+      \varphi_q & 0 \end{bmatrix}
+
+has rows of comparable size for any step. Newton (eqs. 25-26) stops when the position
+correction :math:`\beta h^2 \|\delta\ddot q\|_\infty` is at most ``tol``; the forces
+:math:`f_{n+1}` kept for the next step follow from the converged equation itself, so a
+step costs one evaluation per iteration and nothing more.
+
+The first step starts from accelerations and multipliers consistent with the state and
+input (:func:`consistent_state`). A change of the held input between steps restarts from
+accelerations consistent with the new input at :math:`t_n` (:func:`input_jump`), so that a
+torque jump is not smeared over the next step by the old acceleration in eq. 21. The DAE
+is linear in the input, the accelerations and the multipliers, so the jump is exactly
+
+.. math::
+
+    \begin{bmatrix} M & \varphi_q^T \\ \varphi_q & 0 \end{bmatrix}
+    \begin{bmatrix} \delta\ddot q \\ \delta\lambda \end{bmatrix}
+    = \begin{bmatrix} F(u_{new}) - F(u_{old}) \\ 0 \end{bmatrix},
+
+added to the stored accelerations, multipliers and forces. For Newmark, whose stored
+accelerations already satisfy the equations of motion, this is the same as re-solving
+them from scratch. For HHT and generalized-alpha it keeps the method's algorithmic
+acceleration history; re-solving from scratch at every input change would throw that
+history away and make HHT first-order accurate when the input changes every step (we
+measured a 1.2e-3 rad error halving only to 5.6e-4 with dt on a two-link arm).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = [
+    "GeneralizedAlpha",
+    "newmark",
+    "hht",
+    "generalized_alpha",
+    "newton_step",
+    "consistent_state",
+    "input_jump",
+    "Workspace",
+    "STATUS_MESSAGES",
+]
+
+OK, NOT_CONVERGED, SINGULAR, NOT_FINITE = 0, 1, 2, 3
+STATUS_MESSAGES = {
+    OK: "ok",
+    NOT_CONVERGED: "Newton-Raphson did not converge",
+    SINGULAR: "singular iteration matrix",
+    NOT_FINITE: "non-finite state",
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class GeneralizedAlpha:
+    """Coefficients of one member of the generalized-alpha family."""
+
+    name: str
+    alpha_m: float
+    alpha_f: float
+    beta: float
+    gamma: float
+
+    @property
+    def coefficients(self) -> np.ndarray:
+        return np.array([self.alpha_m, self.alpha_f, self.beta, self.gamma])
+
+
+def newmark(beta: float = 0.25, gamma: float = 0.5) -> GeneralizedAlpha:
+    """Newmark's method; the default (average acceleration) conserves energy, no damping."""
+    for name, v in (("beta", beta), ("gamma", gamma)):
+        if not (isinstance(v, (int, float)) and math.isfinite(v)) or v <= 0:
+            raise ValueError(f"Newmark {name} must be a positive number, got {v!r}")
+    if gamma < 0.5 or beta < 0.25 * (gamma + 0.5) ** 2 - 1e-15:
+        raise ValueError(
+            f"Newmark beta={beta!r}, gamma={gamma!r} is not unconditionally stable "
+            "(needs gamma >= 1/2 and beta >= (gamma + 1/2)^2 / 4)"
+        )
+    return GeneralizedAlpha("newmark", 0.0, 0.0, float(beta), float(gamma))
+
+
+def hht(alpha: float = -0.05) -> GeneralizedAlpha:
+    """HHT-alpha, alpha in [-1/3, 0]: second order, dissipates the high frequencies."""
+    if not (isinstance(alpha, (int, float)) and math.isfinite(alpha)) or not -1.0 / 3.0 <= alpha <= 0.0:
+        raise ValueError(f"HHT alpha must be in [-1/3, 0], got {alpha!r}")
+    return GeneralizedAlpha("hht", 0.0, -float(alpha), (1.0 - alpha) ** 2 / 4.0, 0.5 - alpha)
+
+
+def generalized_alpha(rho_inf: float = 0.8) -> GeneralizedAlpha:
+    """Chung-Hulbert generalized-alpha with spectral radius ``rho_inf`` in [0, 1] at h -> inf."""
+    if not (isinstance(rho_inf, (int, float)) and math.isfinite(rho_inf)) or not 0.0 <= rho_inf <= 1.0:
+        raise ValueError(f"generalized-alpha rho_inf must be in [0, 1], got {rho_inf!r}")
+    am = (2.0 * rho_inf - 1.0) / (rho_inf + 1.0)
+    af = rho_inf / (rho_inf + 1.0)
+    gamma = 0.5 - am + af
+    return GeneralizedAlpha("generalized-alpha", am, af, 0.25 * (1.0 - am + af) ** 2, gamma)
+
+
+class Workspace:
+    """Scratch arrays of one integrator, allocated once per system."""
+
+    def __init__(self, n: int, m: int, work_shape: tuple[int, int]):
+        N = n + m
+        self.M = np.zeros((n, n))
+        self.f = np.zeros(n)
+        self.dMa = np.zeros((n, n))
+        self.dfq = np.zeros((n, n))
+        self.dfv = np.zeros((n, n))
+        self.phi = np.zeros(m)
+        self.phiq = np.zeros((m, n))
+        self.gamma = np.zeros(m)
+        self.work = np.zeros(work_shape)
+        self.J = np.zeros((N, N))
+        self.rhs = np.zeros(N)
+        self.piv = np.zeros(N, dtype=np.int64)
+
+    def as_tuple(self):
+        return (
+            self.M, self.f, self.dMa, self.dfq, self.dfv, self.phi, self.phiq, self.gamma,
+            self.work, self.J, self.rhs, self.piv,
+        )
+
+
+@njit(cache=True)
+def lu_solve_inplace(A, b, piv):
+    """Solve A x = b by Gaussian elimination with partial pivoting; x overwrites b.
+
+    Returns False if a pivot is zero (singular matrix). A is destroyed.
+    """
+    N = A.shape[0]
+    scale = 0.0
+    for i in range(N):
+        for j in range(N):
+            v = abs(A[i, j])
+            if v > scale:
+                scale = v
+    tiny = scale * 1e-300 if scale > 0 else 1e-300
+    for k in range(N):
+        p = k
+        big = abs(A[k, k])
+        for i in range(k + 1, N):
+            v = abs(A[i, k])
+            if v > big:
+                big = v
+                p = i
+        if big <= tiny:
+            return False
+        piv[k] = p
+        if p != k:
+            for j in range(N):
+                t = A[k, j]
+                A[k, j] = A[p, j]
+                A[p, j] = t
+            t = b[k]
+            b[k] = b[p]
+            b[p] = t
+        inv = 1.0 / A[k, k]
+        for i in range(k + 1, N):
+            lik = A[i, k] * inv
+            if lik != 0.0:
+                A[i, k] = lik
+                for j in range(k + 1, N):
+                    A[i, j] -= lik * A[k, j]
+                b[i] -= lik * b[k]
+    for k in range(N - 1, -1, -1):
+        acc = b[k]
+        for j in range(k + 1, N):
+            acc -= A[k, j] * b[j]
+        b[k] = acc / A[k, k]
+    return True
+
+
+@njit(cache=True)
+def consistent_state(evaluate, model, q, v, u, drive, a, lam, i_n, f_n, ws):
+    """Accelerations and multipliers consistent with (q, v, u) at one time; history reset.
+
+    Solves [M phi_q^T; phi_q 0] [a; lam] = [-f(q, v, 0); gamma] and sets the stored
+    inertial and internal forces to i_n = M a, f_n = -M a. Returns a status code.
+    """
+    M, f, dMa, dfq, dfv, phi, phiq, gamma, work, J, rhs, piv = ws
+    n = q.shape[0]
+    m = lam.shape[0]
+    lam[:] = 0.0
+    a[:] = 0.0
+    evaluate(model, q, v, a, lam, u, drive, False, M, f, dMa, dfq, dfv, phi, phiq, gamma, work)
+    J[:, :] = 0.0
+    for i in range(n):
+        for j in range(n):
+            J[i, j] = M[i, j]
+        rhs[i] = -f[i]
+    for r in range(m):
+        for j in range(n):
+            J[n + r, j] = phiq[r, j]
+            J[j, n + r] = phiq[r, j]
+        rhs[n + r] = gamma[r]
+    if not lu_solve_inplace(J, rhs, piv):
+        return SINGULAR
+    for i in range(n):
+        a[i] = rhs[i]
+    for r in range(m):
+        lam[r] = rhs[n + r]
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            acc += M[i, j] * a[j]
+        i_n[i] = acc
+        f_n[i] = -acc
+        if not np.isfinite(acc):
+            return NOT_FINITE
+    return OK
+
+
+@njit(cache=True)
+def input_jump(evaluate, model, q, v, u_old, u_new, drive, a, lam, i_n, f_n, ws):
+    """Add to (a, lam, i_n, f_n) the jump caused by changing the input from u_old to u_new."""
+    M, f, dMa, dfq, dfv, phi, phiq, gamma, work, J, rhs, piv = ws
+    n = q.shape[0]
+    m = lam.shape[0]
+    evaluate(model, q, v, a, lam, u_old, drive, False, M, f, dMa, dfq, dfv, phi, phiq, gamma, work)
+    for i in range(n):
+        rhs[i] = f[i]
+    evaluate(model, q, v, a, lam, u_new, drive, False, M, f, dMa, dfq, dfv, phi, phiq, gamma, work)
+    J[:, :] = 0.0
+    for i in range(n):
+        rhs[i] -= f[i]  # F(u_new) - F(u_old), since f contains -F(u)
+        for j in range(n):
+            J[i, j] = M[i, j]
+    for r in range(m):
+        for j in range(n):
+            J[n + r, j] = phiq[r, j]
+            J[j, n + r] = phiq[r, j]
+        rhs[n + r] = 0.0
+    for i in range(n):
+        f_n[i] -= rhs[i]  # f contains -F(u): f_n + f(u_new) - f(u_old)
+    if not lu_solve_inplace(J, rhs, piv):
+        return SINGULAR
+    for i in range(n):
+        a[i] += rhs[i]
+    for r in range(m):
+        lam[r] += rhs[n + r]
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            acc += M[i, j] * rhs[j]
+        dlam = 0.0
+        for r in range(m):
+            dlam += phiq[r, i] * rhs[n + r]
+        i_n[i] += acc
+        f_n[i] += dlam
+        if not np.isfinite(a[i]):
+            return NOT_FINITE
+    return OK
+
+
+@njit(cache=True)
+def newton_step(evaluate, model, h, coeffs, tol, max_iter, u, drive, q0, v0, a0, i0, f0, q1, v1, a1, lam1, i1, f1, ws, info):
+    """One generalized-alpha step; the new state goes to q1, v1, a1, lam1, i1, f1.
+
+    ``lam1`` holds the initial guess of the multipliers on entry. ``info`` receives
+    (iterations, last position correction, residual norm of the last evaluation).
+    Returns a status code (0: converged).
+    """
+    M, f, dMa, dfq, dfv, phi, phiq, gamma, work, J, rhs, piv = ws
+    am = coeffs[0]
+    af = coeffs[1]
+    beta = coeffs[2]
+    gam = coeffs[3]
+    n = q0.shape[0]
+    m = lam1.shape[0]
+    bh2 = beta * h * h
+    gh = gam * h
+    for i in range(n):
+        a1[i] = a0[i]
+    status = NOT_CONVERGED
+    corr = np.inf
+    res = np.inf
+    it = 0
+    while it < max_iter:
+        it += 1
+        for i in range(n):
+            q1[i] = q0[i] + h * v0[i] + h * h * (0.5 - beta) * a0[i] + bh2 * a1[i]
+            v1[i] = v0[i] + h * (1.0 - gam) * a0[i] + gh * a1[i]
+        evaluate(model, q1, v1, a1, lam1, u, drive, True, M, f, dMa, dfq, dfv, phi, phiq, gamma, work)
+        res = 0.0
+        for i in range(n):
+            acc = am * i0[i] + (1.0 - af) * f[i] + af * f0[i]
+            for j in range(n):
+                acc += (1.0 - am) * M[i, j] * a1[j]
+                J[i, j] = (1.0 - am) * (M[i, j] + bh2 * dMa[i, j]) + (1.0 - af) * (bh2 * dfq[i, j] + gh * dfv[i, j])
+            rhs[i] = acc
+            if abs(acc) > res:
+                res = abs(acc)
+        for r in range(m):
+            rhs[n + r] = phi[r] / bh2
+            for j in range(n):
+                J[n + r, j] = phiq[r, j]
+                J[j, n + r] = (1.0 - af) * phiq[r, j]
+            for j in range(m):
+                J[n + r, n + j] = 0.0
+        if not np.isfinite(res):
+            status = NOT_FINITE
+            break
+        if not lu_solve_inplace(J, rhs, piv):
+            status = SINGULAR
+            break
+        corr = 0.0
+        for i in range(n):
+            a1[i] -= rhs[i]
+            d = abs(bh2 * rhs[i])
+            if d > corr:
+                corr = d
+        for r in range(m):
+            lam1[r] -= rhs[n + r]
+        if not np.isfinite(corr):
+            status = NOT_FINITE
+            break
+        if corr <= tol:
+            status = OK
+            break
+    for i in range(n):
+        q1[i] = q0[i] + h * v0[i] + h * h * (0.5 - beta) * a0[i] + bh2 * a1[i]
+        v1[i] = v0[i] + h * (1.0 - gam) * a0[i] + gh * a1[i]
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            acc += M[i, j] * a1[j]
+        i1[i] = acc
+    if af != 1.0:
+        for i in range(n):
+            f1[i] = -((1.0 - am) * i1[i] + am * i0[i] + af * f0[i]) / (1.0 - af)
+    info[0] = it
+    info[1] = corr
+    info[2] = res
+    return status

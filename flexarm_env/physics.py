@@ -1,0 +1,220 @@
+"""The one-link arm as a physics object with named read-outs, in either formulation.
+
+:class:`MBDArm` integrates the multibody DAE (hub, beam, payload assembled from bodies and
+joints) with Newmark, HHT or generalized-alpha; :class:`LagrangeArm` integrates the
+reduced Lagrange ODE with :func:`scipy.integrate.solve_ivp`. Both hold the joint torque
+constant over each :meth:`step` (zero-order hold) and expose the same read-outs, so a
+controller, the environment or a comparison never needs to know which one it drives.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from .errors import SimulationError
+from .model.arm import BEAM, JOINT, one_link_arm
+from .model.lagrange import LagrangeModel
+from .model.parameters import ArmParameters
+from .simulator import MBDSimulator, check_step
+
+__all__ = ["ArmState", "MBDArm", "LagrangeArm", "make_arm", "ODE_METHODS"]
+
+ODE_METHODS = ("RK45", "DOP853", "RK23", "Radau", "BDF", "LSODA")
+
+
+class ArmState(NamedTuple):
+    """What a controller sees: time [s], joint angle [rad] and rate [rad/s], modal
+    coordinates [m] and rates [m/s]."""
+
+    t: float
+    theta: float
+    theta_dot: float
+    q: np.ndarray
+    q_dot: np.ndarray
+
+
+class MBDArm:
+    """The multibody (DAE) one-link arm; ``integrator`` as in :class:`MBDSimulator`."""
+
+    formulation = "mbd"
+
+    def __init__(
+        self,
+        params: ArmParameters = ArmParameters(),
+        integrator="hht",
+        dt: float = 1e-3,
+        newton_tol: float = 1e-10,
+        merge_welds: bool = True,
+    ):
+        self.params = params
+        self.system = one_link_arm(params, merge_welds=merge_welds)
+        self.sim = MBDSimulator(self.system, integrator, dt, newton_tol)
+        self.dt = self.sim.dt
+        b = self.system.body_index(BEAM)
+        self._theta = 3 * b + 2
+        self._modes = self.system.modal_slice(BEAM)
+        self._tip = self.system.point_data(BEAM, params.length)
+        self._joint = self.system.joint_index(JOINT)
+        self._independent = [self._theta] + list(range(self._modes.start, self._modes.stop))
+
+    @property
+    def integrator_name(self) -> str:
+        return self.sim.integrator.name
+
+    def reset(self, theta: float = 0.0, theta_dot: float = 0.0, q=None, q_dot=None) -> None:
+        n = self.system.n_coordinates
+        x = np.zeros(n)
+        v = np.zeros(n)
+        x[self._theta] = theta
+        v[self._theta] = theta_dot
+        if q is not None:
+            x[self._modes] = q
+        if q_dot is not None:
+            v[self._modes] = q_dot
+        self.sim.reset(x, v, independent=self._independent)
+
+    def step(self, torque: float, n_steps: int = 1) -> None:
+        """Hold ``torque`` [N m] over ``n_steps`` steps of ``dt``."""
+        self.sim.step((torque,), n_steps)
+
+    @property
+    def t(self) -> float:
+        return self.sim.t
+
+    def joint_angle(self) -> float:
+        return float(self.sim.q[self._theta])
+
+    def joint_rate(self) -> float:
+        return float(self.sim.qd[self._theta])
+
+    def modal_coordinates(self) -> np.ndarray:
+        return self.sim.q[self._modes].copy()
+
+    def modal_rates(self) -> np.ndarray:
+        return self.sim.qd[self._modes].copy()
+
+    def tip_deflection(self) -> float:
+        """Transverse tip displacement in the hub frame, positive counter-clockwise [m]."""
+        return float(self._tip.S @ self.sim.q[self._modes])
+
+    def tip_position(self) -> np.ndarray:
+        return self.system.point_position(BEAM, self.params.length, self.sim.q)
+
+    def multipliers(self) -> np.ndarray:
+        """lambda: force of the ground on the hub at the joint, inertial frame [N]."""
+        return self.sim.lam.copy()
+
+    def constraint_residual(self) -> float:
+        return self.sim.constraint_residual()
+
+    def state(self) -> ArmState:
+        q = self.sim.q
+        v = self.sim.qd
+        return ArmState(self.t, float(q[self._theta]), float(v[self._theta]), q[self._modes].copy(), v[self._modes].copy())
+
+
+class LagrangeArm:
+    """The Lagrange (ODE) one-link arm, integrated by ``solve_ivp`` between torque holds."""
+
+    formulation = "lagrange"
+
+    def __init__(
+        self,
+        params: ArmParameters = ArmParameters(),
+        method: str = "RK45",
+        dt: float = 1e-3,
+        rtol: float = 1e-8,
+        atol: float = 1e-10,
+    ):
+        if method not in ODE_METHODS:
+            raise ValueError(f"unknown ODE method {method!r}; use one of {ODE_METHODS}")
+        self.params = params
+        self.model = LagrangeModel(params)
+        self.method = method
+        self.dt = check_step(dt)
+        self.rtol = float(rtol)
+        self.atol = float(atol)
+        n = params.n_modes
+        self._n = n
+        self._tip_H = self.model.beam.slope_integral(params.length) if params.geometric_stiffening else np.zeros((n, n))
+        self.reset()
+
+    @property
+    def integrator_name(self) -> str:
+        return self.method
+
+    def reset(self, theta: float = 0.0, theta_dot: float = 0.0, q=None, q_dot=None) -> None:
+        n = self._n
+        self._x = np.zeros(2 * (n + 1))
+        self._x[0] = theta
+        self._x[n + 1] = theta_dot
+        if q is not None:
+            self._x[1 : n + 1] = q
+        if q_dot is not None:
+            self._x[n + 2 :] = q_dot
+        self._steps = 0
+
+    def step(self, torque: float, n_steps: int = 1) -> None:
+        torque = float(torque)
+        if not math.isfinite(torque):
+            raise ValueError(f"joint torque must be finite, got {torque!r}")
+        if n_steps == 0:
+            return
+        t0 = self.t
+        t1 = t0 + n_steps * self.dt
+        sol = solve_ivp(self.model.rhs, (t0, t1), self._x, method=self.method, args=(torque,), rtol=self.rtol, atol=self.atol)
+        if not sol.success or not np.all(np.isfinite(sol.y[:, -1])):
+            raise SimulationError(f"solve_ivp ({self.method}) failed: {sol.message}", t1)
+        self._x = sol.y[:, -1]
+        self._steps += n_steps
+
+    @property
+    def t(self) -> float:
+        return self._steps * self.dt
+
+    def joint_angle(self) -> float:
+        return float(self._x[0])
+
+    def joint_rate(self) -> float:
+        return float(self._x[self._n + 1])
+
+    def modal_coordinates(self) -> np.ndarray:
+        return self._x[1 : self._n + 1].copy()
+
+    def modal_rates(self) -> np.ndarray:
+        return self._x[self._n + 2 :].copy()
+
+    def tip_deflection(self) -> float:
+        return self.model.tip_deflection(self._x[1 : self._n + 1])
+
+    def tip_position(self) -> np.ndarray:
+        q = self._x[1 : self._n + 1]
+        u = np.array([self.params.length - 0.5 * q @ self._tip_H @ q, self.model.tip_shape @ q])
+        c, s = math.cos(self._x[0]), math.sin(self._x[0])
+        return np.array([c * u[0] - s * u[1], s * u[0] + c * u[1]])
+
+    def multipliers(self) -> np.ndarray:
+        return np.zeros(0)
+
+    def constraint_residual(self) -> float:
+        return 0.0
+
+    def state(self) -> ArmState:
+        n = self._n
+        return ArmState(self.t, float(self._x[0]), float(self._x[n + 1]), self._x[1 : n + 1].copy(), self._x[n + 2 :].copy())
+
+
+def make_arm(model: str = "mbd", integrator=None, dt: float = 1e-3, params: ArmParameters = ArmParameters(), **kwargs):
+    """An :class:`MBDArm` (``integrator`` 'hht', 'newmark', 'generalized-alpha') or a
+    :class:`LagrangeArm` (``integrator`` a solve_ivp method, 'RK45' by default)."""
+    if not isinstance(params, ArmParameters):
+        raise ValueError(f"params must be an ArmParameters, got {params!r}")
+    if model == "mbd":
+        return MBDArm(params, "hht" if integrator is None else integrator, dt, **kwargs)
+    if model == "lagrange":
+        return LagrangeArm(params, "RK45" if integrator is None else integrator, dt, **kwargs)
+    raise ValueError(f"unknown model {model!r}; use 'mbd' or 'lagrange'")

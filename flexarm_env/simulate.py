@@ -1,0 +1,129 @@
+"""One function to run the arm in either formulation under open- or closed-loop torque."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from .model.parameters import ArmParameters
+from .physics import ArmState, make_arm
+from .simulator import check_step
+
+__all__ = ["simulate", "SimulationResult", "steps_in"]
+
+
+def steps_in(duration: float, dt: float, what: str = "t_final", step_name: str = "dt") -> int:
+    """Number of whole steps of ``dt`` in ``duration``; ValueError if it does not divide."""
+    ratio = duration / dt
+    k = round(ratio)
+    if k < 1 or abs(ratio - k) > 1e-9 * max(1.0, ratio):
+        raise ValueError(f"{what} = {duration!r} s is not a whole multiple of {step_name} = {dt!r} s")
+    return int(k)
+
+
+@dataclasses.dataclass
+class SimulationResult:
+    """Time series sampled every ``dt``; ``torque[k]`` is held over [t[k], t[k+1])."""
+
+    t: np.ndarray  # [s]
+    theta: np.ndarray  # [rad]
+    theta_dot: np.ndarray  # [rad/s]
+    q: np.ndarray  # (N, n_modes) [m]
+    q_dot: np.ndarray  # (N, n_modes) [m/s]
+    tip_deflection: np.ndarray  # [m]
+    torque: np.ndarray  # [N m]
+    lam: np.ndarray | None  # (N, n_constraints) [N], MBD only
+    constraint_residual: np.ndarray | None  # MBD only
+    model: str
+    integrator: str
+    dt: float
+    params: ArmParameters
+
+
+def simulate(
+    torque,
+    t_final: float,
+    model: str = "mbd",
+    integrator: str | None = None,
+    dt: float = 1e-3,
+    params: ArmParameters = ArmParameters(),
+    control_dt: float | None = None,
+    initial_state: dict | None = None,
+    **arm_options,
+) -> SimulationResult:
+    """Simulate the one-link arm from rest (or ``initial_state``) to ``t_final``.
+
+    Parameters
+    ----------
+    torque : float or callable ``torque(t, state) -> float`` [N m], ``state`` an
+        :class:`~flexarm_env.physics.ArmState`; sampled every ``control_dt`` (default
+        ``dt``) and held in between (zero-order hold).
+    model : ``"mbd"`` (multibody DAE) or ``"lagrange"`` (reduced ODE).
+    integrator : MBD: ``"hht"`` (default), ``"newmark"``, ``"generalized-alpha"``;
+        Lagrange: a :func:`scipy.integrate.solve_ivp` method, ``"RK45"`` (default) or
+        ``"DOP853"``; ``rtol``, ``atol`` go in ``arm_options``.
+    dt : integration step (MBD) and sampling period [s]; must divide ``t_final``.
+    initial_state : optional dict with keys theta, theta_dot, q, q_dot.
+    """
+    t_final = check_step(t_final, "t_final")
+    dt = check_step(dt)
+    n_steps = steps_in(t_final, dt)
+    control_dt = dt if control_dt is None else check_step(control_dt, "control_dt")
+    hold = steps_in(control_dt, dt, "control_dt")
+    law = torque if callable(torque) else (lambda t, s, _v=float(torque): _v)
+    arm = make_arm(model, integrator, dt, params, **arm_options)
+    arm.reset(**(initial_state or {}))
+
+    n = params.n_modes
+    N = n_steps + 1
+    out = {
+        "theta": np.empty(N), "theta_dot": np.empty(N), "q": np.empty((N, n)), "q_dot": np.empty((N, n)),
+        "tip": np.empty(N), "torque": np.empty(N),
+    }
+    mbd = arm.formulation == "mbd"
+    m = arm.system.n_constraints if mbd else 0
+    lam = np.empty((N, m)) if mbd else None
+    residual = np.empty(N) if mbd else None
+
+    def record(k: int, tau: float) -> None:
+        out["theta"][k] = arm.joint_angle()
+        out["theta_dot"][k] = arm.joint_rate()
+        out["q"][k] = arm.modal_coordinates()
+        out["q_dot"][k] = arm.modal_rates()
+        out["tip"][k] = arm.tip_deflection()
+        out["torque"][k] = tau
+        if mbd:
+            lam[k] = arm.multipliers()
+            residual[k] = arm.constraint_residual()
+
+    tau = 0.0
+    for k in range(n_steps):
+        if k % hold == 0:
+            t = k * dt
+            tau = float(law(t, arm.state()))
+            if not math.isfinite(tau):
+                raise ValueError(f"the torque callable returned {tau!r} at t = {t:.6g} s; it must be finite")
+            arm.step(tau, 0)  # MBD: accelerations and multipliers consistent with the new torque
+        record(k, tau)
+        arm.step(tau, 1)
+    record(n_steps, float(law(n_steps * dt, arm.state())))
+    return SimulationResult(
+        t=np.arange(N) * dt,
+        theta=out["theta"],
+        theta_dot=out["theta_dot"],
+        q=out["q"],
+        q_dot=out["q_dot"],
+        tip_deflection=out["tip"],
+        torque=out["torque"],
+        lam=lam,
+        constraint_residual=residual,
+        model=model,
+        integrator=arm.integrator_name,
+        dt=dt,
+        params=params,
+    )
+
+
+__all__ += ["ArmState"]

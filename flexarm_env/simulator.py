@@ -1,0 +1,278 @@
+"""Fixed-step simulation of an assembled multibody system (the fast path).
+
+:class:`MBDSimulator` owns the state arrays of one system and advances them with a
+generalized-alpha integrator. The input (joint torques) is held constant over each call
+to :meth:`MBDSimulator.step` (zero-order hold, any number of substeps); a change of input
+restarts the integrator from accelerations and multipliers consistent with the new input.
+The whole substep loop runs compiled, on arrays allocated once.
+
+A torque change adds to the stored accelerations and multipliers exactly the jump the new
+torque causes at t_n (see :mod:`flexarm_env.integrators.generalized_alpha`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .errors import SimulationError
+from .integrators import STATUS_MESSAGES, GeneralizedAlpha, make_integrator
+from .integrators.generalized_alpha import OK, consistent_state, input_jump, newton_step
+
+BAD_INPUT = -1
+from .model import kernel
+from .model.packing import pack_model, unpack_model
+from .model.system import MultibodySystem
+
+__all__ = ["MBDSimulator", "check_step"]
+
+
+def check_step(dt, name: str = "dt") -> float:
+    if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not math.isfinite(dt) or dt <= 0:
+        raise ValueError(f"{name} must be a positive finite number of seconds, got {dt!r}")
+    return float(dt)
+
+
+@njit(cache=True)
+def _workspace(wf, piv, n, m, nm):
+    """View the flat scratch buffer as the integrator's workspace tuple."""
+    N = n + m
+    o = 0
+    M = wf[o:o + n * n].reshape((n, n))
+    o += n * n
+    f = wf[o:o + n]
+    o += n
+    dMa = wf[o:o + n * n].reshape((n, n))
+    o += n * n
+    dfq = wf[o:o + n * n].reshape((n, n))
+    o += n * n
+    dfv = wf[o:o + n * n].reshape((n, n))
+    o += n * n
+    phi = wf[o:o + m]
+    o += m
+    phiq = wf[o:o + m * n].reshape((m, n))
+    o += m * n
+    gamma = wf[o:o + m]
+    o += m
+    work = wf[o:o + 6 * nm].reshape((6, nm))
+    o += 6 * nm
+    J = wf[o:o + N * N].reshape((N, N))
+    o += N * N
+    rhs = wf[o:o + N]
+    return (M, f, dMa, dfq, dfv, phi, phiq, gamma, work, J, rhs, piv)
+
+
+def workspace_size(n: int, m: int, nm: int) -> int:
+    return 4 * n * n + n + 2 * m + m * n + 6 * nm + (n + m) ** 2 + (n + m)
+
+
+def state_size(n: int, m: int, na: int) -> int:
+    """Per state: q, qd, qdd, M qdd, f (n each), lambda (m); then the held input (na)."""
+    return 2 * (5 * n + m) + na
+
+
+@njit(cache=True)
+def _advance(fb, ib, settings, n_steps, u, restart, drives, x, wf, piv, info):
+    """Advance ``n_steps`` with ``u`` held; returns (status, steps done).
+
+    ``settings`` = (alpha_m, alpha_f, beta, gamma, h, tol, max_iter). ``x`` holds the
+    current state (q, qd, qdd, i = M qdd, f, lambda), the next state in the same layout,
+    and the input held over the last step. A non-finite ``u`` returns BAD_INPUT before
+    anything changes.
+    """
+    for k in range(u.shape[0]):
+        if not np.isfinite(u[k]):
+            return BAD_INPUT, 0
+    model = unpack_model(fb, ib)
+    coeffs = settings[0:4]
+    h = settings[4]
+    tol = settings[5]
+    max_iter = int(settings[6])
+    n = model.n
+    m = model.m
+    ws = _workspace(wf, piv, n, m, model.phibar.shape[1])
+    size = 5 * n + m
+    q, v, a, i_n, f_n = x[0:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:4 * n], x[4 * n:5 * n]
+    lam = x[5 * n:size]
+    y = x[size:2 * size]
+    q1, v1, a1, i1, f1 = y[0:n], y[n:2 * n], y[2 * n:3 * n], y[3 * n:4 * n], y[4 * n:5 * n]
+    lam1 = y[5 * n:size]
+    held = x[2 * size:]
+    changed = False
+    for k in range(u.shape[0]):
+        if u[k] != held[k]:
+            changed = True
+    status = OK
+    if restart:
+        status = consistent_state(kernel.evaluate, model, q, v, u, drives[0], a, lam, i_n, f_n, ws)
+    elif changed:
+        status = input_jump(kernel.evaluate, model, q, v, held, u, drives[0], a, lam, i_n, f_n, ws)
+    if status != OK:
+        return status, 0
+    for k in range(u.shape[0]):
+        held[k] = u[k]
+    for step in range(n_steps):
+        for r in range(m):
+            lam1[r] = lam[r]
+        status = newton_step(
+            kernel.evaluate, model, h, coeffs, tol, max_iter, u, drives[step + 1],
+            q, v, a, i_n, f_n, q1, v1, a1, lam1, i1, f1, ws, info,
+        )
+        if status != OK:
+            return status, step
+        for k in range(size):
+            x[k] = y[k]
+    return OK, n_steps
+
+
+class MBDSimulator:
+    """Integrates a :class:`MultibodySystem` at a fixed step ``dt``.
+
+    Parameters
+    ----------
+    system : the assembled system.
+    integrator : ``"hht"`` (default, alpha = -0.05), ``"newmark"``, ``"generalized-alpha"``
+        or a :class:`~flexarm_env.integrators.GeneralizedAlpha`.
+    dt : step [s].
+    newton_tol : Newton stops when the position correction beta h^2 |delta qdd|_inf is at
+        most this [m or rad].
+    max_iterations : Newton iterations before a :class:`SimulationError`.
+    drive : for systems with driving constraints, ``drive(t) -> (n_drivers, 3)`` array of
+        (theta_d, dtheta_d/dt, d^2theta_d/dt^2).
+    """
+
+    def __init__(
+        self,
+        system: MultibodySystem,
+        integrator: str | GeneralizedAlpha = "hht",
+        dt: float = 1e-3,
+        newton_tol: float = 1e-10,
+        max_iterations: int = 25,
+        drive=None,
+    ):
+        self.system = system
+        self.integrator = make_integrator(integrator)
+        self.dt = check_step(dt)
+        if not (isinstance(newton_tol, (int, float)) and math.isfinite(newton_tol) and newton_tol > 0):
+            raise ValueError(f"newton_tol must be a positive number, got {newton_tol!r}")
+        if isinstance(max_iterations, bool) or not isinstance(max_iterations, int) or max_iterations < 1:
+            raise ValueError(f"max_iterations must be a positive integer, got {max_iterations!r}")
+        if system.n_drivers and drive is None:
+            raise ValueError(f"the system has driving constraints {system.driver_names}: pass drive=callable(t)")
+        self.newton_tol = float(newton_tol)
+        self.max_iterations = int(max_iterations)
+        self.drive = drive
+        self._settings = np.concatenate(
+            [self.integrator.coefficients, [self.dt, self.newton_tol, self.max_iterations]]
+        )
+        n, m, na = system.n_coordinates, system.n_constraints, system.n_inputs
+        self._fb, self._ib = pack_model(system.model)
+        self._x = np.zeros(state_size(n, m, na))
+        self._wf = np.zeros(workspace_size(n, m, system.model.phibar.shape[1]))
+        self._piv = np.zeros(n + m, dtype=np.int64)
+        self._info = np.zeros(3)
+        size = 5 * n + m
+        self._q, self._qd, self._qdd = self._x[0:n], self._x[n : 2 * n], self._x[2 * n : 3 * n]
+        self._lam = self._x[5 * n : size]
+        self._held = self._x[2 * size :]
+        self._no_drive = {}
+        self.newton_iterations = 0
+        self.reset()
+
+    # -- state ----------------------------------------------------------------------
+    def reset(self, q=None, qd=None, t: float = 0.0, independent=None) -> None:
+        """Set the state at time ``t``; the next step starts from consistent accelerations.
+
+        The dependent coordinates and velocities are solved from the constraints
+        (:meth:`MultibodySystem.assemble`), keeping the ``independent`` ones as given
+        (default: chosen by a pivoted QR of phi_q).
+        """
+        n = self.system.n_coordinates
+        q = np.zeros(n) if q is None else np.array(q, dtype=float).reshape(n)
+        qd = np.zeros(n) if qd is None else np.array(qd, dtype=float).reshape(n)
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+            raise ValueError("initial q and qd must be finite")
+        self._t0 = float(t)
+        self._steps = 0
+        drive = self._drives(0)[0] if self.system.n_drivers else None
+        q, qd = self.system.assemble(q, qd, independent, drive)
+        self._x[:] = 0.0
+        self._q[:] = q
+        self._qd[:] = qd
+        self._restart = True
+        self.newton_iterations = 0
+
+    @property
+    def t(self) -> float:
+        return self._t0 + self._steps * self.dt
+
+    @property
+    def q(self) -> np.ndarray:
+        return self._q
+
+    @property
+    def qd(self) -> np.ndarray:
+        return self._qd
+
+    @property
+    def qdd(self) -> np.ndarray:
+        return self._qdd
+
+    @property
+    def lam(self) -> np.ndarray:
+        """Lagrange multipliers lambda of the last step."""
+        return self._lam
+
+    @property
+    def input(self) -> np.ndarray:
+        """The joint torques held over the last step."""
+        return self._held
+
+    def _drives(self, n_steps: int) -> np.ndarray:
+        nd = self.system.n_drivers
+        if nd == 0:
+            arr = self._no_drive.get(n_steps)
+            if arr is None:
+                arr = self._no_drive[n_steps] = np.zeros((n_steps + 1, 0, 3))
+            return arr
+        out = np.empty((n_steps + 1, nd, 3))
+        for k in range(n_steps + 1):
+            out[k] = np.asarray(self.drive(self._t0 + (self._steps + k) * self.dt), dtype=float).reshape(nd, 3)
+        if not np.all(np.isfinite(out)):
+            raise ValueError("drive(t) returned a non-finite value")
+        return out
+
+    def step(self, u, n_steps: int = 1) -> None:
+        """Advance ``n_steps`` steps of ``dt`` with the joint torques ``u`` held [N m].
+
+        Raises ValueError for a bad ``u`` (state untouched) and SimulationError if the
+        integrator fails (the state is then left at the last good step).
+        """
+        u = np.asarray(u, dtype=float).reshape(-1)
+        if u.shape[0] != self.system.n_inputs:
+            raise ValueError(
+                f"expected {self.system.n_inputs} joint torque(s) {self.system.input_names}, got {u.shape[0]}"
+            )
+        drives = self._drives(n_steps)
+        status, done = _advance(
+            self._fb, self._ib, self._settings, n_steps, u, self._restart, drives,
+            self._x, self._wf, self._piv, self._info,
+        )
+        if status == BAD_INPUT:
+            raise ValueError(f"joint torque must be finite, got {u.tolist()}")
+        self._steps += done
+        self._restart = False
+        self.newton_iterations = int(self._info[0])
+        if status != OK:
+            self._restart = True
+            raise SimulationError(
+                STATUS_MESSAGES[status], self.t + self.dt, int(self._info[0]), float(self._info[1])
+            )
+
+    # -- read-outs ------------------------------------------------------------------
+    def constraint_residual(self) -> float:
+        """max |phi(q, t)| at the current state."""
+        drive = self._drives(0)[0] if self.system.n_drivers else None
+        return float(np.max(np.abs(self.system.constraints(self.q, drive)), initial=0.0))
