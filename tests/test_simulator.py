@@ -242,3 +242,12 @@ def test_closed_loop_zero_order_hold_agrees_between_formulations():
     assert np.abs(mbd.theta - lag.theta).max() < 1e-4
     assert np.abs(mbd.tip_deflection - lag.tip_deflection).max() < 0.01 * np.abs(lag.tip_deflection).max()
     np.testing.assert_array_equal(mbd.torque[:5], mbd.torque[0])  # held over the control period
+
+
+def test_geometric_stiffening_matters_on_the_slew():
+    """Leaving it out changes the slew's tip deflection by about 5 % of its peak."""
+    on = simulate(bang_bang, 2.0, "lagrange", "DOP853", 1e-3, rtol=1e-10, atol=1e-12)
+    off = simulate(bang_bang, 2.0, "lagrange", "DOP853", 1e-3, ArmParameters(geometric_stiffening=False),
+                   rtol=1e-10, atol=1e-12)
+    change = np.abs(on.tip_deflection - off.tip_deflection).max() / np.abs(on.tip_deflection).max()
+    assert 0.03 < change < 0.07

@@ -1,0 +1,1 @@
+"""Classical controllers for the flexible arm (feedback linearization, composite control): issue 4."""
