@@ -49,9 +49,10 @@ class MBDArm:
         dt: float = 1e-3,
         newton_tol: float = 1e-10,
         merge_welds: bool = True,
+        basis: ArmParameters | None = None,
     ):
         self.params = params
-        self.system = one_link_arm(params, merge_welds=merge_welds)
+        self.system = one_link_arm(params, merge_welds=merge_welds, basis=basis)
         self.sim = MBDSimulator(self.system, integrator, dt, newton_tol)
         self.dt = self.sim.dt
         b = self.system.body_index(BEAM)
@@ -60,10 +61,39 @@ class MBDArm:
         self._tip = self.system.point_data(BEAM, params.length)
         self._joint = self.system.joint_index(JOINT)
         self._independent = [self._theta] + list(range(self._modes.start, self._modes.stop))
+        self._u = np.zeros(1)
 
     @property
     def integrator_name(self) -> str:
         return self.sim.integrator.name
+
+    # arrays for compiled task code: joint angle at index_theta, modes from index_modes
+    @property
+    def index_theta(self) -> int:
+        return self._theta
+
+    @property
+    def index_modes(self) -> int:
+        return self._modes.start
+
+    @property
+    def tip_shape(self) -> np.ndarray:
+        return self._tip.S
+
+    @property
+    def modes(self):
+        return self.system.beams[BEAM].modes
+
+    def state_arrays(self):
+        return self.sim.q, self.sim.qd
+
+    def accelerations(self) -> tuple[float, np.ndarray]:
+        """(theta'', q_f'') of the last step (the integrator's accelerations)."""
+        return float(self.sim.qdd[self._theta]), self.sim.qdd[self._modes].copy()
+
+    def acceleration_array(self) -> np.ndarray:
+        """Accelerations laid out like :meth:`state_arrays`."""
+        return self.sim.qdd
 
     def reset(self, theta: float = 0.0, theta_dot: float = 0.0, q=None, q_dot=None) -> None:
         n = self.system.n_coordinates
@@ -79,7 +109,8 @@ class MBDArm:
 
     def step(self, torque: float, n_steps: int = 1) -> None:
         """Hold ``torque`` [N m] over ``n_steps`` steps of ``dt``."""
-        self.sim.step((torque,), n_steps)
+        self._u[0] = torque
+        self.sim.step(self._u, n_steps)
 
     @property
     def t(self) -> float:
@@ -129,11 +160,12 @@ class LagrangeArm:
         dt: float = 1e-3,
         rtol: float = 1e-8,
         atol: float = 1e-10,
+        basis: ArmParameters | None = None,
     ):
         if method not in ODE_METHODS:
             raise ValueError(f"unknown ODE method {method!r}; use one of {ODE_METHODS}")
         self.params = params
-        self.model = LagrangeModel(params)
+        self.model = LagrangeModel(params, basis)
         self.method = method
         self.dt = check_step(dt)
         self.rtol = float(rtol)
@@ -147,6 +179,28 @@ class LagrangeArm:
     def integrator_name(self) -> str:
         return self.method
 
+    index_theta = 0
+    index_modes = 1
+
+    @property
+    def tip_shape(self) -> np.ndarray:
+        return self.model.tip_shape
+
+    @property
+    def modes(self):
+        return self.model.beam.modes
+
+    def state_arrays(self):
+        n = self._n
+        return self._x[: n + 1], self._x[n + 1 :]
+
+    def accelerations(self) -> tuple[float, np.ndarray]:
+        zdd = self.model.accelerations(self._x, self._torque)
+        return float(zdd[0]), zdd[1:]
+
+    def acceleration_array(self) -> np.ndarray:
+        return self.model.accelerations(self._x, self._torque)
+
     def reset(self, theta: float = 0.0, theta_dot: float = 0.0, q=None, q_dot=None) -> None:
         n = self._n
         self._x = np.zeros(2 * (n + 1))
@@ -157,11 +211,13 @@ class LagrangeArm:
         if q_dot is not None:
             self._x[n + 2 :] = q_dot
         self._steps = 0
+        self._torque = 0.0
 
     def step(self, torque: float, n_steps: int = 1) -> None:
         torque = float(torque)
         if not math.isfinite(torque):
             raise ValueError(f"joint torque must be finite, got {torque!r}")
+        self._torque = torque
         if n_steps == 0:
             return
         t0 = self.t

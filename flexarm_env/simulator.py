@@ -127,6 +127,26 @@ def _advance(fb, ib, settings, n_steps, u, restart, drives, x, wf, piv, info):
     return OK, n_steps
 
 
+@njit(cache=True)
+def _residual(fb, ib, x, drive, wf, piv):
+    """max |phi(q, t)| at the state held in ``x``."""
+    model = unpack_model(fb, ib)
+    n = model.n
+    m = model.m
+    M, f, dMa, dfq, dfv, phi, phiq, gamma, work, J, rhs, piv = _workspace(wf, piv, n, m, model.phibar.shape[1])
+    q = x[0:n]
+    v = x[n:2 * n]
+    a = x[2 * n:3 * n]
+    lam = x[5 * n:5 * n + m]
+    u = np.zeros(model.act_joint.shape[0])
+    kernel.evaluate(model, q, v, a, lam, u, drive, False, M, f, dMa, dfq, dfv, phi, phiq, gamma, work)
+    out = 0.0
+    for r in range(m):
+        if abs(phi[r]) > out:
+            out = abs(phi[r])
+    return out
+
+
 class MBDSimulator:
     """Integrates a :class:`MultibodySystem` at a fixed step ``dt``.
 
@@ -173,13 +193,28 @@ class MBDSimulator:
         self._wf = np.zeros(workspace_size(n, m, system.model.phibar.shape[1]))
         self._piv = np.zeros(n + m, dtype=np.int64)
         self._info = np.zeros(3)
+        self._bind_views()
+        self._no_drive = {}
+        self.newton_iterations = 0
+        self.reset()
+
+    def _bind_views(self) -> None:
+        """Views of the state buffer (rebuilt after unpickling, which would copy them)."""
+        n, m = self.system.n_coordinates, self.system.n_constraints
         size = 5 * n + m
         self._q, self._qd, self._qdd = self._x[0:n], self._x[n : 2 * n], self._x[2 * n : 3 * n]
         self._lam = self._x[5 * n : size]
         self._held = self._x[2 * size :]
-        self._no_drive = {}
-        self.newton_iterations = 0
-        self.reset()
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        for k in ("_q", "_qd", "_qdd", "_lam", "_held"):
+            del state[k]
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._bind_views()
 
     # -- state ----------------------------------------------------------------------
     def reset(self, q=None, qd=None, t: float = 0.0, independent=None) -> None:
@@ -274,5 +309,4 @@ class MBDSimulator:
     # -- read-outs ------------------------------------------------------------------
     def constraint_residual(self) -> float:
         """max |phi(q, t)| at the current state."""
-        drive = self._drives(0)[0] if self.system.n_drivers else None
-        return float(np.max(np.abs(self.system.constraints(self.q, drive)), initial=0.0))
+        return _residual(self._fb, self._ib, self._x, self._drives(0)[0], self._wf, self._piv)

@@ -1,8 +1,25 @@
 import subprocess
 import sys
 
+BLOCK = """
+import sys
+class Block:
+    def find_spec(self, name, path=None, target=None):
+        if name.split('.')[0] in ('gymnasium', 'torch', 'stable_baselines3'):
+            raise ImportError('blocked: ' + name)
+sys.meta_path.insert(0, Block())
+"""
 
-def test_model_imports_neither_gymnasium_nor_torch():
-    code = "import sys, flexarm_env.model, flexarm_env.simulate; print('gymnasium' in sys.modules, 'torch' in sys.modules)"
+
+def test_the_physics_needs_neither_gymnasium_nor_torch():
+    """Dependencies point one way: the model and simulator import with gymnasium and torch absent."""
+    code = BLOCK + "import flexarm_env.model, flexarm_env.simulate, flexarm_env.physics; print('ok')"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "ok"
+
+
+def test_importing_the_package_registers_the_env_without_torch():
+    code = "import sys, gymnasium as gym, flexarm_env; print('FlexArm-v0' in gym.registry, 'torch' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
-    assert out.split() == ["False", "False"]
+    assert out.split() == ["True", "False"]

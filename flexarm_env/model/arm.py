@@ -14,13 +14,19 @@ __all__ = ["one_link_assembly", "one_link_arm", "JOINT", "BEAM"]
 JOINT, BEAM = "joint", "beam"
 
 
-def one_link_assembly(params: ArmParameters = ArmParameters(), drive_joint: bool = False) -> Assembly:
+def one_link_assembly(
+    params: ArmParameters = ArmParameters(), drive_joint: bool = False, basis: ArmParameters | None = None
+) -> Assembly:
     """Hub pinned to the ground, beam clamped to the hub, payload fixed to the beam tip.
 
-    The beam's assumed modes are its clamped-mass modes, whose tip body is the payload.
+    The beam's assumed modes are its clamped-mass modes, whose tip body is the payload of
+    ``basis`` (default: ``params``). Keeping one basis while the payload varies (domain
+    randomisation, payload sweeps) keeps the modal coordinates comparable between
+    payloads; any admissible basis converges to the same physics as modes are added.
     With ``drive_joint`` the joint angle is prescribed (a driving constraint) instead of
     actuated.
     """
+    basis = params if basis is None else basis
     hub = RigidBody("hub", mass=0.0, inertia=params.hub_inertia)
     beam = FlexibleBeam(
         BEAM,
@@ -29,8 +35,8 @@ def one_link_assembly(params: ArmParameters = ArmParameters(), drive_joint: bool
         flexural_rigidity=params.flexural_rigidity,
         n_modes=params.n_modes,
         damping_ratio=params.damping_ratio,
-        mode_tip_mass=params.payload_mass,
-        mode_tip_inertia=params.payload_inertia,
+        mode_tip_mass=basis.payload_mass,
+        mode_tip_inertia=basis.payload_inertia,
     )
     payload = RigidBody("payload", mass=params.payload_mass, inertia=params.payload_inertia)
     joints = [
@@ -42,7 +48,10 @@ def one_link_assembly(params: ArmParameters = ArmParameters(), drive_joint: bool
 
 
 def one_link_arm(
-    params: ArmParameters = ArmParameters(), merge_welds: bool = True, drive_joint: bool = False
+    params: ArmParameters = ArmParameters(),
+    merge_welds: bool = True,
+    drive_joint: bool = False,
+    basis: ArmParameters | None = None,
 ) -> MultibodySystem:
     """The assembled one-link arm; with ``merge_welds`` (default) one body, 5 coordinates."""
-    return one_link_assembly(params, drive_joint).build(params.geometric_stiffening, merge_welds)
+    return one_link_assembly(params, drive_joint, basis).build(params.geometric_stiffening, merge_welds)

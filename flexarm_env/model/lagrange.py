@@ -37,8 +37,10 @@ __all__ = ["LagrangeModel"]
 class LagrangeModel:
     """ODE of the one-link arm in (theta, q_f); see the module docstring."""
 
-    def __init__(self, params: ArmParameters = ArmParameters()):
+    def __init__(self, params: ArmParameters = ArmParameters(), basis: ArmParameters | None = None):
+        """``basis``: the arm whose payload defines the clamped-mass modes (default: params)."""
         self.params = params
+        basis = params if basis is None else basis
         self.beam = FlexibleBeam(
             "beam",
             params.length,
@@ -46,8 +48,8 @@ class LagrangeModel:
             params.flexural_rigidity,
             params.n_modes,
             params.damping_ratio,
-            params.payload_mass,
-            params.payload_inertia,
+            basis.payload_mass,
+            basis.payload_inertia,
         )
         inv = BodyInvariants.beam(
             self.beam,

@@ -1,0 +1,18 @@
+"""Gymnasium environments of flexarm; ``register_envs`` adds them to Gymnasium's registry."""
+
+from __future__ import annotations
+
+__all__ = ["register_envs", "ENV_ID"]
+
+ENV_ID = "FlexArm-v0"
+
+
+def register_envs() -> None:
+    import gymnasium as gym
+
+    if ENV_ID not in gym.registry:
+        gym.register(
+            id=ENV_ID,
+            entry_point="flexarm_env.envs.flexarm:FlexArmEnv",
+            max_episode_steps=600,  # horizon 3 s / control_dt 5 ms
+        )

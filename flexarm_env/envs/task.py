@@ -1,0 +1,265 @@
+r"""The slew task: observations, reward and state bounds of FlexArm-v0.
+
+Everything the environment computes per step from the physical state lives here, as
+compiled functions on arrays, so that the single environment and a batched one share the
+same numbers.
+
+Observation (``observation="state"``), every entry a physical value divided by a fixed
+scale; ``n`` is the number of modes:
+
+==========  =====================================  =======  ==========================
+index       value                                  unit     scale
+==========  =====================================  =======  ==========================
+0           angle error theta - theta*             rad      pi/2
+1           joint rate dtheta/dt                   rad/s    10
+2..1+n      modal coordinate q_i                   m        q_s,i
+2+n..1+2n   modal rate dq_i/dt                     m/s      omega_i q_s,i
+2+2n        tip deflection (hub frame, CCW +)      m        0.01
+3+2n        target angle theta*                    rad      pi/2
+==========  =====================================  =======  ==========================
+
+``q_s,i = |K^-1 s|_i tau_max / J`` is the quasi-static deflection of mode ``i`` under the
+full torque's rigid-body acceleration (4.9 cm and 0.12 mm for the paper's arm at 20 N m),
+``omega_i`` its clamped natural frequency: in normal operation every entry is of order one.
+
+State bounds (leaving them terminates the episode; the observation space is the bounds
+divided by the scales): ``|theta - theta*| <= 2 pi``, ``|dtheta/dt| <= 20 rad/s``,
+``|tip| <= 0.25 m``, and per mode the strain energy below that of mode 1 at 0.25 m:
+``|q_i| <= 0.25 m sqrt(K_11 / K_ii)``, ``|dq_i/dt| <= omega_i`` times that.
+
+Reward per control step (:math:`\Delta t` the control period, :math:`e = \theta - \theta^*`,
+:math:`\delta` the tip deflection, bands as in the settling metric):
+
+.. math::
+
+    r = -\Delta t\,\big[w_\theta\,|e|/e_b + w_\delta\,|\delta|/\delta_b + w_\omega(\dot\theta/10)^2
+        + w_\tau(\tau/\tau_{max})^2 + w_s\,\mathbf 1(|e| > e_b \lor |\delta| > \delta_b)\big]
+
+with :math:`e_b` = 2 % of the commanded step (at least 1e-3 rad) and :math:`\delta_b` = 1 mm.
+The last term is a unit cost per second spent outside the settling band, so the return
+counts settling time directly; the L1 terms give it a gradient. The return approximates
+:math:`-\int` cost :math:`dt`, independent of the control period. On termination the step
+also pays :math:`-T_{rem} c_{max}`, the cost of spending the remaining time
+:math:`T_{rem}` at the state bounds, so that ending an episode early never pays.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from numba import njit
+
+from ..model.lagrange import LagrangeModel
+from ..model.parameters import ArmParameters
+
+__all__ = ["ObservationSpec", "SlewTask", "evaluate_task", "sensor_readings", "REWARD_TERMS", "BOUND_NAMES"]
+
+REWARD_TERMS = ("angle", "tip", "rate", "torque", "settle")
+#: Reason codes returned by :func:`evaluate_task` (0: inside all bounds).
+BOUND_NAMES = ("", "angle error", "joint rate", "modal coordinate", "modal rate", "tip deflection")
+
+ANGLE_SCALE = math.pi / 2  # [rad]
+RATE_SCALE = 10.0  # [rad/s]
+TIP_SCALE = 0.01  # [m]
+ANGLE_ERROR_BOUND = 2 * math.pi  # [rad]
+RATE_BOUND = 20.0  # [rad/s]
+TIP_BOUND = 0.25  # [m]
+TIP_BAND = 1e-3  # [m]
+ANGLE_BAND_FRACTION = 0.02
+MIN_ANGLE_BAND = 1e-3  # [rad]
+
+
+@dataclasses.dataclass(frozen=True)
+class ObservationSpec:
+    """Scales and bounds of the full-state observation; :meth:`decode` inverts it."""
+
+    n_modes: int
+    scales: np.ndarray  # (dim,)
+    bounds: np.ndarray  # (dim,) symmetric: the space is [-bounds, bounds]
+    q_bound: np.ndarray  # (n,) [m]
+    qd_bound: np.ndarray  # (n,) [m/s]
+    names: tuple
+
+    @staticmethod
+    def for_arm(params: ArmParameters, max_torque: float) -> "ObservationSpec":
+        lag = LagrangeModel(params)
+        n = params.n_modes
+        omega = np.sqrt(np.diag(lag.K) / np.diag(lag.M_ff))
+        q_s = np.abs(np.linalg.solve(lag.K, lag.s)) * max_torque / params.rigid_inertia
+        q_bound = TIP_BOUND * np.sqrt(lag.K[0, 0] / np.diag(lag.K))
+        qd_bound = omega * q_bound
+        scales = np.concatenate([[ANGLE_SCALE, RATE_SCALE], q_s, omega * q_s, [TIP_SCALE, ANGLE_SCALE]])
+        bounds = np.concatenate(
+            [[ANGLE_ERROR_BOUND, RATE_BOUND], q_bound, qd_bound, [TIP_BOUND, ANGLE_ERROR_BOUND]]
+        ) / scales
+        names = (
+            ("angle_error", "joint_rate")
+            + tuple(f"q{i + 1}" for i in range(n))
+            + tuple(f"q{i + 1}_rate" for i in range(n))
+            + ("tip_deflection", "target")
+        )
+        return ObservationSpec(n, scales, bounds, q_bound, qd_bound, names)
+
+    @property
+    def dim(self) -> int:
+        return len(self.scales)
+
+    def decode(self, obs) -> dict:
+        """Physical values (SI) from an observation (or a batch of them, last axis)."""
+        v = np.asarray(obs, dtype=float) * self.scales
+        n = self.n_modes
+        target = v[..., 3 + 2 * n]
+        return {
+            "theta": v[..., 0] + target,
+            "theta_dot": v[..., 1],
+            "q": v[..., 2 : 2 + n],
+            "q_dot": v[..., 2 + n : 2 + 2 * n],
+            "tip_deflection": v[..., 2 + 2 * n],
+            "target": target,
+        }
+
+
+@dataclasses.dataclass(frozen=True)
+class SlewTask:
+    """Reward weights and the constants of :func:`evaluate_task`."""
+
+    angle_weight: float = 1.0
+    tip_weight: float = 0.5
+    rate_weight: float = 0.1
+    torque_weight: float = 0.01
+    settle_weight: float = 1.0
+
+    def max_cost_rate(self, angle_band: float) -> float:
+        """Cost per second at the state bounds (used for the termination penalty)."""
+        return (
+            self.angle_weight * ANGLE_ERROR_BOUND / angle_band
+            + self.tip_weight * TIP_BOUND / TIP_BAND
+            + self.rate_weight * (RATE_BOUND / RATE_SCALE) ** 2
+            + self.torque_weight
+            + self.settle_weight
+        )
+
+    def vector(self, spec: ObservationSpec, max_torque: float, control_dt: float) -> np.ndarray:
+        """Packed constants: weights, torque scale, dt, then scales, bounds, q/qd bounds."""
+        head = [self.angle_weight, self.tip_weight, self.rate_weight, self.torque_weight, self.settle_weight,
+                max_torque, control_dt]
+        return np.concatenate([head, spec.scales, spec.bounds, spec.q_bound, spec.qd_bound])
+
+
+def angle_band(target: float, initial_angle: float) -> float:
+    """The settling band of the angle: 2 % of the commanded step, at least 1e-3 rad."""
+    return max(ANGLE_BAND_FRACTION * abs(target - initial_angle), MIN_ANGLE_BAND)
+
+
+@njit(cache=True)
+def evaluate_task(q, qd, i_theta, i_mode, n, tip_shape, torque, target, band, task, obs, terms, readout):
+    """Observation (clipped to the bounds), reward terms, read-outs and bound check.
+
+    ``q``, ``qd`` hold the joint angle at ``i_theta`` and the ``n`` modal coordinates from
+    ``i_mode``. ``readout`` receives (theta, dtheta/dt, tip deflection). Returns 0 if the
+    state is inside its bounds, else the code of the first bound left (see BOUND_NAMES).
+    """
+    dim = 4 + 2 * n
+    scales = task[7:7 + dim]
+    bounds = task[7 + dim:7 + 2 * dim]
+    q_bound = task[7 + 2 * dim:7 + 2 * dim + n]
+    qd_bound = task[7 + 2 * dim + n:7 + 2 * dim + 2 * n]
+    err = q[i_theta] - target
+    rate = qd[i_theta]
+    tip = 0.0
+    for i in range(n):
+        tip += tip_shape[i] * q[i_mode + i]
+    readout[0] = q[i_theta]
+    readout[1] = rate
+    readout[2] = tip
+    code = 0
+    if abs(tip) > TIP_BOUND:
+        code = 5
+    for i in range(n):
+        if abs(qd[i_mode + i]) > qd_bound[i]:
+            code = 4
+    for i in range(n):
+        if abs(q[i_mode + i]) > q_bound[i]:
+            code = 3
+    if abs(rate) > RATE_BOUND:
+        code = 2
+    if abs(err) > ANGLE_ERROR_BOUND:
+        code = 1
+    obs[0] = err
+    obs[1] = rate
+    for i in range(n):
+        obs[2 + i] = q[i_mode + i]
+        obs[2 + n + i] = qd[i_mode + i]
+    obs[2 + 2 * n] = tip
+    obs[3 + 2 * n] = target
+    for k in range(dim):
+        v = obs[k] / scales[k]
+        if v > bounds[k]:
+            v = bounds[k]
+        elif v < -bounds[k]:
+            v = -bounds[k]
+        obs[k] = v
+    dt = task[6]
+    outside = 1.0 if (abs(err) > band or abs(tip) > TIP_BAND) else 0.0
+    terms[0] = -dt * task[0] * abs(err) / band
+    terms[1] = -dt * task[1] * abs(tip) / TIP_BAND
+    terms[2] = -dt * task[2] * (rate / RATE_SCALE) ** 2
+    terms[3] = -dt * task[3] * (torque / task[5]) ** 2
+    terms[4] = -dt * task[4] * outside
+    return code
+
+
+@njit(cache=True)
+def sensor_readings(q, qd, qdd, i_theta, i_mode, n, tip_shape, tip_H, strain_shape, length, target,
+                    noise_std, noise, scales, bounds, out):
+    """The ``observation="sensors"`` channels (see the env docstring), clipped to bounds.
+
+    Tip acceleration in the hub frame, from r = R + A(theta) u(q_f), u = [L - q^T H q / 2,
+    phi(L)^T q]: A^T r'' = J u theta'' - u theta'^2 + 2 theta' J u' + u''.
+    """
+    th = q[i_theta]
+    w = qd[i_theta]
+    al = qdd[i_theta]
+    uy = 0.0
+    vy = 0.0
+    ay_f = 0.0
+    qHq = 0.0
+    qHv = 0.0
+    vHv = 0.0
+    qHa = 0.0
+    strain = 0.0
+    for i in range(n):
+        qi = q[i_mode + i]
+        uy += tip_shape[i] * qi
+        vy += tip_shape[i] * qd[i_mode + i]
+        ay_f += tip_shape[i] * qdd[i_mode + i]
+        strain += strain_shape[i] * qi
+        for j in range(n):
+            h = tip_H[i, j]
+            qHq += qi * h * q[i_mode + j]
+            qHv += qi * h * qd[i_mode + j]
+            vHv += qd[i_mode + i] * h * qd[i_mode + j]
+            qHa += qi * h * qdd[i_mode + j]
+    ux = length - 0.5 * qHq
+    ax = -uy * al - ux * w * w - 2.0 * w * vy - vHv - qHa
+    ay = ux * al - uy * w * w - 2.0 * w * qHv + ay_f
+    raw0 = th + noise_std[0] * noise[0] - target
+    raw1 = w + noise_std[1] * noise[1]
+    raw2 = strain + noise_std[2] * noise[2]
+    raw3 = ax + noise_std[3] * noise[3]
+    raw4 = ay + noise_std[4] * noise[4]
+    out[0] = raw0
+    out[1] = raw1
+    out[2] = raw2
+    out[3] = raw3
+    out[4] = raw4
+    out[5] = target
+    for k in range(6):
+        v = out[k] / scales[k]
+        if v > bounds[k]:
+            v = bounds[k]
+        elif v < -bounds[k]:
+            v = -bounds[k]
+        out[k] = v
