@@ -18,7 +18,7 @@ $(STAMP): $(PY) pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(PY) -m flexarm_env.demo
+	$(VENV)/bin/flexarm compare --out out/compare
 
 test: $(STAMP)
 	$(PY) -m pytest -q

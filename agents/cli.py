@@ -1,0 +1,39 @@
+"""The ``flexarm`` command: ``compare`` (classical baselines), ``train`` and ``evaluate`` (agents).
+
+Subcommands import their dependencies lazily: ``flexarm compare`` needs neither torch nor
+Stable-Baselines3.
+"""
+
+from __future__ import annotations
+
+import sys
+
+USAGE = """usage: flexarm {compare,train,evaluate} [options]
+
+  compare    the paper's example: both controllers on both formulations, metrics and figures
+  train      train an SB3 agent (sac, td3, ppo) on FlexArm-v0
+  evaluate   evaluate agents and classical controllers on the step, payload, noise, targets
+
+'flexarm <command> --help' for the options of a command."""
+
+
+def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help"):
+        print(USAGE)
+        return 0 if argv else 2
+    command, rest = argv[0], argv[1:]
+    if command == "compare":
+        from controllers.compare import main as run
+    elif command == "train":
+        from agents.train import main as run
+    elif command == "evaluate":
+        from agents.evaluate import main as run
+    else:
+        print(f"flexarm: unknown command {command!r}\n\n{USAGE}", file=sys.stderr)
+        return 2
+    return run(rest)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,130 @@
+r"""Composite control from singular perturbation theory (eqs. 9-20 of the paper).
+
+The multibody model (eq. 9) gives, with the multipliers eliminated by the constraints,
+accelerations :math:`\ddot q = P_c(q)\,[F + Q_v - K q]`, where the constrained compliance
+:math:`P_c` is the top-left block of :math:`[M\ \varphi_q^T;\ \varphi_q\ 0]^{-1}` and plays the
+role of :math:`P = M^{-1}` of eqs. 10-11; its blocks :math:`P_{11}, P_{12}, P_{21}, P_{22}`
+split the actuated joint coordinate from the modal ones.
+
+* Singular perturbation (eqs. 12-13): :math:`k = \min_i K_{ii}`, :math:`\tilde K = K_{ff}/k`,
+  elastic forces :math:`\zeta = K_{ff} q_f`, :math:`\mu = 1/k`, :math:`\varepsilon = \sqrt\mu`.
+  Then :math:`\mu\ddot\zeta = \tilde K[P_{21}(F_r + Q_{vr}) + P_{22} Q_{vf} - P_{22}\zeta]` (14.b).
+* Slow control (eq. 16): feedback linearization of the rigid model (:math:`q_f = 0`,
+  :math:`\mu = 0`): :math:`\bar T = [M_{rr} a_r + \varphi_{qr}^T\lambda - Q_{vr}]_\theta`, the same
+  eq. 8 commanded acceleration as :class:`~controllers.FeedbackLinearization`.
+* Quasi-steady elastic forces (14.b with :math:`\mu = 0`):
+  :math:`\bar\zeta = P_{22}^{-1}[P_{21}(\bar F_r + Q_{vr}) + P_{22} Q_{vf}]` at :math:`q_f = 0`.
+* Fast variables (eq. 18): :math:`\eta_1 = \zeta - \bar\zeta`, :math:`\eta_2 = \varepsilon\dot\zeta`.
+* Fast subsystem (eq. 19), in the fast time :math:`\tau = t/\varepsilon`, frozen slow state:
+  :math:`d\eta_1/d\tau = \eta_2`, :math:`d\eta_2/d\tau = \tilde K[-P_{22}\eta_1 + P_{21} T_f]`
+  (the paper writes it with the :math:`\tilde K` scaling absorbed).
+* Fast control: LQR on eq. 19 with :math:`Q = 35 I`, :math:`R = 8 I`:
+  ``K, S, E = lqr(A_f, B_f, Q, R)``, :math:`T_f = -K[\eta_1; \eta_2]`.
+  Sampled at the control period (``discretization="zoh"``, default), the gain is the
+  sampled-data regulator of the same cost (:func:`~controllers.lqr.sampled_lqr`, period
+  ``control_dt / epsilon`` in the fast time): the continuous gain puts the second mode's
+  closed-loop poles near 180 rad/s, where a 5 ms hold adds 0.45 rad of lag, and the loop
+  breaks down (we measured the joint ending at 97.8 degrees instead of 90).
+  ``discretization="continuous"`` keeps the continuous gain.
+* Composite control (eq. 20): :math:`T = \bar T + T_f`.
+
+The fast subsystem is evaluated at the measured slow state with :math:`q_f = 0`,
+:math:`P(\bar w_1, 0)` as in eq. 19; the gain is recomputed when the slow configuration
+changes (for the one-link arm it does not: :math:`P_c(\theta, 0)` is the same at every
+angle, by rotational symmetry).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .base import Controller
+from .gains import gains_from_first_mode
+from .lqr import lqr, sampled_lqr
+
+__all__ = ["CompositeControl"]
+
+
+class CompositeControl(Controller):
+    name = "composite control"
+
+    def __init__(
+        self,
+        *args,
+        kp: float | None = None,
+        kv: float | None = None,
+        separation: float = 5.0,
+        Q: float = 35.0,
+        R: float = 8.0,
+        discretization: str = "zoh",
+        **kwargs,
+    ):
+        super().__init__(*args, **kwargs)
+        if discretization not in ("zoh", "continuous"):
+            raise ValueError(f"discretization must be 'zoh' or 'continuous', got {discretization!r}")
+        self.discretization = discretization
+        g = gains_from_first_mode(self.model.params, separation)
+        self.kp = g.kp if kp is None else float(kp)
+        self.kv = g.kv if kv is None else float(kv)
+        m = len(self.model.flex)
+        self.Q = Q * np.eye(2 * m)
+        self.R = R * np.eye(1)
+        K_ff = self.model.K_ff
+        self.k = float(np.min(np.diag(K_ff)))  # eq. 12: the smallest stiffness term
+        self.K_tilde = K_ff / self.k
+        self.mu = 1.0 / self.k
+        self.epsilon = np.sqrt(self.mu)
+        self._cache_key = None
+        self._zeros = np.zeros(m)
+
+    # -- the singularly perturbed model at the slow state --------------------------------
+    def fast_subsystem(self, theta: float):
+        """(A_f, B_f, P21, P22) of eq. 19 at the slow configuration theta (q_f = 0)."""
+        q, _ = self.model.configuration(theta, self._zeros, 0.0, self._zeros)
+        P = self.model.constrained_compliance(q)
+        i, f = self.model.i_theta, self.model.flex
+        P21 = P[np.ix_(f, [i])]
+        P22 = P[np.ix_(f, f)]
+        m = len(f)
+        A = np.block([[np.zeros((m, m)), np.eye(m)], [-self.K_tilde @ P22, np.zeros((m, m))]])
+        B = np.vstack([np.zeros((m, 1)), self.K_tilde @ P21])
+        return A, B, P21, P22
+
+    def fast_gain(self, theta: float):
+        """K, S, E of the fast LQR at the slow configuration (cached per configuration)."""
+        q, _ = self.model.configuration(theta, self._zeros, 0.0, self._zeros)
+        key = tuple(np.round(self.model.constrained_compliance(q)[np.ix_(self.model.flex, self.model.flex)].ravel(), 12))
+        if key != self._cache_key:
+            A, B, P21, P22 = self.fast_subsystem(theta)
+            if self.discretization == "zoh":
+                self._lqr = sampled_lqr(A, B, self.Q, self.R, self.control_dt / self.epsilon)
+            else:
+                self._lqr = lqr(A, B, self.Q, self.R)
+            self._P = (P21, P22)
+            self._cache_key = key
+        return self._lqr
+
+    def slow_torque(self, theta, theta_dot, target) -> float:
+        a_theta = self.kp * (target - theta) - self.kv * theta_dot
+        q, qd = self.model.configuration(theta, self._zeros, theta_dot, self._zeros)
+        T, _, _ = self.model.inverse_dynamics(q, qd, np.concatenate([[a_theta], self._zeros]), rigid_only=True)
+        return T
+
+    def quasi_steady_forces(self, theta, theta_dot, T_slow) -> np.ndarray:
+        """zeta-bar: eq. 14.b with mu = 0 at the slow state."""
+        q, qd = self.model.configuration(theta, self._zeros, theta_dot, self._zeros)
+        _, Qv, _, _ = self.model.terms(q, qd)
+        P = self.model.constrained_compliance(q)
+        g = self.model.B_u * T_slow + Qv
+        f = self.model.flex
+        return np.linalg.solve(P[np.ix_(f, f)], (P @ g)[f])
+
+    def control(self, t, theta, theta_dot, q, q_dot, target, initial_angle) -> float:
+        K, _, _ = self.fast_gain(theta)
+        T_slow = self.slow_torque(theta, theta_dot, target)
+        zeta_bar = self.quasi_steady_forces(theta, theta_dot, T_slow)
+        eta1 = self.model.K_ff @ q - zeta_bar
+        eta2 = self.epsilon * (self.model.K_ff @ q_dot)
+        T_fast = -float((K @ np.concatenate([eta1, eta2]))[0])
+        self.last_split = (T_slow, T_fast)
+        return T_slow + T_fast

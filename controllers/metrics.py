@@ -1,0 +1,103 @@
+"""Step-response metrics of a slew, one definition for every comparison in the project.
+
+All take time series sampled at times ``t`` (the torque at ``t[k]`` held until ``t[k+1]``):
+
+* ``rise_time`` [s]: from 10 % to 90 % of the step (first crossings);
+* ``settling_time`` [s]: from the start to the first sample after which the angle stays
+  within +-2 % of the step of the target **and** the tip deflection within +-1 mm, to the
+  end (``inf`` if the run ends outside the band);
+* ``overshoot`` [%] of the step; ``steady_state_error`` [rad]: |mean angle over the last
+  0.2 s - target|;
+* ``peak_tip_deflection`` [m]; ``residual_vibration`` [m]: RMS tip deflection after
+  settling, or over the last second if the run does not settle (or settles in its last
+  second);
+* ``peak_torque`` [N m], ``saturated`` (the torque reached ``max_torque``) and
+  ``saturation_time`` [s] spent there; ``control_energy`` [N^2 m^2 s] = int T^2 dt;
+  ``itae`` [rad s^2] = int t |theta - target| dt;
+* ``episode_return``: the sum of the rewards, when given.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["step_metrics", "METRIC_UNITS", "ANGLE_BAND", "TIP_BAND"]
+
+ANGLE_BAND = 0.02  # fraction of the step
+TIP_BAND = 1e-3  # [m]
+
+METRIC_UNITS = {
+    "rise_time": "s",
+    "settling_time": "s",
+    "overshoot": "%",
+    "steady_state_error": "rad",
+    "peak_tip_deflection": "m",
+    "residual_vibration": "m",
+    "peak_torque": "N m",
+    "saturated": "-",
+    "saturation_time": "s",
+    "control_energy": "N^2 m^2 s",
+    "itae": "rad s^2",
+    "episode_return": "-",
+}
+
+
+def _first_crossing(t, progress, level):
+    idx = np.flatnonzero(progress >= level)
+    return float(t[idx[0]]) if idx.size else math.inf
+
+
+def step_metrics(t, theta, tip_deflection, torque, target, initial_angle=0.0, max_torque=None, rewards=None) -> dict:
+    """Metrics of one slew from ``initial_angle`` to ``target`` (see the module docstring)."""
+    t = np.asarray(t, dtype=float)
+    theta = np.asarray(theta, dtype=float)
+    tip = np.asarray(tip_deflection, dtype=float)
+    torque = np.asarray(torque, dtype=float)
+    if not (t.shape == theta.shape == tip.shape == torque.shape) or t.ndim != 1 or t.size < 2:
+        raise ValueError("t, theta, tip_deflection and torque must be 1-D arrays of one length (>= 2)")
+    step = float(target) - float(initial_angle)
+    error = theta - target
+    band = max(ANGLE_BAND * abs(step), 1e-3)
+    inside = (np.abs(error) <= band) & (np.abs(tip) <= TIP_BAND)
+    if inside[-1]:
+        outside = np.flatnonzero(~inside)
+        k = outside[-1] + 1 if outside.size else 0
+        settling = float(t[k] - t[0])
+    else:
+        k, settling = None, math.inf
+    if step != 0:
+        progress = (theta - initial_angle) / step
+        rise = _first_crossing(t, progress, 0.9) - _first_crossing(t, progress, 0.1)
+        overshoot = 100.0 * max(0.0, float(np.max((theta - target) * math.copysign(1.0, step)))) / abs(step)
+    else:
+        rise, overshoot = 0.0, 0.0
+    last = t >= t[-1] - 0.2
+    steady = abs(float(np.mean(theta[last])) - target)
+    if k is not None and t[-1] - t[k] >= 1.0:
+        residual = float(np.sqrt(np.mean(tip[k:] ** 2)))
+    else:
+        residual = float(np.sqrt(np.mean(tip[t >= t[-1] - 1.0] ** 2)))
+    dt = np.diff(t)
+    held = torque[:-1]
+    out = {
+        "rise_time": rise,
+        "settling_time": settling,
+        "overshoot": overshoot,
+        "steady_state_error": steady,
+        "peak_tip_deflection": float(np.max(np.abs(tip))),
+        "residual_vibration": residual,
+        "peak_torque": float(np.max(np.abs(torque))),
+        "saturated": False,
+        "saturation_time": 0.0,
+        "control_energy": float(np.sum(held**2 * dt)),
+        "itae": float(np.trapezoid((t - t[0]) * np.abs(error), t)),
+    }
+    if max_torque is not None:
+        at_limit = np.abs(held) >= max_torque * (1 - 1e-9)
+        out["saturated"] = bool(at_limit.any())
+        out["saturation_time"] = float(np.sum(dt[at_limit]))
+    if rewards is not None:
+        out["episode_return"] = float(np.sum(rewards))
+    return out

@@ -1,0 +1,38 @@
+"""The metrics on signals with known answers."""
+
+import math
+
+import numpy as np
+import pytest
+
+from controllers.metrics import step_metrics
+
+
+def test_metrics_of_a_known_response():
+    t = np.linspace(0, 4, 4001)
+    target = 1.0
+    theta = np.clip(t, 0, 1)  # a ramp to the target in 1 s
+    tip = np.where(t < 2.0, 0.005 * np.sin(20 * t), 0.0)
+    torque = np.where(t < 0.5, 20.0, np.where(t < 1.0, -5.0, 0.0))
+    m = step_metrics(t, theta, tip, torque, target, 0.0, max_torque=20.0, rewards=[-1.0, -2.0])
+    assert m["rise_time"] == pytest.approx(0.8, abs=2e-3)
+    assert m["settling_time"] == pytest.approx(2.0, abs=2e-3)  # the tip leaves the band last
+    assert m["overshoot"] == 0.0 and m["steady_state_error"] == 0.0
+    assert m["peak_tip_deflection"] == pytest.approx(0.005, rel=1e-3)
+    assert m["residual_vibration"] == 0.0
+    assert m["peak_torque"] == 20.0 and m["saturated"] and m["saturation_time"] == pytest.approx(0.5, abs=2e-3)
+    assert m["control_energy"] == pytest.approx(400 * 0.5 + 25 * 0.5, rel=1e-3)
+    assert m["itae"] == pytest.approx(1 / 6, rel=1e-3)  # int_0^1 t (1 - t) dt
+    assert m["episode_return"] == -3.0
+
+
+def test_overshoot_unsettled_and_negative_steps():
+    t = np.linspace(0, 3, 3001)
+    theta = -1.0 - 0.3 * np.exp(-t) * np.sin(10 * t)  # a step to -1 that overshoots below it
+    m = step_metrics(t, theta, 0 * t, 0 * t, -1.0, 0.0)
+    assert m["overshoot"] > 0
+    ringing = step_metrics(t, np.ones_like(t), 0.01 * np.sin(30 * t), 0 * t, 1.0, 0.0)
+    assert ringing["settling_time"] == math.inf
+    assert ringing["residual_vibration"] == pytest.approx(0.01 / math.sqrt(2), rel=0.02)  # over the last second
+    with pytest.raises(ValueError):
+        step_metrics(t, theta[:-1], 0 * t, 0 * t, 1.0)
