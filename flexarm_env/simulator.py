@@ -74,13 +74,14 @@ def state_size(n: int, m: int, na: int) -> int:
 
 
 @njit(cache=True)
-def _advance(fb, ib, settings, n_steps, u, restart, drives, x, wf, piv, info):
-    """Advance ``n_steps`` with ``u`` held; returns (status, steps done).
+def advance_core(fb, ib, settings, n_steps, u, restart, drives, x, wf, piv, info):
+    """Advance one system ``n_steps`` with ``u`` held; returns (status, steps done).
 
     ``settings`` = (alpha_m, alpha_f, beta, gamma, h, tol, max_iter). ``x`` holds the
     current state (q, qd, qdd, i = M qdd, f, lambda), the next state in the same layout,
     and the input held over the last step. A non-finite ``u`` returns BAD_INPUT before
-    anything changes.
+    anything changes. Shared by the single simulator and the batched one, so that both
+    compute the same numbers.
     """
     for k in range(u.shape[0]):
         if not np.isfinite(u[k]):
@@ -127,8 +128,11 @@ def _advance(fb, ib, settings, n_steps, u, restart, drives, x, wf, piv, info):
     return OK, n_steps
 
 
+_advance = advance_core
+
+
 @njit(cache=True)
-def _residual(fb, ib, x, drive, wf, piv):
+def residual_core(fb, ib, x, drive, wf, piv):
     """max |phi(q, t)| at the state held in ``x``."""
     model = unpack_model(fb, ib)
     n = model.n
@@ -309,4 +313,4 @@ class MBDSimulator:
     # -- read-outs ------------------------------------------------------------------
     def constraint_residual(self) -> float:
         """max |phi(q, t)| at the current state."""
-        return _residual(self._fb, self._ib, self._x, self._drives(0)[0], self._wf, self._piv)
+        return residual_core(self._fb, self._ib, self._x, self._drives(0)[0], self._wf, self._piv)

@@ -14,5 +14,6 @@ def register_envs() -> None:
         gym.register(
             id=ENV_ID,
             entry_point="flexarm_env.envs.flexarm:FlexArmEnv",
+            vector_entry_point="flexarm_env.envs.vector:FlexArmVectorEnv",
             max_episode_steps=600,  # horizon 3 s / control_dt 5 ms
         )
