@@ -17,8 +17,10 @@ $(STAMP): $(PY) pyproject.toml
 	$(PIP) install -e ".[rl,test]"
 	touch $(STAMP)
 
+# The paper's example, then the shipped agents next to the classical baselines (no training).
 demo: $(STAMP)
 	$(VENV)/bin/flexarm compare --out out/compare
+	$(VENV)/bin/flexarm evaluate --pretrained --controllers fl composite pd zv zvd --out out/evaluate
 
 test: $(STAMP)
 	$(PY) -m pytest -q

@@ -142,9 +142,11 @@ class FlexArmEnv(gym.Env):
         r = -dt_c [ w_angle |e|/e_b + w_tip |delta|/delta_b + w_rate (dtheta/10)^2
                     + w_torque (tau/max_torque)^2 + w_settle 1(|e| > e_b or |delta| > delta_b) ]
 
-    The last term costs one unit per second spent outside the settling band, so the
-    return counts settling time, the quantity the evaluation metrics reward; the L1
-    terms guide towards it. Each term is in ``info`` (``reward_angle``, ``reward_tip``,
+    The last term costs ``w_settle`` (10) per second spent outside the settling band, so
+    the return counts settling time, the quantity the evaluation metrics reward; the L1
+    terms guide towards it. (With a weight of 1 the returns of composite control and of
+    the ZVD-shaped slew, which settles 0.43 s sooner, differed by 0.2; with 10 the
+    classical baselines rank by settling time, vibration still counted.) Each term is in ``info`` (``reward_angle``, ``reward_tip``,
     ``reward_rate``, ``reward_torque``, ``reward_settle``, ``reward_termination``) and the
     reward is their sum.
 
@@ -207,7 +209,7 @@ class FlexArmEnv(gym.Env):
         tip_weight: float = 0.5,
         rate_weight: float = 0.1,
         torque_weight: float = 0.01,
-        settle_weight: float = 1.0,
+        settle_weight: float = 10.0,
         render_exaggeration: float = 5.0,
     ):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -316,9 +318,12 @@ class FlexArmEnv(gym.Env):
             self._physics_cache.move_to_end(key)
         return physics
 
-    # -- gym API -----------------------------------------------------------------------
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
-        super().reset(seed=seed)
+    def episode_settings(self, options, rng) -> tuple[float, float, float, float]:
+        """(target, initial angle, payload mass, payload inertia) of a new episode.
+
+        Draws the randomised payload from ``rng`` (mass, then inertia), then applies the
+        reset options, each checked (ValueError naming the option).
+        """
         options = {} if options is None else dict(options)
         unknown = set(options) - {"target", "initial_angle", "payload_mass", "payload_inertia"}
         if unknown:
@@ -333,13 +338,24 @@ class FlexArmEnv(gym.Env):
             raise ValueError(f"the step from initial_angle {initial} to target {target} exceeds 2 pi")
         mass, inertia = self.params.payload_mass, self.params.payload_inertia
         if self.payload_mass_range is not None:
-            mass = float(self.np_random.uniform(*self.payload_mass_range))
+            mass = float(rng.uniform(*self.payload_mass_range))
         if self.payload_inertia_range is not None:
-            inertia = float(self.np_random.uniform(*self.payload_inertia_range))
+            inertia = float(rng.uniform(*self.payload_inertia_range))
         if "payload_mass" in options:
             mass = _number("options['payload_mass']", options["payload_mass"], nonnegative=True)
         if "payload_inertia" in options:
             inertia = _number("options['payload_inertia']", options["payload_inertia"], nonnegative=True)
+        return target, initial, mass, inertia
+
+    def termination_penalty(self, steps_done: int, band: float) -> float:
+        """reward_termination of a step ending the episode after ``steps_done`` steps."""
+        remaining = max(self.horizon_steps - steps_done, 1) * self.control_dt
+        return -remaining * self.task.max_cost_rate(band)
+
+    # -- gym API -----------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        target, initial, mass, inertia = self.episode_settings(options, self.np_random)
         self.physics = self._physics_for(mass, inertia)
         self.physics.reset(theta=initial)
         self._episode_target = target
@@ -372,10 +388,7 @@ class FlexArmEnv(gym.Env):
         self._steps += 1
         code = self._evaluate()
         terminated = bool(code) or bool(error)
-        penalty = 0.0
-        if terminated:
-            remaining = max(self.horizon_steps - self._steps, 1) * self.control_dt
-            penalty = -remaining * self.task.max_cost_rate(self._band)
+        penalty = self.termination_penalty(self._steps, self._band) if terminated else 0.0
         reward = float(self._terms.sum()) + penalty
         truncated = (not terminated) and self._steps >= self.horizon_steps
         info = self._info(penalty, BOUND_NAMES[code], error)

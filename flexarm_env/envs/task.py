@@ -36,8 +36,8 @@ Reward per control step (:math:`\Delta t` the control period, :math:`e = \theta 
         + w_\tau(\tau/\tau_{max})^2 + w_s\,\mathbf 1(|e| > e_b \lor |\delta| > \delta_b)\big]
 
 with :math:`e_b` = 2 % of the commanded step (at least 1e-3 rad) and :math:`\delta_b` = 1 mm.
-The last term is a unit cost per second spent outside the settling band, so the return
-counts settling time directly; the L1 terms give it a gradient. The return approximates
+The last term is a cost per second spent outside the settling band (weight 10 by
+default), so the return counts settling time directly; the L1 terms give it a gradient. The return approximates
 :math:`-\int` cost :math:`dt`, independent of the control period. On termination the step
 also pays :math:`-T_{rem} c_{max}`, the cost of spending the remaining time
 :math:`T_{rem}` at the state bounds, so that ending an episode early never pays.
@@ -129,7 +129,7 @@ class SlewTask:
     tip_weight: float = 0.5
     rate_weight: float = 0.1
     torque_weight: float = 0.01
-    settle_weight: float = 1.0
+    settle_weight: float = 10.0
 
     def max_cost_rate(self, angle_band: float) -> float:
         """Cost per second at the state bounds (used for the termination penalty)."""

@@ -1,0 +1,310 @@
+"""``flexarm evaluate``: agents and classical controllers on the same cases and metrics.
+
+    flexarm evaluate [--pretrained] [--agent algo=path.zip[@env_id] ...]
+                     [--controllers fl composite pd zv zvd] [--cases nominal payload noise targets]
+                     [--out out/evaluate]
+
+Cases (every policy, deterministic, the same seeds):
+
+* ``nominal``: the step from 0 to 90 degrees with the nominal payload (0.1 kg);
+* ``payload``: the same step with payloads 0, 0.05, .., 0.3 kg (reset option; the policies
+  keep their nominal models and observation scales);
+* ``noise``: Gaussian observation noise of standard deviation 0.001, 0.003, 0.01 (observation
+  units), three seeds each, metrics averaged;
+* ``targets``: steps to 30, 60 and 120 degrees.
+
+Writes ``metrics.csv`` (one row per policy, case, variant and seed, the metrics of
+:mod:`controllers.metrics`), ``summary.md`` (the table printed) and one figure per case,
+``<case>.png``: joint angle, tip deflection and torque of every policy, one column per
+variant shown, plus ``payload_settling.png`` (settling time and peak tip deflection against
+payload).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import pathlib
+import sys
+import time
+
+import numpy as np
+
+from .config import ConfigError
+from .policies import CONTROLLER_NAMES, PolicySpec, parse_agent, pretrained_specs
+
+__all__ = ["CASES", "rollout", "evaluate", "main"]
+
+DEG = math.pi / 180
+CASES = {
+    "nominal": [({}, {}, [0])],
+    "payload": [({}, {"payload_mass": m}, [0]) for m in (0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3)],
+    "noise": [({"observation_noise": s}, {}, [0, 1, 2]) for s in (0.001, 0.003, 0.01)],
+    "targets": [({}, {"target": d * DEG}, [0]) for d in (30, 60, 120)],
+}
+SHOWN = {"nominal": [0], "payload": [0, 2, 4, 6], "noise": [0, 1, 2], "targets": [0, 1, 2]}
+
+
+def variant_label(case, env_kwargs, options):
+    if case == "payload":
+        return f"payload {options['payload_mass']:.2f} kg"
+    if case == "noise":
+        return f"noise {env_kwargs['observation_noise']:g}"
+    if case == "targets":
+        return f"target {round(options['target'] / DEG)} deg"
+    return "90 deg, 0.1 kg"
+
+
+def make_env(spec: PolicySpec, env_kwargs: dict):
+    import gymnasium as gym
+
+    import agents  # noqa: F401  (registers FlexArmResidual-v0)
+    import flexarm_env  # noqa: F401
+
+    return gym.make(spec.env_id, **env_kwargs)
+
+
+def rollout(policy, env, seed=0, options=None) -> dict:
+    """One deterministic episode: time series from the env's ``info`` and the rewards."""
+    obs, info = env.reset(seed=seed, options=options)
+    state, start = None, np.ones(1, dtype=bool)
+    t, theta, tip, torque, rewards = [0.0], [info["theta"]], [info["tip_deflection"]], [], []
+    done = False
+    while not done:
+        action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
+        start = np.zeros(1, dtype=bool)
+        obs, r, terminated, truncated, info = env.step(action)
+        t.append(info["time"])
+        theta.append(info["theta"])
+        tip.append(info["tip_deflection"])
+        torque.append(info["torque"])
+        rewards.append(r)
+        done = terminated or truncated
+    torque.append(torque[-1])
+    return {"t": np.array(t), "theta": np.array(theta), "tip_deflection": np.array(tip), "torque": np.array(torque),
+            "rewards": np.array(rewards), "terminated": bool(terminated), "target": info["target"]}
+
+
+def rollout_batch(policy, env_kwargs: dict, options: list[dict], seeds: list[int]) -> list[dict]:
+    """The episodes ``(options[i], seeds[i])`` at once on the batched env (same numbers as
+    :func:`rollout` on single envs); each sub-environment's first episode is recorded."""
+    from flexarm_env.envs.vector import FlexArmVectorEnv
+
+    n = len(options)
+    venv = FlexArmVectorEnv(n, **env_kwargs)
+    keys = sorted({k for o in options for k in o})
+    per_env = {k: np.array([o.get(k, np.nan) for o in options]) for k in keys}
+    for k, v in per_env.items():
+        if np.isnan(v).any():
+            raise ValueError(f"batched rollouts need option {k!r} for every episode")
+    obs, info = venv.reset(seed=list(seeds), options=per_env or None)
+    state, start = None, np.ones(n, dtype=bool)
+    rec = {k: [info[k].copy()] for k in ("theta", "tip_deflection")}
+    rec["t"], rec["torque"], rec["rewards"] = [np.zeros(n)], [], []
+    running = np.ones(n, dtype=bool)
+    length = np.full(n, -1)
+    terminated_any = np.zeros(n, dtype=bool)
+    k = 0
+    while running.any():
+        action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
+        start = np.zeros(n, dtype=bool)
+        obs, r, term, trunc, info = venv.step(action)
+        k += 1
+        rec["t"].append(info["time"].copy())
+        rec["theta"].append(info["theta"].copy())
+        rec["tip_deflection"].append(info["tip_deflection"].copy())
+        rec["torque"].append(info["torque"].copy())
+        rec["rewards"].append(r.copy())
+        ended = running & (term | trunc)
+        length[ended] = k
+        terminated_any |= ended & term
+        running &= ~ended
+    venv.close()
+    arr = {key: np.array(v) for key, v in rec.items()}
+    runs = []
+    for i in range(n):
+        L = length[i]
+        torque = np.append(arr["torque"][:L, i], arr["torque"][L - 1, i])
+        runs.append({"t": arr["t"][: L + 1, i], "theta": arr["theta"][: L + 1, i],
+                     "tip_deflection": arr["tip_deflection"][: L + 1, i], "torque": torque,
+                     "rewards": arr["rewards"][:L, i], "terminated": bool(terminated_any[i]),
+                     "target": float(options[i].get("target", math.pi / 2))})
+    return runs
+
+
+def evaluate(specs, cases, max_torque=20.0, batched=True):
+    """Every policy on every case: (rows of metrics, {case: {variant: {policy: series}}}).
+
+    Policies on FlexArm-v0 run each group of variants sharing env kwargs as one batched
+    rollout (``batched``); residual agents, whose env wraps a controller, run one by one.
+    """
+    from controllers.metrics import step_metrics
+
+    rows, series = [], {}
+    for case in cases:
+        series[case] = {}
+        groups = {}
+        for env_kwargs, options, seeds in CASES[case]:
+            label = variant_label(case, env_kwargs, options)
+            series[case][label] = {}
+            for seed in seeds:
+                groups.setdefault(tuple(sorted(env_kwargs.items())), []).append((label, options, seed))
+        for spec in specs:
+            for kw, episodes in groups.items():
+                env_kwargs = dict(kw)
+                env = make_env(spec, env_kwargs)
+                policy = spec.build(env)
+                if batched and spec.env_id == "FlexArm-v0":
+                    runs = rollout_batch(policy, env_kwargs, [o for _, o, _ in episodes], [s for _, _, s in episodes])
+                else:
+                    runs = [rollout(policy, env, seed, options) for _, options, seed in episodes]
+                env.close()
+                for (label, options, seed), run in zip(episodes, runs):
+                    m = step_metrics(run["t"], run["theta"], run["tip_deflection"], run["torque"], run["target"],
+                                     0.0, max_torque, run["rewards"])
+                    rows.append({"policy": spec.name, "case": case, "variant": label, "seed": seed,
+                                 "terminated": run["terminated"], **m})
+                    if label not in series[case] or spec.name not in series[case][label]:
+                        series[case][label][spec.name] = run
+    return rows, series
+
+
+def summarize(rows) -> list[dict]:
+    """Mean over seeds per (policy, case, variant)."""
+    groups = {}
+    for r in rows:
+        groups.setdefault((r["policy"], r["case"], r["variant"]), []).append(r)
+    out = []
+    for (policy, case, variant), rs in groups.items():
+        keys = [k for k in rs[0] if k not in ("policy", "case", "variant", "seed", "terminated")]
+        mean = {k: float(np.mean([r[k] for r in rs])) for k in keys}
+        out.append({"policy": policy, "case": case, "variant": variant, "episodes": len(rs),
+                    "terminated": any(r["terminated"] for r in rs), **mean})
+    return out
+
+
+def format_summary(summary) -> str:
+    cols = [("policy", "policy"), ("case", "case"), ("variant", "variant"), ("settling_time", "settle [s]"),
+            ("rise_time", "rise [s]"), ("overshoot", "overshoot [%]"), ("steady_state_error", "ss error [deg]"),
+            ("peak_tip_deflection", "peak tip [mm]"), ("residual_vibration", "residual [mm]"),
+            ("peak_torque", "peak T [N m]"), ("control_energy", "int T^2"), ("itae", "ITAE"),
+            ("episode_return", "return")]
+
+    def cell(k, v):
+        if isinstance(v, str):
+            return v
+        if isinstance(v, bool):
+            return "yes" if v else "no"
+        if not math.isfinite(v):
+            return "inf"
+        if k in ("peak_tip_deflection", "residual_vibration"):
+            return f"{1e3 * v:.2f}"
+        if k == "steady_state_error":
+            return f"{math.degrees(v):.3f}"
+        if k in ("settling_time", "rise_time"):
+            return f"{v:.3f}"
+        return f"{v:.2f}"
+
+    table = [[h for _, h in cols]] + [[cell(k, r[k]) for k, _ in cols] for r in summary]
+    widths = [max(len(row[i]) for row in table) for i in range(len(cols))]
+    lines = ["| " + " | ".join(c.ljust(w) if i < 3 else c.rjust(w) for i, (c, w) in enumerate(zip(table[0], widths))) + " |",
+             "|" + "|".join(("-" * (w + 2)) if i < 3 else ("-" * (w + 1) + ":") for i, w in enumerate(widths)) + "|"]
+    for row in table[1:]:
+        lines.append("| " + " | ".join(c.ljust(w) if i < 3 else c.rjust(w) for i, (c, w) in enumerate(zip(row, widths))) + " |")
+    return "\n".join(lines)
+
+
+def plot(out: pathlib.Path, series, summary) -> list[pathlib.Path]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    files = []
+    for case, variants in series.items():
+        labels = list(variants)
+        shown = [labels[i] for i in SHOWN[case] if i < len(labels)]
+        fig, axes = plt.subplots(3, len(shown), figsize=(4.2 * len(shown), 7.5), dpi=100, squeeze=False, sharex=True)
+        for j, label in enumerate(shown):
+            for k, (name, run) in enumerate(variants[label].items()):
+                color = f"C{k % 10}"
+                axes[0, j].plot(run["t"], np.degrees(run["theta"]), color=color, lw=1.2, label=name)
+                axes[1, j].plot(run["t"], 1e3 * run["tip_deflection"], color=color, lw=1.2)
+                axes[2, j].step(run["t"], run["torque"], where="post", color=color, lw=1.0)
+            axes[0, j].set_title(label)
+            axes[2, j].set_xlabel("t [s]")
+        axes[0, 0].set_ylabel("joint angle [deg]")
+        axes[1, 0].set_ylabel("tip deflection [mm]")
+        axes[2, 0].set_ylabel("torque [N m]")
+        for ax in axes.ravel():
+            ax.grid(alpha=0.3)
+        axes[0, -1].legend(fontsize=7, loc="lower right")
+        fig.suptitle(f"FlexArm-v0: {case}")
+        fig.tight_layout()
+        path = out / f"{case}.png"
+        fig.savefig(path)
+        plt.close(fig)
+        files.append(path)
+    payload = [r for r in summary if r["case"] == "payload"]
+    if payload:
+        fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3.5), dpi=100)
+        for k, name in enumerate(dict.fromkeys(r["policy"] for r in payload)):
+            rs = [r for r in payload if r["policy"] == name]
+            m = [float(r["variant"].split()[1]) for r in rs]
+            ts = [min(r["settling_time"], 3.0) for r in rs]
+            a1.plot(m, ts, "o-", color=f"C{k % 10}", label=name)
+            a2.plot(m, [1e3 * r["peak_tip_deflection"] for r in rs], "o-", color=f"C{k % 10}")
+        a1.set_xlabel("payload [kg]")
+        a1.set_ylabel("settling time [s] (3 = not settled)")
+        a2.set_xlabel("payload [kg]")
+        a2.set_ylabel("peak tip deflection [mm]")
+        a1.legend(fontsize=7)
+        for ax in (a1, a2):
+            ax.grid(alpha=0.3)
+        fig.tight_layout()
+        path = out / "payload_settling.png"
+        fig.savefig(path)
+        plt.close(fig)
+        files.append(path)
+    return files
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="flexarm evaluate", description=__doc__.splitlines()[0])
+    parser.add_argument("--pretrained", action="store_true", help="the agents shipped in agents/pretrained")
+    parser.add_argument("--agent", action="append", default=[], metavar="ALGO=PATH[@ENV_ID]")
+    parser.add_argument("--controllers", nargs="*", default=["fl", "composite", "zvd"], choices=CONTROLLER_NAMES)
+    parser.add_argument("--cases", nargs="*", default=list(CASES), choices=list(CASES))
+    parser.add_argument("--out", default="out/evaluate")
+    args = parser.parse_args(argv)
+    t0 = time.perf_counter()
+    try:
+        specs = [PolicySpec(c, "controller") for c in args.controllers]
+        if args.pretrained:
+            specs += pretrained_specs()
+        specs += [parse_agent(a) for a in args.agent]
+        if not specs:
+            raise ConfigError("nothing to evaluate: give --controllers, --agent or --pretrained")
+        rows, series = evaluate(specs, args.cases)
+    except (ConfigError, ValueError) as e:
+        print(f"flexarm evaluate: error: {e}", file=sys.stderr)
+        return 2
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "metrics.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    summary = summarize(rows)
+    text = format_summary(summary)
+    (out / "summary.md").write_text(text + "\n")
+    files = plot(out, series, summary)
+    print(text)
+    print(f"\n{len(specs)} policies, {len(rows)} episodes; wrote metrics.csv, summary.md and {len(files)} figures "
+          f"to {out} in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,29 @@
+# rl-baselines3-zoo layout: one entry per env id.
+FlexArm-v0:
+  n_timesteps: 150000
+  policy: MlpPolicy
+  learning_rate: 0.0003
+  buffer_size: 300000
+  batch_size: 256
+  gamma: 0.995
+  tau: 0.005
+  learning_starts: 5000
+  train_freq: 1
+  gradient_steps: 1
+  noise_type: normal
+  noise_std: 0.1
+  policy_kwargs:
+    net_arch: [256, 256]
+
+FlexArmResidual-v0:
+  n_timesteps: 60000
+  policy: MlpPolicy
+  learning_rate: 0.0003
+  buffer_size: 200000
+  batch_size: 256
+  gamma: 0.995
+  learning_starts: 2000
+  noise_type: normal
+  noise_std: 0.1
+  policy_kwargs:
+    net_arch: [256, 256]

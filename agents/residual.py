@@ -1,0 +1,67 @@
+"""Residual RL on top of composite control: the agent adds a bounded correction.
+
+``FlexArmResidual-v0`` is FlexArm-v0 whose action a in [-1, 1] is added to the composite
+controller's normalized torque after scaling by ``residual_bound``:
+
+    torque = max_torque * clip(u_composite(obs) + residual_bound * a, -1, 1).
+
+At a = 0 the env behaves exactly like composite control, so learning starts from a policy
+that already settles the slew and only has to find what improves it. The controller is
+built from its own nominal model, like every classical baseline.
+"""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import numpy as np
+
+from controllers import make_controller
+from flexarm_env.envs.flexarm import FlexArmEnv
+
+__all__ = ["ResidualComposite", "make_residual_env", "RESIDUAL_ID"]
+
+RESIDUAL_ID = "FlexArmResidual-v0"
+
+
+class ResidualComposite(gym.Wrapper):
+    def __init__(self, env: gym.Env, residual_bound: float = 0.25, controller: str = "composite"):
+        super().__init__(env)
+        if isinstance(residual_bound, bool) or not isinstance(residual_bound, (int, float)) or not (
+            math.isfinite(residual_bound) and 0 < residual_bound <= 2
+        ):
+            raise ValueError(f"residual_bound must be in (0, 2], got {residual_bound!r}")
+        self.residual_bound = float(residual_bound)
+        self.controller = make_controller(controller, env)
+        self._obs = None
+        self._state = None
+        self._start = np.ones(1, dtype=bool)
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        self._obs, self._state = obs, None
+        self._start = np.ones(1, dtype=bool)
+        return obs, info
+
+    def step(self, action):
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if a.size != 1 or not np.all(np.isfinite(a)):
+            raise ValueError(f"action must be one finite number, got {action!r}")
+        base, self._state = self.controller.predict(self._obs, self._state, self._start)
+        self._start = np.zeros(1, dtype=bool)
+        total = np.clip(base.astype(np.float64) + self.residual_bound * np.clip(a, -1.0, 1.0), -1.0, 1.0)
+        obs, reward, terminated, truncated, info = self.env.step(total.astype(np.float32))
+        info["base_torque"] = float(base[0]) * self.controller.max_torque
+        self._obs = obs
+        return obs, reward, terminated, truncated, info
+
+
+def make_residual_env(residual_bound: float = 0.25, render_mode=None, **kwargs) -> gym.Env:
+    """Entry point of FlexArmResidual-v0 (kwargs go to FlexArmEnv)."""
+    return ResidualComposite(FlexArmEnv(render_mode=render_mode, **kwargs), residual_bound)
+
+
+def register() -> None:
+    if RESIDUAL_ID not in gym.registry:
+        gym.register(id=RESIDUAL_ID, entry_point="agents.residual:make_residual_env", max_episode_steps=600)

@@ -1,0 +1,27 @@
+"""Every shipped agent loads and settles the nominal step deterministically."""
+
+import math
+
+import pytest
+
+from agents.evaluate import make_env, rollout
+from agents.policies import load_manifest, pretrained_specs
+from controllers.metrics import step_metrics
+
+SPECS = pretrained_specs()
+
+
+def test_manifest_records_how_each_agent_was_made():
+    for entry in load_manifest():
+        assert entry["command"].startswith("flexarm train") and isinstance(entry["seed"], int)
+        assert entry["timesteps"] > 0 and entry["train_wall_time_s"] > 0
+
+
+@pytest.mark.parametrize("spec", SPECS, ids=[s.name for s in SPECS])
+def test_shipped_agent_settles_the_nominal_step(spec):
+    env = make_env(spec, {})
+    run = rollout(spec.build(env), env, seed=0)
+    m = step_metrics(run["t"], run["theta"], run["tip_deflection"], run["torque"], math.pi / 2, 0.0, 20.0)
+    assert not run["terminated"]
+    assert m["settling_time"] < 3.0  # inside +-2 % and +-1 mm from then to the end
+    assert abs(math.degrees(run["theta"][-1]) - 90) < 1.8
