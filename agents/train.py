@@ -5,7 +5,8 @@
 
 Each run writes into ``<out>/<algo>_<env>_<seed>/``: ``model.zip`` (final), ``best_model.zip``
 (best periodic evaluation, deterministic, on the same env settings), ``evaluations.npz``,
-``checkpoints/`` (with the replay buffer, for ``--resume``), ``config.yml`` (the resolved
+``checkpoints/`` (the policy at every evaluation; every fifth, ``resume_<steps>_steps.zip``
+with the replay buffer, for ``--resume``), ``config.yml`` (the resolved
 hyperparameters, env kwargs, seed, versions, wall time) and ``command.txt``.
 """
 
@@ -35,6 +36,12 @@ def make_env_fn(env_id: str, env_kwargs: dict):
     """A picklable env factory for worker processes (module-qualified ids)."""
     qualified = {"FlexArm-v0": "flexarm_env:FlexArm-v0", "FlexArmResidual-v0": "agents.residual:FlexArmResidual-v0"}
     return qualified.get(env_id, env_id), env_kwargs
+
+
+def replay_buffer_of(checkpoint: pathlib.Path) -> pathlib.Path:
+    """SB3's name for the replay buffer saved with ``<prefix>_<steps>_steps.zip``."""
+    prefix, steps = checkpoint.stem.rsplit("_", 2)[0], checkpoint.stem.rsplit("_", 2)[1]
+    return checkpoint.with_name(f"{prefix}_replay_buffer_{steps}_steps.pkl")
 
 
 def train(algo, env_id=ENV_ID, timesteps=None, seed=0, env_kwargs=None, out="runs", eval_freq=10000,
@@ -76,8 +83,11 @@ def train(algo, env_id=ENV_ID, timesteps=None, seed=0, env_kwargs=None, out="run
         if not resume.is_file():
             raise ConfigError(f"checkpoint {str(resume)!r} not found")
         model = cls.load(resume, env=venv, device="cpu", tensorboard_log=tb)
-        buffer = resume.with_name(resume.name.replace("rl_model_", "rl_model_replay_buffer_"))
-        if hasattr(model, "load_replay_buffer") and buffer.is_file():
+        if hasattr(model, "load_replay_buffer"):
+            buffer = replay_buffer_of(resume)
+            if not buffer.is_file():
+                raise ConfigError(f"no replay buffer {str(buffer)!r} next to the checkpoint; resume from a "
+                                  "'resume_<steps>_steps.zip' checkpoint, which keeps one")
             model.load_replay_buffer(buffer)
         remaining = max(total - model.num_timesteps, 0)
     else:
@@ -87,8 +97,10 @@ def train(algo, env_id=ENV_ID, timesteps=None, seed=0, env_kwargs=None, out="run
     callbacks = [
         EvalCallback(eval_env, best_model_save_path=str(run), log_path=str(run), n_eval_episodes=1,
                      eval_freq=max(eval_freq // n_envs, 1), deterministic=True, verbose=0),
+        # the policy at every evaluation (for model selection), and every fifth a resume point
+        CheckpointCallback(save_freq=max(eval_freq // n_envs, 1), save_path=str(run / "checkpoints"), verbose=0),
         CheckpointCallback(save_freq=max(5 * eval_freq // n_envs, 1), save_path=str(run / "checkpoints"),
-                           save_replay_buffer=algo in ("sac", "td3"), verbose=0),
+                           name_prefix="resume", save_replay_buffer=algo in ("sac", "td3"), verbose=0),
     ]
     t0 = time.perf_counter()
     model.learn(remaining, callback=callbacks, progress_bar=progress, reset_num_timesteps=not resume)

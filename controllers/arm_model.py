@@ -44,7 +44,10 @@ class ArmModel:
         q[self.i_theta], qd[self.i_theta] = theta, theta_dot
         q[self.flex], qd[self.flex] = q_f, q_f_dot
         if self.dependent:
-            q, qd = self.system.assemble(q, qd, self.independent)
+            e = self.system.evaluate(q, tangents=False)
+            scale = max(1.0, float(np.abs(q).max()), float(np.abs(qd).max()))
+            if np.abs(e.phi).max() > 1e-13 * scale or np.abs(e.phi_q @ qd).max() > 1e-13 * scale:
+                q, qd = self.system.assemble(q, qd, self.independent)
         return q, qd
 
     def terms(self, q, qd):
@@ -53,16 +56,16 @@ class ArmModel:
         Qv = self.K @ q + self.system.damping_matrix() @ qd - e.f  # f = K q + C qd - Q_v (no lambda, no torque)
         return e.M, Qv, e.phi_q, e.gamma
 
-    def constrained_compliance(self, q) -> np.ndarray:
+    def constrained_compliance(self, q, terms=None) -> np.ndarray:
         """P_c: accelerations per generalized force with the constraints enforced,
         the top-left block of [M phi_q^T; phi_q 0]^-1 (eq. 10 with the multipliers of eq. 11
         eliminated)."""
-        M, _, phi_q, _ = self.terms(q, np.zeros(self.n))
+        M, _, phi_q, _ = self.terms(q, np.zeros(self.n)) if terms is None else terms
         m = phi_q.shape[0]
         aug = np.block([[M, phi_q.T], [phi_q, np.zeros((m, m))]])
         return np.linalg.inv(aug)[: self.n, : self.n]
 
-    def inverse_dynamics(self, q, qd, a_independent, rigid_only: bool = False):
+    def inverse_dynamics(self, q, qd, a_independent, rigid_only: bool = False, terms=None):
         """Eqs. 3, 6: the joint torque and multipliers for accelerations a_q.
 
         ``a_independent`` = (joint, modal) accelerations; the dependent ones follow from the
@@ -70,13 +73,14 @@ class ArmModel:
         M a + K q + phi_q^T lambda - Q_v = B_u T: the constrained rows give lambda, the
         actuated direction T (the flexible rows are not actuated and are left to respond).
         ``rigid_only``: the rigid model (q_f = 0, no stiffness), as for the slow control.
+        ``terms``: M, Q_v, phi_q, gamma already evaluated at (q, qd).
         """
         if rigid_only:
             q = q.copy()
             qd = qd.copy()
             q[self.flex] = 0.0
             qd[self.flex] = 0.0
-        M, Qv, phi_q, gamma = self.terms(q, qd)
+        M, Qv, phi_q, gamma = self.terms(q, qd) if terms is None else terms
         a = np.zeros(self.n)
         a[self.independent] = a_independent
         if self.dependent:

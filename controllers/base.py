@@ -25,6 +25,7 @@ import numpy as np
 from flexarm_env.model import ArmParameters
 
 from .arm_model import ArmModel
+from .gains import gains_from_first_mode
 
 __all__ = ["Controller"]
 
@@ -72,6 +73,12 @@ class Controller:
             control_dt=e.control_dt,
             **kwargs,
         )
+
+    def _joint_gains(self, kp, kv, separation) -> None:
+        """kp, kv from the rule of :mod:`controllers.gains` unless given."""
+        g = gains_from_first_mode(self.model.params, separation)
+        self.kp = g.kp if kp is None else float(kp)
+        self.kv = g.kv if kv is None else float(kv)
 
     # -- the control law, physical units -------------------------------------------------
     def control(self, t, theta, theta_dot, q, q_dot, target, initial_angle) -> float:

@@ -39,7 +39,6 @@ from __future__ import annotations
 import numpy as np
 
 from .base import Controller
-from .gains import gains_from_first_mode
 from .lqr import lqr, sampled_lqr
 
 __all__ = ["CompositeControl"]
@@ -63,9 +62,7 @@ class CompositeControl(Controller):
         if discretization not in ("zoh", "continuous"):
             raise ValueError(f"discretization must be 'zoh' or 'continuous', got {discretization!r}")
         self.discretization = discretization
-        g = gains_from_first_mode(self.model.params, separation)
-        self.kp = g.kp if kp is None else float(kp)
-        self.kv = g.kv if kv is None else float(kv)
+        self._joint_gains(kp, kv, separation)
         m = len(self.model.flex)
         self.Q = Q * np.eye(2 * m)
         self.R = R * np.eye(1)
@@ -90,39 +87,47 @@ class CompositeControl(Controller):
         B = np.vstack([np.zeros((m, 1)), self.K_tilde @ P21])
         return A, B, P21, P22
 
-    def fast_gain(self, theta: float):
-        """K, S, E of the fast LQR at the slow configuration (cached per configuration)."""
-        q, _ = self.model.configuration(theta, self._zeros, 0.0, self._zeros)
-        key = tuple(np.round(self.model.constrained_compliance(q)[np.ix_(self.model.flex, self.model.flex)].ravel(), 12))
+    def fast_gain(self, theta: float, P=None):
+        """K, S, E of the fast LQR at the slow configuration (recomputed when P22 changes)."""
+        if P is None:
+            q, _ = self.model.configuration(theta, self._zeros, 0.0, self._zeros)
+            P = self.model.constrained_compliance(q)
+        f = self.model.flex
+        key = np.round(P[np.ix_(f, f)], 12).tobytes()
         if key != self._cache_key:
             A, B, P21, P22 = self.fast_subsystem(theta)
             if self.discretization == "zoh":
                 self._lqr = sampled_lqr(A, B, self.Q, self.R, self.control_dt / self.epsilon)
             else:
                 self._lqr = lqr(A, B, self.Q, self.R)
-            self._P = (P21, P22)
             self._cache_key = key
         return self._lqr
 
-    def slow_torque(self, theta, theta_dot, target) -> float:
-        a_theta = self.kp * (target - theta) - self.kv * theta_dot
+    def slow_state(self, theta, theta_dot):
+        """The slow configuration (q_f = 0), its model terms and constrained compliance."""
         q, qd = self.model.configuration(theta, self._zeros, theta_dot, self._zeros)
-        T, _, _ = self.model.inverse_dynamics(q, qd, np.concatenate([[a_theta], self._zeros]), rigid_only=True)
+        terms = self.model.terms(q, qd)
+        return q, qd, terms, self.model.constrained_compliance(q, terms)
+
+    def slow_torque(self, theta, theta_dot, target, slow=None) -> float:
+        q, qd, terms, _ = self.slow_state(theta, theta_dot) if slow is None else slow
+        a_theta = self.kp * (target - theta) - self.kv * theta_dot
+        T, _, _ = self.model.inverse_dynamics(q, qd, np.concatenate([[a_theta], self._zeros]), rigid_only=True,
+                                              terms=terms)
         return T
 
-    def quasi_steady_forces(self, theta, theta_dot, T_slow) -> np.ndarray:
+    def quasi_steady_forces(self, theta, theta_dot, T_slow, slow=None) -> np.ndarray:
         """zeta-bar: eq. 14.b with mu = 0 at the slow state."""
-        q, qd = self.model.configuration(theta, self._zeros, theta_dot, self._zeros)
-        _, Qv, _, _ = self.model.terms(q, qd)
-        P = self.model.constrained_compliance(q)
+        _, _, (_, Qv, _, _), P = self.slow_state(theta, theta_dot) if slow is None else slow
         g = self.model.B_u * T_slow + Qv
         f = self.model.flex
         return np.linalg.solve(P[np.ix_(f, f)], (P @ g)[f])
 
     def control(self, t, theta, theta_dot, q, q_dot, target, initial_angle) -> float:
-        K, _, _ = self.fast_gain(theta)
-        T_slow = self.slow_torque(theta, theta_dot, target)
-        zeta_bar = self.quasi_steady_forces(theta, theta_dot, T_slow)
+        slow = self.slow_state(theta, theta_dot)
+        K, _, _ = self.fast_gain(theta, slow[3])
+        T_slow = self.slow_torque(theta, theta_dot, target, slow)
+        zeta_bar = self.quasi_steady_forces(theta, theta_dot, T_slow, slow)
         eta1 = self.model.K_ff @ q - zeta_bar
         eta2 = self.epsilon * (self.model.K_ff @ q_dot)
         T_fast = -float((K @ np.concatenate([eta1, eta2]))[0])

@@ -38,7 +38,6 @@ from __future__ import annotations
 import numpy as np
 
 from .base import Controller
-from .gains import gains_from_first_mode
 
 __all__ = ["FeedbackLinearization"]
 
@@ -48,9 +47,7 @@ class FeedbackLinearization(Controller):
 
     def __init__(self, *args, kp: float | None = None, kv: float | None = None, separation: float = 5.0, **kwargs):
         super().__init__(*args, **kwargs)
-        g = gains_from_first_mode(self.model.params, separation)
-        self.kp = g.kp if kp is None else float(kp)
-        self.kv = g.kv if kv is None else float(kv)
+        self._joint_gains(kp, kv, separation)
         self._zeros = np.zeros(len(self.model.flex))
 
     def commanded_acceleration(self, theta, theta_dot, target) -> float:

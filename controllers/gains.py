@@ -18,8 +18,6 @@ from __future__ import annotations
 
 import dataclasses
 
-import numpy as np
-
 from flexarm_env.model import ArmParameters
 from flexarm_env.model.beam import clamped_mass_modes
 
@@ -44,7 +42,3 @@ def gains_from_first_mode(params: ArmParameters = ArmParameters(), separation: f
     omega_c = omega_1 / separation
     return JointGains(kp=omega_c**2, kv=2 * zeta * omega_c, omega_c=omega_c, omega_1=omega_1)
 
-
-def _check():  # pragma: no cover - documentation helper
-    g = gains_from_first_mode()
-    return np.round([g.omega_1, g.omega_c, g.kp, g.kv], 3)

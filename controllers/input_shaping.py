@@ -24,7 +24,6 @@ from flexarm_env.model import ArmParameters
 from flexarm_env.model.lagrange import LagrangeModel
 
 from .base import Controller
-from .gains import gains_from_first_mode
 
 __all__ = ["Shaper", "zv", "zvd", "ShapedSlew", "first_mode", "time_optimal_slew"]
 
@@ -86,9 +85,7 @@ class ShapedSlew(Controller):
             raise ValueError(f"shaper must be 'ZV' or 'ZVD', got {shaper!r}")
         self.shaper = zv(f1) if shaper.upper() == "ZV" else zvd(f1)
         self.name = f"{self.shaper.name}-shaped slew"
-        g = gains_from_first_mode(self.model.params, separation)
-        self.kp = g.kp if kp is None else float(kp)
-        self.kv = g.kv if kv is None else float(kv)
+        self._joint_gains(kp, kv, separation)
         self.inertia = self.model.params.rigid_inertia
 
     def reference(self, t, step):

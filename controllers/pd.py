@@ -7,7 +7,6 @@ same kp, kv the PD is feedback linearization without the configuration-dependent
 from __future__ import annotations
 
 from .base import Controller
-from .gains import gains_from_first_mode
 
 __all__ = ["PDController"]
 
@@ -17,9 +16,7 @@ class PDController(Controller):
 
     def __init__(self, *args, kp: float | None = None, kv: float | None = None, separation: float = 5.0, **kwargs):
         super().__init__(*args, **kwargs)
-        g = gains_from_first_mode(self.model.params, separation)
-        self.kp = g.kp if kp is None else float(kp)
-        self.kv = g.kv if kv is None else float(kv)
+        self._joint_gains(kp, kv, separation)
         self.inertia = self.model.params.rigid_inertia
 
     def control(self, t, theta, theta_dot, q, q_dot, target, initial_angle) -> float:

@@ -154,6 +154,18 @@ def angle_band(target: float, initial_angle: float) -> float:
 
 
 @njit(cache=True)
+def _scale_and_clip(values, scales, bounds):
+    """values / scales, clipped to [-bounds, bounds], in place."""
+    for k in range(values.shape[0]):
+        v = values[k] / scales[k]
+        if v > bounds[k]:
+            v = bounds[k]
+        elif v < -bounds[k]:
+            v = -bounds[k]
+        values[k] = v
+
+
+@njit(cache=True)
 def evaluate_task(q, qd, i_theta, i_mode, n, tip_shape, torque, target, band, task, obs, terms, readout):
     """Observation (clipped to the bounds), reward terms, read-outs and bound check.
 
@@ -194,13 +206,7 @@ def evaluate_task(q, qd, i_theta, i_mode, n, tip_shape, torque, target, band, ta
         obs[2 + n + i] = qd[i_mode + i]
     obs[2 + 2 * n] = tip
     obs[3 + 2 * n] = target
-    for k in range(dim):
-        v = obs[k] / scales[k]
-        if v > bounds[k]:
-            v = bounds[k]
-        elif v < -bounds[k]:
-            v = -bounds[k]
-        obs[k] = v
+    _scale_and_clip(obs, scales, bounds)
     dt = task[6]
     outside = 1.0 if (abs(err) > band or abs(tip) > TIP_BAND) else 0.0
     terms[0] = -dt * task[0] * abs(err) / band
@@ -256,10 +262,4 @@ def sensor_readings(q, qd, qdd, i_theta, i_mode, n, tip_shape, tip_H, strain_sha
     out[3] = raw3
     out[4] = raw4
     out[5] = target
-    for k in range(6):
-        v = out[k] / scales[k]
-        if v > bounds[k]:
-            v = bounds[k]
-        elif v < -bounds[k]:
-            v = -bounds[k]
-        out[k] = v
+    _scale_and_clip(out, scales, bounds)

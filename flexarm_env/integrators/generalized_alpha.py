@@ -40,7 +40,10 @@ infinity. The constraint rows are divided by :math:`\beta h^2` so the iteration 
       \varphi_q & 0 \end{bmatrix}
 
 has rows of comparable size for any step. Newton (eqs. 25-26) stops when the position
-correction :math:`\beta h^2 \|\delta\ddot q\|_\infty` is at most ``tol``; the forces
+correction :math:`\beta h^2 \|\delta\ddot q\|_\infty` is at most ``tol``. The iteration matrix
+is factored at the first iterate and reused while the corrections shrink by at least ten
+times per iteration (modified Newton; it is refactored with fresh tangents otherwise), which
+saves a factorization and the tangents in the usual second iteration; the forces
 :math:`f_{n+1}` kept for the next step follow from the converged equation itself, so a
 step costs one evaluation per iteration and nothing more.
 
@@ -164,10 +167,10 @@ class Workspace:
 
 
 @njit(cache=True)
-def lu_solve_inplace(A, b, piv):
-    """Solve A x = b by Gaussian elimination with partial pivoting; x overwrites b.
+def lu_factor_inplace(A, piv):
+    """LU factorization with partial pivoting, in place (L below the diagonal, unit).
 
-    Returns False if a pivot is zero (singular matrix). A is destroyed.
+    Returns False if a pivot is zero (singular matrix).
     """
     N = A.shape[0]
     scale = 0.0
@@ -193,22 +196,44 @@ def lu_solve_inplace(A, b, piv):
                 t = A[k, j]
                 A[k, j] = A[p, j]
                 A[p, j] = t
-            t = b[k]
-            b[k] = b[p]
-            b[p] = t
         inv = 1.0 / A[k, k]
         for i in range(k + 1, N):
             lik = A[i, k] * inv
+            A[i, k] = lik
             if lik != 0.0:
-                A[i, k] = lik
                 for j in range(k + 1, N):
                     A[i, j] -= lik * A[k, j]
-                b[i] -= lik * b[k]
+    return True
+
+
+@njit(cache=True)
+def lu_solve_factored(A, piv, b):
+    """Solve with the factors of :func:`lu_factor_inplace`; x overwrites b."""
+    N = A.shape[0]
+    for k in range(N):
+        p = piv[k]
+        if p != k:
+            t = b[k]
+            b[k] = b[p]
+            b[p] = t
+        for i in range(k + 1, N):
+            b[i] -= A[i, k] * b[k]
     for k in range(N - 1, -1, -1):
         acc = b[k]
         for j in range(k + 1, N):
             acc -= A[k, j] * b[j]
         b[k] = acc / A[k, k]
+
+
+@njit(cache=True)
+def lu_solve_inplace(A, b, piv):
+    """Solve A x = b (Gaussian elimination, partial pivoting); x overwrites b, A destroyed.
+
+    Returns False if A is singular.
+    """
+    if not lu_factor_inplace(A, piv):
+        return False
+    lu_solve_factored(A, piv, b)
     return True
 
 
@@ -315,36 +340,43 @@ def newton_step(evaluate, model, h, coeffs, tol, max_iter, u, drive, q0, v0, a0,
         a1[i] = a0[i]
     status = NOT_CONVERGED
     corr = np.inf
+    prev = np.inf
     res = np.inf
     it = 0
+    fresh = True  # the factorization in J belongs to the current iterate's tangents
     while it < max_iter:
         it += 1
         for i in range(n):
             q1[i] = q0[i] + h * v0[i] + h * h * (0.5 - beta) * a0[i] + bh2 * a1[i]
             v1[i] = v0[i] + h * (1.0 - gam) * a0[i] + gh * a1[i]
-        evaluate(model, q1, v1, a1, lam1, u, drive, True, M, f, dMa, dfq, dfv, phi, phiq, gamma, work)
+        evaluate(model, q1, v1, a1, lam1, u, drive, fresh, M, f, dMa, dfq, dfv, phi, phiq, gamma, work)
         res = 0.0
         for i in range(n):
             acc = am * i0[i] + (1.0 - af) * f[i] + af * f0[i]
             for j in range(n):
                 acc += (1.0 - am) * M[i, j] * a1[j]
-                J[i, j] = (1.0 - am) * (M[i, j] + bh2 * dMa[i, j]) + (1.0 - af) * (bh2 * dfq[i, j] + gh * dfv[i, j])
             rhs[i] = acc
             if abs(acc) > res:
                 res = abs(acc)
         for r in range(m):
             rhs[n + r] = phi[r] / bh2
-            for j in range(n):
-                J[n + r, j] = phiq[r, j]
-                J[j, n + r] = (1.0 - af) * phiq[r, j]
-            for j in range(m):
-                J[n + r, n + j] = 0.0
         if not np.isfinite(res):
             status = NOT_FINITE
             break
-        if not lu_solve_inplace(J, rhs, piv):
-            status = SINGULAR
-            break
+        if fresh:
+            for i in range(n):
+                for j in range(n):
+                    J[i, j] = (1.0 - am) * (M[i, j] + bh2 * dMa[i, j]) + (1.0 - af) * (bh2 * dfq[i, j] + gh * dfv[i, j])
+            for r in range(m):
+                for j in range(n):
+                    J[n + r, j] = phiq[r, j]
+                    J[j, n + r] = (1.0 - af) * phiq[r, j]
+                for j in range(m):
+                    J[n + r, n + j] = 0.0
+            if not lu_factor_inplace(J, piv):
+                status = SINGULAR
+                break
+        lu_solve_factored(J, piv, rhs)
         corr = 0.0
         for i in range(n):
             a1[i] -= rhs[i]
@@ -359,6 +391,9 @@ def newton_step(evaluate, model, h, coeffs, tol, max_iter, u, drive, q0, v0, a0,
         if corr <= tol:
             status = OK
             break
+        # Modified Newton: keep the factorization while it contracts fast, else refresh it.
+        fresh = corr > 0.1 * prev
+        prev = corr
     for i in range(n):
         q1[i] = q0[i] + h * v0[i] + h * h * (0.5 - beta) * a0[i] + bh2 * a1[i]
         v1[i] = v0[i] + h * (1.0 - gam) * a0[i] + gh * a1[i]

@@ -125,24 +125,22 @@ class MultibodySystem:
         """M(q), symmetric positive (semi)definite, eq. 1."""
         return self.evaluate(q, tangents=False).M
 
+    def _modal_blocks(self, per_body) -> np.ndarray:
+        n = self.n_coordinates
+        out = np.zeros((n, n))
+        for b in range(len(self.body_names)):
+            k = int(self.model.body_nm[b])
+            sl = slice(int(self.model.body_f[b]), int(self.model.body_f[b]) + k)
+            out[sl, sl] = per_body[b, :k, :k]
+        return out
+
     def stiffness_matrix(self) -> np.ndarray:
         """K (zero on the reference coordinates), eq. 1."""
-        n = self.n_coordinates
-        K = np.zeros((n, n))
-        for b in range(len(self.body_names)):
-            sl = slice(int(self.model.body_f[b]), int(self.model.body_f[b] + self.model.body_nm[b]))
-            k = int(self.model.body_nm[b])
-            K[sl, sl] = self.model.K[b, :k, :k]
-        return K
+        return self._modal_blocks(self.model.K)
 
     def damping_matrix(self) -> np.ndarray:
-        n = self.n_coordinates
-        C = np.zeros((n, n))
-        for b in range(len(self.body_names)):
-            sl = slice(int(self.model.body_f[b]), int(self.model.body_f[b] + self.model.body_nm[b]))
-            k = int(self.model.body_nm[b])
-            C[sl, sl] = self.model.C[b, :k, :k]
-        return C
+        """Modal viscous damping C (zero on the reference coordinates)."""
+        return self._modal_blocks(self.model.C)
 
     def quadratic_velocity_vector(self, q, qd) -> np.ndarray:
         """Q_v(q, qd) = -dM/dt qd + 1/2 d/dq (qd^T M qd)^T, eq. 4."""
