@@ -3,8 +3,9 @@
 The YAML files in ``agents/hyperparams/`` follow rl-baselines3-zoo's layout (one mapping per
 env id). Conversions are explicit, no ``eval``: ``lin_<x>`` learning rates and clip ranges
 become linear schedules from x to 0, ``activation_fn`` names become torch modules,
-``noise_type``/``noise_std`` become TD3's action noise, ``n_timesteps``, ``n_envs`` and
-``policy`` are taken out for the trainer.
+``noise_type``/``noise_std`` become TD3's action noise, ``n_timesteps``, ``n_envs``,
+``policy`` and ``vec_env`` (``dummy``, default, or ``batched``: the compiled batched
+FlexArm-v0, an extension rl_zoo3 does not know) are taken out for the trainer.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ __all__ = ["ALGOS", "ConfigError", "load_hyperparams", "sb3_arguments", "parse_e
 
 HYPERPARAMS_DIR = pathlib.Path(__file__).parent / "hyperparams"
 ALGOS = ("sac", "td3", "ppo")
-TRAINER_KEYS = ("n_timesteps", "n_envs", "policy", "noise_type", "noise_std")
+TRAINER_KEYS = ("n_timesteps", "n_envs", "policy", "noise_type", "noise_std", "vec_env")
 
 
 class ConfigError(ValueError):
@@ -65,6 +66,9 @@ def sb3_arguments(algo: str, hyper: dict) -> tuple[dict, dict]:
     trainer = {k: hyper.pop(k) for k in TRAINER_KEYS if k in hyper}
     trainer.setdefault("policy", "MlpPolicy")
     trainer.setdefault("n_envs", 1)
+    trainer.setdefault("vec_env", "dummy")
+    if trainer["vec_env"] not in ("dummy", "batched"):
+        raise ConfigError(f"vec_env must be 'dummy' or 'batched', got {trainer['vec_env']!r}")
     if "n_timesteps" not in trainer:
         raise ConfigError("n_timesteps is missing")
     for key in ("learning_rate", "clip_range"):

@@ -74,8 +74,22 @@ def train(algo, env_id=ENV_ID, timesteps=None, seed=0, env_kwargs=None, out="run
         raise ConfigError(f"the env rejects --env-kwargs {env_kwargs}: {e}") from None
     run = pathlib.Path(out) / (run_name or f"{algo}_{env_id}_{seed}")
     run.mkdir(parents=True, exist_ok=True)
-    venv = make_vec_env(gym_id, n_envs=int(trainer["n_envs"]), seed=seed, env_kwargs=env_kwargs)
+    if trainer["vec_env"] == "batched":
+        if env_id != ENV_ID:
+            raise ConfigError(f"vec_env: batched is for {ENV_ID} (the residual env wraps a Python controller)")
+        from stable_baselines3.common.vec_env import VecMonitor
+
+        from flexarm_env.envs.sb3 import FlexArmSB3VecEnv
+
+        venv = VecMonitor(FlexArmSB3VecEnv(int(trainer["n_envs"]), **env_kwargs))
+        venv.seed(seed)
+    else:
+        venv = make_vec_env(gym_id, n_envs=int(trainer["n_envs"]), seed=seed, env_kwargs=env_kwargs)
     eval_env = Monitor(gym.make(gym_id, **env_kwargs))
+    if trainer["vec_env"] == "batched":  # evaluation on one single env, wrapped like the training env
+        from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
+
+        eval_env = VecMonitor(DummyVecEnv([lambda: gym.make(gym_id, **env_kwargs)]))
     cls = _algo_class(algo)
     tb = str(run / "tensorboard") if tensorboard else None
     if resume:

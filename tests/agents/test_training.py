@@ -108,7 +108,7 @@ def test_residual_env_starts_as_composite_control():
 def test_config_parsing():
     hyper = load_hyperparams("ppo", "FlexArm-v0")
     trainer, kwargs = sb3_arguments("ppo", hyper)
-    assert trainer["n_envs"] == 8 and callable(kwargs["learning_rate"])
+    assert trainer["n_envs"] == 64 and trainer["vec_env"] == "batched" and callable(kwargs["learning_rate"])
     assert kwargs["learning_rate"](1.0) == pytest.approx(3e-4) and kwargs["learning_rate"](0.5) == pytest.approx(1.5e-4)
     assert parse_env_kwargs(["payload_mass_range=[0, 0.3]", "model=lagrange"]) == {
         "payload_mass_range": [0, 0.3], "model": "lagrange"}
@@ -162,3 +162,12 @@ def test_batched_evaluation_gives_the_single_env_numbers():
         assert (a["policy"], a["variant"]) == (b["policy"], b["variant"])
         for k in ("settling_time", "peak_tip_deflection", "itae", "episode_return", "control_energy"):
             assert a[k] == pytest.approx(b[k], rel=1e-9, abs=1e-12), k
+
+
+def test_ppo_trains_on_the_batched_vec_env(tmp_path):
+    path = tmp_path / "ppo.yml"
+    path.write_text(yaml.safe_dump({"FlexArm-v0": {**TINY["ppo"], "vec_env": "batched", "n_envs": 4}}))
+    run, config = train("ppo", out=tmp_path, eval_freq=128, progress=False, hyperparams_file=path)
+    assert (run / "model.zip").is_file() and config["timesteps"] >= 256
+    with pytest.raises(ConfigError, match="vec_env"):
+        sb3_arguments("ppo", {**TINY["ppo"], "vec_env": "subproc"})
