@@ -1,4 +1,4 @@
-"""The ``flexarm`` command: ``compare`` (classical baselines), ``train`` and ``evaluate`` (agents).
+"""The ``flexarm`` command: ``compare`` (classical baselines), ``train``, ``evaluate``, ``select`` (agents).
 
 Subcommands import their dependencies lazily: ``flexarm compare`` needs neither torch nor
 Stable-Baselines3.
@@ -8,11 +8,12 @@ from __future__ import annotations
 
 import sys
 
-USAGE = """usage: flexarm {compare,train,evaluate} [options]
+USAGE = """usage: flexarm {compare,train,evaluate,select} [options]
 
   compare    the paper's example: both controllers on both formulations, metrics and figures
   train      train an SB3 agent (sac, td3, ppo) on FlexArm-v0
   evaluate   evaluate agents and classical controllers on the step, payload, noise, targets
+  select     rank a training run's checkpoints on the nominal step by the bar
 
 'flexarm <command> --help' for the options of a command."""
 
@@ -29,6 +30,8 @@ def main(argv=None) -> int:
         from agents.train import main as run
     elif command == "evaluate":
         from agents.evaluate import main as run
+    elif command == "select":
+        from agents.select import main as run
     else:
         print(f"flexarm: unknown command {command!r}\n\n{USAGE}", file=sys.stderr)
         return 2

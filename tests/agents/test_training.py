@@ -171,3 +171,15 @@ def test_ppo_trains_on_the_batched_vec_env(tmp_path):
     assert (run / "model.zip").is_file() and config["timesteps"] >= 256
     with pytest.raises(ConfigError, match="vec_env"):
         sb3_arguments("ppo", {**TINY["ppo"], "vec_env": "subproc"})
+
+
+def test_select_ranks_checkpoints_by_the_bar(tmp_path, tiny_yaml):
+    from agents.select import rank_checkpoints
+
+    run, _ = train("sac", timesteps=200, out=tmp_path, eval_freq=100, progress=False, hyperparams_file=tiny_yaml("sac"))
+    rows = rank_checkpoints(run)
+    assert rows[0]["checkpoint"] == "composite control" and rows[0]["passes"]
+    assert len(rows) == 1 + 2 + 2  # composite, two checkpoints, best and final model
+    assert not any(r["passes"] for r in rows[1:])  # 200 steps of SAC do not settle the slew
+    out = cli("select", str(tmp_path / "nothing"))
+    assert out.returncode == 2 and "not a run folder" in out.stderr
