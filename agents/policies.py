@@ -15,7 +15,7 @@ import yaml
 
 from .config import ALGOS, ConfigError
 
-__all__ = ["PolicySpec", "PRETRAINED_DIR", "load_manifest", "parse_agent", "CONTROLLER_NAMES"]
+__all__ = ["PolicySpec", "PRETRAINED_DIR", "load_manifest", "parse_agent", "CONTROLLER_NAMES", "export_for_shipping"]
 
 PRETRAINED_DIR = pathlib.Path(__file__).parent / "pretrained"
 CONTROLLER_NAMES = ("fl", "composite", "pd", "zv", "zvd")
@@ -80,3 +80,24 @@ def pretrained_specs(directory: pathlib.Path = PRETRAINED_DIR) -> list[PolicySpe
             raise ConfigError(f"the manifest lists {e['file']!r} but it is not in {str(directory)!r}")
         specs.append(PolicySpec(e["name"], "agent", e["env_id"], e["algo"], e["path"]))
     return specs
+
+
+def export_for_shipping(algo: str, source, destination) -> int:
+    """Save a trained model without its optimizers' moment estimates; returns the size.
+
+    Half of an SB3 zip is Adam's state, which inference does not use; the exported file
+    still loads with ``<Algo>.load`` (fresh optimizers), but resume training from the run
+    folder's checkpoints, not from it.
+    """
+    from stable_baselines3 import PPO, SAC, TD3
+
+    model = {"sac": SAC, "td3": TD3, "ppo": PPO}[algo].load(source, device="cpu")
+    for name in ("actor", "critic", "policy"):
+        part = getattr(model, name, None)
+        optimizer = getattr(part, "optimizer", None)
+        if optimizer is not None:
+            optimizer.state.clear()
+    if getattr(model, "ent_coef_optimizer", None) is not None:
+        model.ent_coef_optimizer.state.clear()
+    model.save(destination)
+    return pathlib.Path(destination).stat().st_size

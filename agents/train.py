@@ -91,6 +91,11 @@ def train(algo, env_id=ENV_ID, timesteps=None, seed=0, env_kwargs=None, out="run
 
         eval_env = VecMonitor(DummyVecEnv([lambda: gym.make(gym_id, **env_kwargs)]))
     cls = _algo_class(algo)
+    if tensorboard:
+        try:
+            import tensorboard as _tb  # noqa: F401
+        except ImportError:
+            raise ConfigError('--tensorboard needs the tensorboard package: pip install "flexarm[tensorboard]"') from None
     tb = str(run / "tensorboard") if tensorboard else None
     if resume:
         resume = pathlib.Path(resume)
@@ -116,24 +121,30 @@ def train(algo, env_id=ENV_ID, timesteps=None, seed=0, env_kwargs=None, out="run
         CheckpointCallback(save_freq=max(5 * eval_freq // n_envs, 1), save_path=str(run / "checkpoints"),
                            name_prefix="resume", save_replay_buffer=algo in ("sac", "td3"), verbose=0),
     ]
+    def write_config(timesteps, wall):
+        config = {
+            "algo": algo,
+            "env_id": env_id,
+            "env_kwargs": env_kwargs,
+            "seed": seed,
+            "timesteps": timesteps,
+            "hyperparams": hyper,
+            "train_wall_time_s": wall,
+            "threads": threads,
+            "versions": {"stable_baselines3": str(stable_baselines3.__version__), "torch": str(torch.__version__),
+                         "gymnasium": str(gym.__version__), "numpy": str(np.__version__)},
+        }
+        (run / "config.yml").write_text(yaml.safe_dump(config, sort_keys=False))
+        return config
+
+    # written at the start (the run can be inspected while it trains) and completed at the end
+    write_config(total, None)
+    (run / "command.txt").write_text((command or "") + "\n")
     t0 = time.perf_counter()
     model.learn(remaining, callback=callbacks, progress_bar=progress, reset_num_timesteps=not resume)
     wall = time.perf_counter() - t0
     model.save(run / "model.zip")
-    config = {
-        "algo": algo,
-        "env_id": env_id,
-        "env_kwargs": env_kwargs,
-        "seed": seed,
-        "timesteps": int(model.num_timesteps),
-        "hyperparams": hyper,
-        "train_wall_time_s": round(wall, 1),
-        "threads": threads,
-        "versions": {"stable_baselines3": str(stable_baselines3.__version__), "torch": str(torch.__version__),
-                     "gymnasium": str(gym.__version__), "numpy": str(np.__version__)},
-    }
-    (run / "config.yml").write_text(yaml.safe_dump(config, sort_keys=False))
-    (run / "command.txt").write_text((command or "") + "\n")
+    config = write_config(int(model.num_timesteps), round(wall, 1))
     venv.close()
     return run, config
 

@@ -1,0 +1,23 @@
+# Shipped agents: how each was produced. Reproduce with the command, then take the named
+# checkpoint from the run folder and export it (agents.policies.export_for_shipping, which
+# drops the optimizers' moment estimates). Selected with `flexarm select <run folder>`.
+- name: sac-residual
+  algo: sac
+  env_id: FlexArmResidual-v0
+  file: sac_residual.zip
+  command: flexarm train --algo sac --residual --seed 2 --timesteps 80000 --env-kwargs tip_weight=1.5 --name sac_residual_tip1.5_s2
+  seed: 2
+  timesteps: 80000
+  checkpoint: model.zip (final, 80000 steps)
+  train_wall_time_s: 1385.8
+  note: trained with the tip-deflection weight 1.5 (default 0.5); evaluated on the default env
+- name: sac
+  algo: sac
+  env_id: FlexArm-v0
+  file: sac.zip
+  command: flexarm train --algo sac --seed 1
+  seed: 1
+  timesteps: 150000
+  checkpoint: best_model.zip (periodic evaluation at 140000 steps)
+  train_wall_time_s: 2335.7
+  note: from scratch on the default env
