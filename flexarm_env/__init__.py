@@ -5,8 +5,12 @@
 installed, the registration is skipped and the rest imports as usual.
 """
 
-from .errors import SimulationError
-from .model import ArmParameters
+from . import _numba_cache
+
+_numba_cache.configure()  # before any kernel is compiled or loaded
+
+from .errors import SimulationError  # noqa: E402
+from .model import ArmParameters  # noqa: E402
 
 __all__ = ["ArmParameters", "SimulationError"]
 __version__ = "0.1.0"

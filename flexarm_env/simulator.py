@@ -87,13 +87,19 @@ def advance_core(fb, ib, settings, n_steps, u, restart, drives, x, wf, piv, info
         if not np.isfinite(u[k]):
             return BAD_INPUT, 0
     model = unpack_model(fb, ib)
+    ws = _workspace(wf, piv, model.n, model.m, model.phibar.shape[1])
+    return advance_model(model, ws, settings, n_steps, u, restart, drives, x, info)
+
+
+@njit(cache=True)
+def advance_model(model, ws, settings, n_steps, u, restart, drives, x, info):
+    """:func:`advance_core` on an unpacked model and workspace (the batched kernel's entry)."""
     coeffs = settings[0:4]
     h = settings[4]
     tol = settings[5]
     max_iter = int(settings[6])
     n = model.n
     m = model.m
-    ws = _workspace(wf, piv, n, m, model.phibar.shape[1])
     size = 5 * n + m
     q, v, a, i_n, f_n = x[0:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:4 * n], x[4 * n:5 * n]
     lam = x[5 * n:size]
@@ -109,7 +115,7 @@ def advance_core(fb, ib, settings, n_steps, u, restart, drives, x, wf, piv, info
     if restart:
         status = consistent_state(kernel.evaluate, model, q, v, u, drives[0], a, lam, i_n, f_n, ws)
     elif changed:
-        status = input_jump(kernel.evaluate, model, q, v, held, u, drives[0], a, lam, i_n, f_n, ws)
+        status = input_jump(kernel.evaluate, kernel.input_force, model, q, v, held, u, drives[0], a, lam, i_n, f_n, ws)
     if status != OK:
         return status, 0
     for k in range(u.shape[0]):
@@ -132,23 +138,10 @@ _advance = advance_core
 
 
 @njit(cache=True)
-def residual_core(fb, ib, x, drive, wf, piv):
+def residual_core(fb, ib, x, drive):
     """max |phi(q, t)| at the state held in ``x``."""
     model = unpack_model(fb, ib)
-    n = model.n
-    m = model.m
-    M, f, dMa, dfq, dfv, phi, phiq, gamma, work, J, rhs, piv = _workspace(wf, piv, n, m, model.phibar.shape[1])
-    q = x[0:n]
-    v = x[n:2 * n]
-    a = x[2 * n:3 * n]
-    lam = x[5 * n:5 * n + m]
-    u = np.zeros(model.act_joint.shape[0])
-    kernel.evaluate(model, q, v, a, lam, u, drive, False, M, f, dMa, dfq, dfv, phi, phiq, gamma, work)
-    out = 0.0
-    for r in range(m):
-        if abs(phi[r]) > out:
-            out = abs(phi[r])
-    return out
+    return kernel.constraint_residual(model, x[0:model.n], drive)
 
 
 class MBDSimulator:
@@ -313,4 +306,4 @@ class MBDSimulator:
     # -- read-outs ------------------------------------------------------------------
     def constraint_residual(self) -> float:
         """max |phi(q, t)| at the current state."""
-        return residual_core(self._fb, self._ib, self._x, self._drives(0)[0], self._wf, self._piv)
+        return residual_core(self._fb, self._ib, self._x, self._drives(0)[0])

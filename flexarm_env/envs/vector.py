@@ -32,11 +32,15 @@ from numba import njit, prange
 from ..integrators import STATUS_MESSAGES
 from ..integrators.generalized_alpha import OK
 from ..model.payload import PayloadFamily
-from ..simulator import advance_core, residual_core, state_size, workspace_size
+from ..model.kernel import constraint_residual
+from ..model.packing import unpack_model
+from ..simulator import _workspace, advance_model, state_size, workspace_size
 from .flexarm import ACCEL_NOISE, ENCODER_ANGLE_NOISE, ENCODER_RATE_NOISE, STRAIN_NOISE, FlexArmEnv
 from .task import BOUND_NAMES, REWARD_TERMS, evaluate_task, sensor_readings
 
 __all__ = ["FlexArmVectorEnv", "batch_step"]
+
+_BOUND_NAMES = np.array(BOUND_NAMES, dtype=object)
 
 
 @njit(parallel=True, cache=True)
@@ -45,15 +49,19 @@ def batch_step(fb, ib, settings, n_steps, torque, restart, active, drives, x, wf
                sensors, tip_H, strain_shape, length, noise_std, noise, sensor_scales, sensor_bounds, sensor_obs):
     """Step the active arms ``n_steps`` with their torques held, then evaluate every arm's task."""
     for k in prange(x.shape[0]):
+        model = unpack_model(fb[k], ib)  # once per arm and step
         if active[k]:
-            st, _ = advance_core(fb[k], ib, settings, n_steps, torque[k:k + 1], restart[k], drives, x[k], wf[k],
-                                 piv[k], info[k])
-            status[k] = st
+            if not np.isfinite(torque[k]):
+                status[k] = -1
+            else:
+                ws = _workspace(wf[k], piv[k], model.n, model.m, model.phibar.shape[1])
+                st, _ = advance_model(model, ws, settings, n_steps, torque[k:k + 1], restart[k], drives, x[k], info[k])
+                status[k] = st
         q = x[k, 0:nq]
         qd = x[k, nq:2 * nq]
         codes[k] = evaluate_task(q, qd, i_theta, i_mode, n_modes, tip_shape, torque[k], target[k], band[k], task,
                                  obs[k], terms[k], readout[k])
-        residual[k] = residual_core(fb[k], ib, x[k], drives[0], wf[k], piv[k])
+        residual[k] = constraint_residual(model, q, drives[0])
         if sensors:
             sensor_readings(q, qd, x[k, 2 * nq:3 * nq], i_theta, i_mode, n_modes, tip_shape, tip_H, strain_shape,
                             length, target[k], noise_std, noise[k], sensor_scales, sensor_bounds, sensor_obs[k])
@@ -199,7 +207,7 @@ class FlexArmVectorEnv(VectorEnv):
             "reward_torque": t[:, 3].copy(),
             "reward_settle": t[:, 4].copy(),
             "reward_termination": penalty,
-            "out_of_bounds": np.array([BOUND_NAMES[c] for c in self._codes], dtype=object),
+            "out_of_bounds": _BOUND_NAMES[self._codes],
             "simulation_error": errors,
         }
         for k in list(out):
@@ -267,7 +275,10 @@ class FlexArmVectorEnv(VectorEnv):
         for i in np.flatnonzero(terminated):
             penalty[i] = t.termination_penalty(int(self._steps[i]), float(self._band[i]))
         rewards = np.where(active, self._terms.sum(axis=1) + penalty, 0.0)
-        obs = np.stack([self._observation(i) for i in range(N)])
+        if self._sensors or t.observation_noise > 0:
+            obs = np.stack([self._observation(i) for i in range(N)])
+        else:  # no per-env randomness: one cast for the batch
+            obs = self._obs.astype(np.float32)
         infos = self._infos(np.ones(N, dtype=bool), penalty, errors)
         rewards[resetting] = 0.0
         self._status[:] = OK

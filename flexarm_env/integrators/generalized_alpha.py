@@ -173,13 +173,6 @@ def lu_factor_inplace(A, piv):
     Returns False if a pivot is zero (singular matrix).
     """
     N = A.shape[0]
-    scale = 0.0
-    for i in range(N):
-        for j in range(N):
-            v = abs(A[i, j])
-            if v > scale:
-                scale = v
-    tiny = scale * 1e-300 if scale > 0 else 1e-300
     for k in range(N):
         p = k
         big = abs(A[k, k])
@@ -188,7 +181,7 @@ def lu_factor_inplace(A, piv):
             if v > big:
                 big = v
                 p = i
-        if big <= tiny:
+        if not big > 1e-300:  # zero (or NaN) pivot
             return False
         piv[k] = p
         if p != k:
@@ -210,12 +203,15 @@ def lu_factor_inplace(A, piv):
 def lu_solve_factored(A, piv, b):
     """Solve with the factors of :func:`lu_factor_inplace`; x overwrites b."""
     N = A.shape[0]
+    # The factorization swapped whole rows, multipliers included (as LAPACK does), so the
+    # stored L belongs to the final permutation: apply every interchange first, then solve.
     for k in range(N):
         p = piv[k]
         if p != k:
             t = b[k]
             b[k] = b[p]
             b[p] = t
+    for k in range(N):
         for i in range(k + 1, N):
             b[i] -= A[i, k] * b[k]
     for k in range(N - 1, -1, -1):
@@ -278,25 +274,26 @@ def consistent_state(evaluate, model, q, v, u, drive, a, lam, i_n, f_n, ws):
 
 
 @njit(cache=True)
-def input_jump(evaluate, model, q, v, u_old, u_new, drive, a, lam, i_n, f_n, ws):
-    """Add to (a, lam, i_n, f_n) the jump caused by changing the input from u_old to u_new."""
+def input_jump(evaluate, input_force, model, q, v, u_old, u_new, drive, a, lam, i_n, f_n, ws):
+    """Add to (a, lam, i_n, f_n) the jump caused by changing the input from u_old to u_new.
+
+    ``input_force(model, u, scale, out)`` adds scale * F(u) to out; F is linear in u.
+    """
     M, f, dMa, dfq, dfv, phi, phiq, gamma, work, J, rhs, piv = ws
     n = q.shape[0]
     m = lam.shape[0]
-    evaluate(model, q, v, a, lam, u_old, drive, False, M, f, dMa, dfq, dfv, phi, phiq, gamma, work)
-    for i in range(n):
-        rhs[i] = f[i]
     evaluate(model, q, v, a, lam, u_new, drive, False, M, f, dMa, dfq, dfv, phi, phiq, gamma, work)
+    rhs[:] = 0.0
+    input_force(model, u_new, 1.0, rhs)
+    input_force(model, u_old, -1.0, rhs)  # rhs[:n] = F(u_new) - F(u_old)
     J[:, :] = 0.0
     for i in range(n):
-        rhs[i] -= f[i]  # F(u_new) - F(u_old), since f contains -F(u)
         for j in range(n):
             J[i, j] = M[i, j]
     for r in range(m):
         for j in range(n):
             J[n + r, j] = phiq[r, j]
             J[j, n + r] = phiq[r, j]
-        rhs[n + r] = 0.0
     for i in range(n):
         f_n[i] -= rhs[i]  # f contains -F(u): f_n + f(u_new) - f(u_old)
     if not lu_solve_inplace(J, rhs, piv):

@@ -38,7 +38,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["evaluate", "joint_angle", "point_position", "momentum_and_energy", "work_size"]
+__all__ = ["evaluate", "input_force", "constraint_residual", "joint_angle", "point_position", "momentum_and_energy", "work_size"]
 
 REVOLUTE, WELD = 0, 1
 
@@ -286,18 +286,56 @@ def evaluate(model, q, qd, a, lam, u, drive, tangents, M, f, dMa, dfq, dfv, phi,
         gamma[row] += drive[d, 2]
 
     # Applied joint torques F: +tau on the child's cross-section, -tau on the parent's.
+    input_force(model, u, -1.0, f)
+
+
+@njit(cache=True)
+def input_force(model, u, scale, out):
+    """Add ``scale`` times the generalized force F(u) of the joint torques to ``out``.
+
+    +tau acts on the child's cross-section, -tau on the parent's; F does not depend on the
+    state (the torque acts through the constant slopes psi of the joint points).
+    """
     for i in range(model.act_joint.shape[0]):
         jt = model.act_joint[i]
-        tau = u[i]
+        tau = scale * u[i]
         for side in range(2):
             b = model.jt_body[jt, side]
             if b < 0:
                 continue
             sign = 1.0 if side == 1 else -1.0
-            f[3 * b + 2] -= sign * tau
+            out[3 * b + 2] += sign * tau
             fo = model.body_f[b]
             for j in range(model.body_nm[b]):
-                f[fo + j] -= sign * tau * model.jt_psi[jt, side, j]
+                out[fo + j] += sign * tau * model.jt_psi[jt, side, j]
+
+
+@njit(cache=True)
+def constraint_residual(model, q, drive):
+    """max |phi(q, t)|: the position constraints only, without the rest of :func:`evaluate`."""
+    out = 0.0
+    for jt in range(model.jt_type.shape[0]):
+        px = 0.0
+        py = 0.0
+        for side in range(2):
+            sigma = 1.0 if side == 0 else -1.0
+            b = model.jt_body[jt, side]
+            if b < 0:
+                px += sigma * model.jt_u0[jt, side, 0]
+                py += sigma * model.jt_u0[jt, side, 1]
+                continue
+            x, y = point_position(b, model.jt_u0[jt, side], model.jt_S[jt, side], model.jt_H[jt, side], q,
+                                  model.body_f, model.body_nm)
+            px += sigma * x
+            py += sigma * y
+        out = max(out, abs(px), abs(py))
+        if model.jt_type[jt] == WELD:
+            a, _ = joint_angle(model, jt, q, q)
+            out = max(out, abs(a - model.jt_angle0[jt]))
+    for d in range(model.dr_joint.shape[0]):
+        a, _ = joint_angle(model, model.dr_joint[d], q, q)
+        out = max(out, abs(a - drive[d, 0]))
+    return out
 
 
 @njit(cache=True)
