@@ -21,3 +21,23 @@
   checkpoint: best_model.zip (periodic evaluation at 140000 steps)
   train_wall_time_s: 2335.7
   note: from scratch on the default env
+- name: td3-residual
+  algo: td3
+  env_id: FlexArmResidual-v0
+  file: td3_residual.zip
+  command: flexarm train --algo td3 --residual --seed 1 --timesteps 80000 --env-kwargs tip_weight=1.5 --name td3_residual_tip1.5_s1
+  seed: 1
+  timesteps: 80000
+  checkpoint: model.zip (final, 80000 steps)
+  train_wall_time_s: 900.6
+  note: trained with the tip-deflection weight 1.5 (default 0.5); settles, but slower than composite control
+- name: ppo-residual
+  algo: ppo
+  env_id: FlexArmResidual-v0
+  file: ppo_residual.zip
+  command: flexarm train --algo ppo --residual --seed 1 --env-kwargs tip_weight=1.5 --name ppo_residual_tip1.5_s1
+  seed: 1
+  timesteps: 1000000
+  checkpoint: best_model.zip (periodic evaluation at 60000 steps; later evaluations declined steadily)
+  train_wall_time_s: 456.0
+  note: trained with the tip-deflection weight 1.5 (default 0.5)
