@@ -20,13 +20,13 @@ from numba import njit
 from .errors import SimulationError
 from .integrators import STATUS_MESSAGES, GeneralizedAlpha, make_integrator
 from .integrators.generalized_alpha import OK, consistent_state, input_jump, newton_step
-
-BAD_INPUT = -1
 from .model import kernel
 from .model.packing import pack_model, unpack_model
 from .model.system import MultibodySystem
 
-__all__ = ["MBDSimulator", "check_step"]
+__all__ = ["MBDSimulator", "check_step", "advance_core", "advance_model", "workspace_views"]
+
+BAD_INPUT = -1
 
 
 def check_step(dt, name: str = "dt") -> float:
@@ -36,7 +36,7 @@ def check_step(dt, name: str = "dt") -> float:
 
 
 @njit(cache=True)
-def _workspace(wf, piv, n, m, nm):
+def workspace_views(wf, piv, n, m, nm):
     """View the flat scratch buffer as the integrator's workspace tuple."""
     N = n + m
     o = 0
@@ -87,7 +87,7 @@ def advance_core(fb, ib, settings, n_steps, u, restart, drives, x, wf, piv, info
         if not np.isfinite(u[k]):
             return BAD_INPUT, 0
     model = unpack_model(fb, ib)
-    ws = _workspace(wf, piv, model.n, model.m, model.phibar.shape[1])
+    ws = workspace_views(wf, piv, model.n, model.m, model.phibar.shape[1])
     return advance_model(model, ws, settings, n_steps, u, restart, drives, x, info)
 
 
@@ -132,9 +132,6 @@ def advance_model(model, ws, settings, n_steps, u, restart, drives, x, info):
         for k in range(size):
             x[k] = y[k]
     return OK, n_steps
-
-
-_advance = advance_core
 
 
 @njit(cache=True)
@@ -288,7 +285,7 @@ class MBDSimulator:
                 f"expected {self.system.n_inputs} joint torque(s) {self.system.input_names}, got {u.shape[0]}"
             )
         drives = self._drives(n_steps)
-        status, done = _advance(
+        status, done = advance_core(
             self._fb, self._ib, self._settings, n_steps, u, self._restart, drives,
             self._x, self._wf, self._piv, self._info,
         )

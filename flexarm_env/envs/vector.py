@@ -5,7 +5,7 @@
 has its own parameters (the payload, drawn per sub-environment when randomised), its own
 random generator (seeded ``seed + i`` as :class:`gymnasium.vector.SyncVectorEnv` does), and
 the same numbers as a single FlexArm-v0: the substeps run the single simulator's compiled
-step (:func:`flexarm_env.simulator.advance_core`) and the task the single env's compiled
+step (:func:`flexarm_env.simulator.advance_model`) and the task the single env's compiled
 observation and reward (:mod:`flexarm_env.envs.task`). Payloads change by the affine
 :class:`~flexarm_env.model.payload.PayloadFamily`, without re-assembling.
 
@@ -34,7 +34,7 @@ from ..integrators.generalized_alpha import OK
 from ..model.payload import PayloadFamily
 from ..model.kernel import constraint_residual
 from ..model.packing import unpack_model
-from ..simulator import _workspace, advance_model, state_size, workspace_size
+from ..simulator import advance_model, state_size, workspace_size, workspace_views
 from .flexarm import ACCEL_NOISE, ENCODER_ANGLE_NOISE, ENCODER_RATE_NOISE, STRAIN_NOISE, FlexArmEnv
 from .task import BOUND_NAMES, REWARD_TERMS, evaluate_task, sensor_readings
 
@@ -54,7 +54,7 @@ def batch_step(fb, ib, settings, n_steps, torque, restart, active, drives, x, wf
             if not np.isfinite(torque[k]):
                 status[k] = -1
             else:
-                ws = _workspace(wf[k], piv[k], model.n, model.m, model.phibar.shape[1])
+                ws = workspace_views(wf[k], piv[k], model.n, model.m, model.phibar.shape[1])
                 st, _ = advance_model(model, ws, settings, n_steps, torque[k:k + 1], restart[k], drives, x[k], info[k])
                 status[k] = st
         q = x[k, 0:nq]

@@ -3,7 +3,6 @@
 from .generalized_alpha import (
     STATUS_MESSAGES,
     GeneralizedAlpha,
-    Workspace,
     consistent_state,
     generalized_alpha,
     hht,
@@ -18,7 +17,6 @@ __all__ = [
     "generalized_alpha",
     "newton_step",
     "consistent_state",
-    "Workspace",
     "STATUS_MESSAGES",
     "make_integrator",
 ]

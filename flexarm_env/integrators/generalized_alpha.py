@@ -83,7 +83,6 @@ __all__ = [
     "newton_step",
     "consistent_state",
     "input_jump",
-    "Workspace",
     "STATUS_MESSAGES",
 ]
 
@@ -139,31 +138,6 @@ def generalized_alpha(rho_inf: float = 0.8) -> GeneralizedAlpha:
     af = rho_inf / (rho_inf + 1.0)
     gamma = 0.5 - am + af
     return GeneralizedAlpha("generalized-alpha", am, af, 0.25 * (1.0 - am + af) ** 2, gamma)
-
-
-class Workspace:
-    """Scratch arrays of one integrator, allocated once per system."""
-
-    def __init__(self, n: int, m: int, work_shape: tuple[int, int]):
-        N = n + m
-        self.M = np.zeros((n, n))
-        self.f = np.zeros(n)
-        self.dMa = np.zeros((n, n))
-        self.dfq = np.zeros((n, n))
-        self.dfv = np.zeros((n, n))
-        self.phi = np.zeros(m)
-        self.phiq = np.zeros((m, n))
-        self.gamma = np.zeros(m)
-        self.work = np.zeros(work_shape)
-        self.J = np.zeros((N, N))
-        self.rhs = np.zeros(N)
-        self.piv = np.zeros(N, dtype=np.int64)
-
-    def as_tuple(self):
-        return (
-            self.M, self.f, self.dMa, self.dfq, self.dfv, self.phi, self.phiq, self.gamma,
-            self.work, self.J, self.rhs, self.piv,
-        )
 
 
 @njit(cache=True)
