@@ -188,7 +188,8 @@ def format_summary(summary) -> str:
     cols = [("policy", "policy"), ("case", "case"), ("variant", "variant"), ("settling_time", "settle [s]"),
             ("rise_time", "rise [s]"), ("overshoot", "overshoot [%]"), ("steady_state_error", "ss error [deg]"),
             ("peak_tip_deflection", "peak tip [mm]"), ("residual_vibration", "residual [mm]"),
-            ("peak_torque", "peak T [N m]"), ("control_energy", "int T^2"), ("itae", "ITAE"),
+            ("peak_torque", "peak T [N m]"), ("control_energy", "int T^2"), ("torque_chatter", "chatter [N m]"),
+            ("itae", "ITAE"),
             ("episode_return", "return")]
 
     def cell(k, v):

@@ -14,6 +14,9 @@ All take time series sampled at times ``t`` (the torque at ``t[k]`` held until `
 * ``peak_torque`` [N m], ``saturated`` (the torque reached ``max_torque``) and
   ``saturation_time`` [s] spent there; ``control_energy`` [N^2 m^2 s] = int T^2 dt;
   ``itae`` [rad s^2] = int t |theta - target| dt;
+* ``torque_chatter`` [N m]: mean |T[k+1] - T[k]| over the last second, which the other
+  metrics miss: a policy can settle the arm while its torque alternates between large
+  values every step, a limit cycle the arm's inertia filters but no actuator should run;
 * ``episode_return``: the sum of the rewards, when given.
 """
 
@@ -39,6 +42,7 @@ METRIC_UNITS = {
     "saturated": "-",
     "saturation_time": "s",
     "control_energy": "N^2 m^2 s",
+    "torque_chatter": "N m",
     "itae": "rad s^2",
     "episode_return": "-",
 }
@@ -93,6 +97,7 @@ def step_metrics(t, theta, tip_deflection, torque, target, initial_angle=0.0, ma
         "saturation_time": 0.0,
         "control_energy": float(np.sum(held**2 * dt)),
         "itae": float(np.trapezoid((t - t[0]) * np.abs(error), t)),
+        "torque_chatter": float(np.mean(np.abs(np.diff(held[t[:-1] >= t[-1] - 1.0])))) if held.size > 2 else 0.0,
     }
     if max_torque is not None:
         at_limit = np.abs(held) >= max_torque * (1 - 1e-9)

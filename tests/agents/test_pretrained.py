@@ -24,4 +24,5 @@ def test_shipped_agent_settles_the_nominal_step(spec):
     m = step_metrics(run["t"], run["theta"], run["tip_deflection"], run["torque"], math.pi / 2, 0.0, 20.0)
     assert not run["terminated"]
     assert m["settling_time"] < 3.0  # inside +-2 % and +-1 mm from then to the end
+    assert m["torque_chatter"] < 1.0  # and the torque is quiet by then (no limit cycle)
     assert abs(math.degrees(run["theta"][-1]) - 90) < 1.8

@@ -24,6 +24,9 @@ def test_metrics_of_a_known_response():
     assert m["control_energy"] == pytest.approx(400 * 0.5 + 25 * 0.5, rel=1e-3)
     assert m["itae"] == pytest.approx(1 / 6, rel=1e-3)  # int_0^1 t (1 - t) dt
     assert m["episode_return"] == -3.0
+    assert m["torque_chatter"] == 0.0
+    chatter = step_metrics(t, theta, tip, np.where(np.arange(t.size) % 2, 10.0, -10.0), target, 0.0)
+    assert chatter["torque_chatter"] == pytest.approx(20.0)
 
 
 def test_overshoot_unsettled_and_negative_steps():
