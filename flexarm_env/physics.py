@@ -81,6 +81,11 @@ class MBDArm:
         return self._tip.S
 
     @property
+    def tip_H(self) -> np.ndarray:
+        """Foreshortening of the tip, H(L) (zero without stiffening)."""
+        return self._tip.H
+
+    @property
     def modes(self):
         return self.system.beams[BEAM].modes
 
@@ -185,6 +190,10 @@ class LagrangeArm:
     @property
     def tip_shape(self) -> np.ndarray:
         return self.model.tip_shape
+
+    @property
+    def tip_H(self) -> np.ndarray:
+        return self._tip_H
 
     @property
     def modes(self):

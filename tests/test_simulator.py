@@ -47,7 +47,7 @@ def test_second_order_convergence(integrator, reference):
 
 
 def test_torque_changes_restart_from_consistent_accelerations():
-    """A mid-run jump costs no accuracy: halving dt still divides the error by four."""
+    """A zero-step call at a new torque gives the accelerations the ODE model has for it."""
     arm = MBDArm(dt=1e-3)
     arm.reset()
     arm.step(3.0, 0)  # zero steps: only the consistent restart

@@ -12,7 +12,6 @@ import numpy as np
 from gymnasium import spaces
 
 from ..errors import SimulationError
-from ..model.beam import span_quadrature
 from ..model.parameters import ArmParameters
 from ..physics import LagrangeArm, MBDArm
 from ..simulate import steps_in
@@ -292,9 +291,7 @@ class FlexArmEnv(gym.Env):
         self._render_xs = np.linspace(0.0, params.length, 41)
         self._render_shapes = self.physics.modes.shape(self._render_xs)
         self._strain_shape = GAUGE_HALF_THICKNESS * self.physics.modes.shape(0.0, 2)[:, 0]
-        xq, wq = span_quadrature(0.0, params.length)
-        d1 = self.physics.modes.shape(xq, 1)
-        self._tip_H = (d1 * wq) @ d1.T if params.geometric_stiffening else np.zeros((n, n))
+        self._tip_H = self.physics.tip_H
         self._episode_target = self.target
         self._episode_initial = self.initial_angle
         self._band = angle_band(self.target, self.initial_angle)

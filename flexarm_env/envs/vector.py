@@ -36,7 +36,7 @@ from ..model.kernel import constraint_residual
 from ..model.packing import unpack_model
 from ..simulator import advance_model, state_size, workspace_size, workspace_views
 from .flexarm import ACCEL_NOISE, ENCODER_ANGLE_NOISE, ENCODER_RATE_NOISE, STRAIN_NOISE, FlexArmEnv
-from .task import BOUND_NAMES, REWARD_TERMS, evaluate_task, sensor_readings
+from .task import BOUND_NAMES, REWARD_TERMS, angle_band, evaluate_task, sensor_readings
 
 __all__ = ["FlexArmVectorEnv", "batch_step"]
 
@@ -156,8 +156,6 @@ class FlexArmVectorEnv(VectorEnv):
         self._steps[i] = 0
         self._torque[i] = 0.0
         self._target[i] = target
-        from .task import angle_band
-
         self._band[i] = angle_band(target, initial)
 
     def _evaluate(self, active: np.ndarray, n_steps: int, observed: np.ndarray) -> None:

@@ -149,9 +149,9 @@ class MultibodySystem:
 
     def generalized_force(self, u) -> np.ndarray:
         """F from the joint torques ``u`` (state independent)."""
-        n = self.n_coordinates
-        zero = np.zeros(n)
-        return self.evaluate(zero, u=u, tangents=False).f * -1.0 + self.evaluate(zero, tangents=False).f
+        F = np.zeros(self.n_coordinates)
+        kernel.input_force(self.model, np.asarray(u, dtype=float).reshape(self.n_inputs), 1.0, F)
+        return F
 
     def constraints(self, q, drive=None) -> np.ndarray:
         """phi(q, t), eq. 2; ``drive`` gives theta_d(t) of each driving constraint."""
