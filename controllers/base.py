@@ -13,7 +13,26 @@ Every controller has two forms:
 The output is saturated at ``max_torque``, as the environment clips its action.
 The policy state carried between ``predict`` calls is, per environment, the time since the
 episode started and the joint angle it started from (``episode_start`` resets it), so
-time-dependent references work inside ``evaluate_policy``.
+time-dependent references work inside ``evaluate_policy``. Only the shaped slews read it;
+the laws of the observation alone (feedback linearization, composite control, PD) say so
+with ``time_invariant = True``, and give the same actions with or without a state.
+
+Without a state (``action, _ = policy.predict(obs)``, the usual SB3 loop) a time-dependent
+controller keeps the state itself, per environment, as a recurrent SB3 policy would have
+to, and starts a new episode where ``episode_start`` says so or the observation shows one:
+
+* the env's starting state: joint rate, modal coordinates, modal rates and tip deflection
+  all exactly zero (at rest, beam undeformed). Mid-episode only an arm that has not moved
+  shows it, and from rest a new slew is the right reference anyway. This check also runs
+  when the state is passed, so a forgotten ``episode_start`` does not run the old clock on;
+* a target other than the previous observation's;
+* a joint angle that jumped from the previous observation's, beyond what the joint rates
+  explain, by more than half the commanded step (at least :data:`NEW_EPISODE_JUMP`).
+
+With observation noise the first check never fires and the others miss a new episode that
+starts within that jump of where the last one ended: pass ``episode_start`` there (as
+``evaluate_policy`` does). A batch of another size than the previous call's raises
+``ValueError`` unless every environment in it is starting an episode.
 """
 
 from __future__ import annotations
@@ -27,13 +46,21 @@ from flexarm_env.model import ArmParameters
 from .arm_model import ArmModel
 from .gains import gains_from_first_mode
 
-__all__ = ["Controller"]
+__all__ = ["NEW_EPISODE_JUMP", "Controller"]
+
+#: Smallest jump of the joint angle between two observations [rad], beyond what the joint
+#: rate explains, that a controller without a state takes for a new episode (nine standard
+#: deviations of the difference of two angles observed with noise 0.01, the largest of
+#: ``flexarm evaluate``).
+NEW_EPISODE_JUMP = 0.2
 
 
 class Controller:
     """Base class: subclasses implement :meth:`control` in physical units."""
 
     name = "controller"
+    #: True when :meth:`control` reads neither ``t`` nor ``initial_angle`` (the policy state).
+    time_invariant = False
 
     def __init__(
         self,
@@ -53,6 +80,7 @@ class Controller:
         self.model = model if model is not None else ArmModel(params or ArmParameters())
         self.observation_spec = observation_spec
         self.control_dt = float(control_dt)
+        self._memory = None  # (state, theta, theta_dot, target) per env, of the last predict()
 
     @classmethod
     def for_env(cls, env, params: ArmParameters | None = None, **kwargs):
@@ -98,6 +126,11 @@ class Controller:
 
     # -- SB3 policy form -------------------------------------------------------------------------
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        """SB3's ``predict``: actions in [-1, 1] and the policy state (n_env, 2) [s, rad].
+
+        Without ``state``, time-dependent controllers use (and update) their own, starting
+        new episodes as the module docstring says.
+        """
         if self.observation_spec is None:
             raise ValueError("predict() needs the env's observation spec: build the controller with for_env(env)")
         obs = np.asarray(observation, dtype=float)
@@ -105,15 +138,17 @@ class Controller:
         obs = np.atleast_2d(obs)
         n_env = obs.shape[0]
         d = self.observation_spec.decode(obs)
-        if state is None:
-            state = np.zeros((n_env, 2))
-            state[:, 1] = d["theta"]
-            fresh = np.ones(n_env, dtype=bool)
-        else:
-            state = np.array(state, dtype=float).reshape(n_env, 2)
-            fresh = np.zeros(n_env, dtype=bool)
+        fresh = self._at_start(d)
         if episode_start is not None:
             fresh |= np.asarray(episode_start, dtype=bool).reshape(n_env)
+        if state is not None:
+            state = np.array(state, dtype=float).reshape(n_env, 2)
+        elif self.time_invariant:
+            state = np.zeros((n_env, 2))
+            fresh[:] = True
+        else:
+            state, new = self._own_state(d, fresh)
+            fresh |= new
         state[fresh, 0] = 0.0
         state[fresh, 1] = d["theta"][fresh]
         actions = np.empty((n_env, 1), dtype=np.float32)
@@ -122,4 +157,27 @@ class Controller:
                              d["target"][k], state[k, 1])
             actions[k, 0] = self.saturate(T) / self.max_torque
         state[:, 0] += self.control_dt
+        if not self.time_invariant:
+            self._memory = (state.copy(), d["theta"].copy(), d["theta_dot"].copy(), d["target"].copy())
         return (actions[0] if single else actions), state
+
+    @staticmethod
+    def _at_start(d) -> np.ndarray:
+        """Per env: the observation is the env's starting state (at rest, beam undeformed)."""
+        return ((d["theta_dot"] == 0) & (d["tip_deflection"] == 0)
+                & np.all(d["q"] == 0, axis=-1) & np.all(d["q_dot"] == 0, axis=-1))
+
+    def _own_state(self, d, fresh):
+        """The state kept from the last call and, per env, whether the observation starts an episode."""
+        n_env = fresh.size
+        if self._memory is None or self._memory[0].shape[0] != n_env:
+            if self._memory is not None and not fresh.all():
+                raise ValueError(
+                    f"predict() without a state got {n_env} observations after {self._memory[0].shape[0]}: "
+                    "pass the state it returned, or episode_start, to say which environments start an episode")
+            return np.zeros((n_env, 2)), np.ones(n_env, dtype=bool)
+        state, theta, theta_dot, target = self._memory
+        moved = d["theta"] - theta - 0.5 * self.control_dt * (d["theta_dot"] + theta_dot)
+        jumped = np.abs(moved) > np.maximum(0.5 * np.abs(target - state[:, 1]), NEW_EPISODE_JUMP)
+        retargeted = np.abs(d["target"] - target) > 1e-6
+        return state.copy(), jumped | retargeted

@@ -46,6 +46,7 @@ __all__ = ["CompositeControl"]
 
 class CompositeControl(Controller):
     name = "composite control"
+    time_invariant = True  # a law of the observation: predict() needs no state
 
     def __init__(
         self,
@@ -95,7 +96,7 @@ class CompositeControl(Controller):
         f = self.model.flex
         key = np.round(P[np.ix_(f, f)], 12).tobytes()
         if key != self._cache_key:
-            A, B, P21, P22 = self.fast_subsystem(theta)
+            A, B, _, _ = self.fast_subsystem(theta)
             if self.discretization == "zoh":
                 self._lqr = sampled_lqr(A, B, self.Q, self.R, self.control_dt / self.epsilon)
             else:

@@ -44,6 +44,7 @@ __all__ = ["FeedbackLinearization"]
 
 class FeedbackLinearization(Controller):
     name = "feedback linearization"
+    time_invariant = True  # a law of the observation: predict() needs no state
 
     def __init__(self, *args, kp: float | None = None, kv: float | None = None, separation: float = 5.0, **kwargs):
         super().__init__(*args, **kwargs)

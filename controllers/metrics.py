@@ -17,6 +17,9 @@ All take time series sampled at times ``t`` (the torque at ``t[k]`` held until `
 * ``torque_chatter`` [N m]: mean |T[k+1] - T[k]| over the last second, which the other
   metrics miss: a policy can settle the arm while its torque alternates between large
   values every step, a limit cycle the arm's inertia filters but no actuator should run;
+* ``torque_chatter_episode`` [N m]: the same mean over the whole run, which also sees
+  chatter that has died out before the last second (a policy chattering during the slew
+  only has ``torque_chatter`` 0 but not this);
 * ``episode_return``: the sum of the rewards, when given.
 """
 
@@ -26,7 +29,7 @@ import math
 
 import numpy as np
 
-__all__ = ["step_metrics", "METRIC_UNITS", "ANGLE_BAND", "TIP_BAND"]
+__all__ = ["ANGLE_BAND", "METRIC_UNITS", "TIP_BAND", "step_metrics"]
 
 ANGLE_BAND = 0.02  # fraction of the step
 TIP_BAND = 1e-3  # [m]
@@ -43,6 +46,7 @@ METRIC_UNITS = {
     "saturation_time": "s",
     "control_energy": "N^2 m^2 s",
     "torque_chatter": "N m",
+    "torque_chatter_episode": "N m",
     "itae": "rad s^2",
     "episode_return": "-",
 }
@@ -54,7 +58,13 @@ def _first_crossing(t, progress, level):
 
 
 def step_metrics(t, theta, tip_deflection, torque, target, initial_angle=0.0, max_torque=None, rewards=None) -> dict:
-    """Metrics of one slew from ``initial_angle`` to ``target`` (see the module docstring)."""
+    """Metrics of one slew from ``initial_angle`` to ``target`` (see the module docstring).
+
+    Torque chatter is measured on the held torques ``torque[:-1]`` (the last sample only
+    closes the series): ``torque_chatter`` is the mean of |T[k+1] - T[k]| [N m] over the
+    steps in the last second, the one ``flexarm select`` gates on; ``torque_chatter_episode``
+    the mean over every step of the run.
+    """
     t = np.asarray(t, dtype=float)
     theta = np.asarray(theta, dtype=float)
     tip = np.asarray(tip_deflection, dtype=float)
@@ -98,6 +108,7 @@ def step_metrics(t, theta, tip_deflection, torque, target, initial_angle=0.0, ma
         "control_energy": float(np.sum(held**2 * dt)),
         "itae": float(np.trapezoid((t - t[0]) * np.abs(error), t)),
         "torque_chatter": float(np.mean(np.abs(np.diff(held[t[:-1] >= t[-1] - 1.0])))) if held.size > 2 else 0.0,
+        "torque_chatter_episode": float(np.mean(np.abs(np.diff(held)))) if held.size > 2 else 0.0,
     }
     if max_torque is not None:
         at_limit = np.abs(held) >= max_torque * (1 - 1e-9)

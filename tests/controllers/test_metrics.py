@@ -39,3 +39,15 @@ def test_overshoot_unsettled_and_negative_steps():
     assert ringing["residual_vibration"] == pytest.approx(0.01 / math.sqrt(2), rel=0.02)  # over the last second
     with pytest.raises(ValueError):
         step_metrics(t, theta[:-1], 0 * t, 0 * t, 1.0)
+
+
+def test_chatter_over_the_episode_sees_what_the_last_second_misses():
+    t = 0.005 * np.arange(601)  # 3 s of 5 ms control steps
+    torque = np.zeros(601)
+    torque[60:120] = np.where(np.arange(60) % 2, -5.0, 5.0)  # +-5 N m alternating over 0.3-0.6 s only
+    m = step_metrics(t, np.ones_like(t), 0 * t, torque, 1.0, 0.0)
+    assert m["torque_chatter"] == 0.0
+    # 599 steps between the 600 held torques: 0 -> 5, 59 times 10, -5 -> 0
+    assert m["torque_chatter_episode"] == pytest.approx((5 + 59 * 10 + 5) / 599, rel=1e-12)
+    steady = step_metrics(t, np.ones_like(t), 0 * t, np.full(601, 3.0), 1.0, 0.0)
+    assert steady["torque_chatter_episode"] == 0.0

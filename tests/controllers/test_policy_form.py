@@ -42,12 +42,13 @@ def test_predict_on_the_env_matches_the_torque_law_in_simulate(name):
     np.testing.assert_allclose(ep["tip"], ref.tip_deflection[::5], atol=1e-5)
 
 
-def test_evaluate_policy_returns_the_episode_return():
+@pytest.mark.parametrize("name", ["composite", "zvd"])
+def test_evaluate_policy_returns_the_episode_return(name):
     from stable_baselines3.common.evaluation import evaluate_policy
     from stable_baselines3.common.monitor import Monitor
 
     env = gym.make("FlexArm-v0")
-    policy = make_controller("composite", env)
+    policy = make_controller(name, env)
     ep = run_episode(env, policy)
     m = step_metrics(ep["t"], ep["theta"], ep["tip"], ep["torque"], math.pi / 2, 0.0, 20.0, rewards=ep["reward"])
     mean, std = evaluate_policy(policy, Monitor(gym.make("FlexArm-v0")), n_eval_episodes=2, deterministic=True)
