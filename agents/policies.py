@@ -14,8 +14,10 @@ import pathlib
 import yaml
 
 from .config import ALGOS, ConfigError
+from .model_files import ENV_IDS
 
-__all__ = ["PolicySpec", "PRETRAINED_DIR", "load_manifest", "parse_agent", "CONTROLLER_NAMES", "export_for_shipping"]
+__all__ = ["PolicySpec", "PRETRAINED_DIR", "load_manifest", "parse_agent", "agent_spec", "pretrained_specs",
+           "CONTROLLER_NAMES", "export_for_shipping"]
 
 PRETRAINED_DIR = pathlib.Path(__file__).parent / "pretrained"
 CONTROLLER_NAMES = ("fl", "composite", "pd", "zv", "zvd")
@@ -28,36 +30,49 @@ class PolicySpec:
     env_id: str = "FlexArm-v0"
     algo: str | None = None
     path: str | None = None
+    trust_model_file: bool = False  # load with SB3's full (code-running) loader
 
     def build(self, env):
-        """The policy object (with ``predict``) for ``env`` (already wrapped for residual agents)."""
+        """The policy object (with ``predict``) for ``env`` (already wrapped for residual agents).
+
+        Agents load safely (:func:`agents.model_files.load_agent`: nothing unpickled from the
+        file) unless ``trust_model_file``; the file's algorithm and env id must match the spec's.
+        """
         if self.kind == "controller":
             from controllers import make_controller
 
             return make_controller(self.name, env)
-        from stable_baselines3 import PPO, SAC, TD3
+        from .model_files import load_agent
 
-        cls = {"sac": SAC, "td3": TD3, "ppo": PPO}[self.algo]
-        return cls.load(self.path, device="cpu")
+        return load_agent(self.path, env, self.algo, self.env_id, self.trust_model_file).model
 
 
-def parse_agent(text: str) -> PolicySpec:
-    """``algo=path.zip`` or ``algo=path.zip@FlexArmResidual-v0`` (the env it was trained on)."""
-    if "=" not in text:
-        raise ConfigError(f"--agent takes algo=path.zip[@env_id], got {text!r}")
-    algo, rest = text.split("=", 1)
-    env_id = "FlexArm-v0"
+def agent_spec(path, algo: str | None = None, env_id: str | None = None, name: str | None = None,
+               trust_model_file: bool = False) -> PolicySpec:
+    """The spec of a model file, its algorithm and env id read from the file (or its run's
+    config / the manifest) and checked against ``algo`` and ``env_id`` when given."""
+    from .model_files import describe
+
+    path = pathlib.Path(path)
+    algo, env_id, _, _ = describe(path, algo, env_id, trust_model_file)
+    if name is None:
+        name = f"{algo}:{path.stem}" + ("+residual" if env_id != "FlexArm-v0" and "resid" not in path.stem else "")
+    return PolicySpec(name, "agent", env_id, algo, str(path), trust_model_file)
+
+
+def parse_agent(text: str, trust_model_file: bool = False) -> PolicySpec:
+    """``[algo=]path.zip[@env_id]``: the algorithm and env id default to what the file says."""
+    algo, rest = (text.split("=", 1) if "=" in text else (None, text))
+    env_id = None
     if "@" in rest:
         rest, env_id = rest.rsplit("@", 1)
-    if algo not in ALGOS:
+    if algo is not None and algo not in ALGOS:
         raise ConfigError(f"unknown algorithm {algo!r} in --agent {text!r}; choose from {', '.join(ALGOS)}")
-    if env_id not in ("FlexArm-v0", "FlexArmResidual-v0"):
-        raise ConfigError(f"unknown env id {env_id!r} in --agent {text!r}")
-    path = pathlib.Path(rest)
-    if not path.is_file():
-        raise ConfigError(f"model file {str(path)!r} not found")
-    name = f"{algo}:{path.stem}" + ("+residual" if env_id != "FlexArm-v0" and "resid" not in path.stem else "")
-    return PolicySpec(name, "agent", env_id, algo, str(path))
+    if env_id is not None and env_id not in ENV_IDS:
+        raise ConfigError(f"unknown env id {env_id!r} in --agent {text!r}; choose from {', '.join(ENV_IDS)}")
+    if not rest:
+        raise ConfigError(f"--agent takes [algo=]path.zip[@env_id], got {text!r}")
+    return agent_spec(rest, algo, env_id, trust_model_file=trust_model_file)
 
 
 def load_manifest(directory: pathlib.Path = PRETRAINED_DIR) -> list[dict]:
@@ -68,6 +83,8 @@ def load_manifest(directory: pathlib.Path = PRETRAINED_DIR) -> list[dict]:
         entries = yaml.safe_load(path.read_text()) or []
     except yaml.YAMLError as e:
         raise ConfigError(f"malformed YAML in {str(path)!r}: {e}") from None
+    if not isinstance(entries, list) or not all(isinstance(e, dict) and "file" in e for e in entries):
+        raise ConfigError(f"{str(path)!r} must be a list of entries, each with a 'file'")
     for e in entries:
         e["path"] = str(directory / e["file"])
     return entries
@@ -78,7 +95,7 @@ def pretrained_specs(directory: pathlib.Path = PRETRAINED_DIR) -> list[PolicySpe
     for e in load_manifest(directory):
         if not pathlib.Path(e["path"]).is_file():
             raise ConfigError(f"the manifest lists {e['file']!r} but it is not in {str(directory)!r}")
-        specs.append(PolicySpec(e["name"], "agent", e["env_id"], e["algo"], e["path"]))
+        specs.append(agent_spec(e["path"], e.get("algo"), e.get("env_id"), name=e.get("name")))
     return specs
 
 
@@ -89,9 +106,17 @@ def export_for_shipping(algo: str, source, destination) -> int:
     still loads with ``<Algo>.load`` (fresh optimizers), but resume training from the run
     folder's checkpoints, not from it.
     """
-    from stable_baselines3 import PPO, SAC, TD3
+    import gymnasium as gym
 
-    model = {"sac": SAC, "td3": TD3, "ppo": PPO}[algo].load(source, device="cpu")
+    import flexarm_env  # noqa: F401
+
+    from .model_files import load_agent, read_metadata, write_metadata
+
+    spec = agent_spec(source, algo)
+    env = gym.make(spec.env_id)
+    model = load_agent(source, env, algo, spec.env_id).model
+    env.close()
+    meta = read_metadata(source) or {"env_kwargs": {}}
     for name in ("actor", "critic", "policy"):
         part = getattr(model, name, None)
         optimizer = getattr(part, "optimizer", None)
@@ -100,4 +125,5 @@ def export_for_shipping(algo: str, source, destination) -> int:
     if getattr(model, "ent_coef_optimizer", None) is not None:
         model.ent_coef_optimizer.state.clear()
     model.save(destination)
+    write_metadata(destination, algo, spec.env_id, meta.get("env_kwargs", {}), exported_from=str(source))
     return pathlib.Path(destination).stat().st_size
