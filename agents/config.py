@@ -33,7 +33,11 @@ def load_hyperparams(algo: str, env_id: str, path: str | pathlib.Path | None = N
     if not path.is_file():
         raise ConfigError(f"hyperparameter file {str(path)!r} not found")
     try:
-        table = yaml.safe_load(path.read_text())
+        table = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError:
+        raise ConfigError(f"hyperparameter file {str(path)!r} is not UTF-8 text (a binary file?)") from None
+    except OSError as e:
+        raise ConfigError(f"hyperparameter file {str(path)!r} cannot be read: {e.strerror or e}") from None
     except yaml.YAMLError as e:
         raise ConfigError(f"malformed YAML in {str(path)!r}: {e}") from None
     if not isinstance(table, dict):

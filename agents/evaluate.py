@@ -1,8 +1,14 @@
-"""``flexarm evaluate``: agents and classical controllers on the same cases and metrics.
+"""flexarm evaluate: agents and classical controllers on the same cases and metrics.
 
-    flexarm evaluate [--pretrained] [--agent algo=path.zip[@env_id] ...]
+    flexarm evaluate [--pretrained] [--agent [algo=]path.zip[@env_id] ...]
                      [--controllers fl composite pd zv zvd] [--cases nominal payload noise targets]
-                     [--out out/evaluate]
+                     [--out out/evaluate] [--trust-model-file]
+
+An agent's algorithm and env (FlexArm-v0 or FlexArmResidual-v0) are read from the model file
+(its flexarm.json), its run's config.yml or the shipped agents' manifest; an algo or env id
+given on the command line that contradicts them is refused. Model files are loaded without
+unpickling anything (agents.model_files); --trust-model-file uses SB3's full loader, which
+runs code from the file.
 
 Cases (every policy, deterministic, the same seeds):
 
@@ -33,6 +39,7 @@ import numpy as np
 
 from .config import ConfigError
 from .policies import CONTROLLER_NAMES, PolicySpec, parse_agent, pretrained_specs
+from .run_folder import check_writable
 
 __all__ = ["CASES", "rollout", "evaluate", "main"]
 
@@ -271,28 +278,41 @@ def plot(out: pathlib.Path, series, summary) -> list[pathlib.Path]:
     return files
 
 
+def plural(n: int, word: str, words: str | None = None) -> str:
+    """``1 figure``, ``2 figures``; ``words`` for irregular plurals (``policies``)."""
+    return f"{n} {word if n == 1 else (words or word + 's')}"
+
+
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="flexarm evaluate", description=__doc__.splitlines()[0])
-    parser.add_argument("--pretrained", action="store_true", help="the agents shipped in agents/pretrained")
-    parser.add_argument("--agent", action="append", default=[], metavar="ALGO=PATH[@ENV_ID]")
-    parser.add_argument("--controllers", nargs="*", default=["fl", "composite", "zvd"], choices=CONTROLLER_NAMES)
-    parser.add_argument("--cases", nargs="*", default=list(CASES), choices=list(CASES))
-    parser.add_argument("--out", default="out/evaluate")
+    parser = argparse.ArgumentParser(prog="flexarm evaluate", description=__doc__.split("\n\n")[0],
+                                     epilog="\n\n".join(__doc__.split("\n\n")[1:]),
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--pretrained", action="store_true",
+                        help="add the agents shipped in agents/pretrained (default: off)")
+    parser.add_argument("--agent", action="append", default=[], metavar="[ALGO=]PATH[@ENV_ID]",
+                        help="an agent file, repeatable; ALGO and ENV_ID default to what the file says")
+    parser.add_argument("--controllers", nargs="*", default=["fl", "composite", "zvd"], choices=CONTROLLER_NAMES,
+                        help="classical controllers (default: fl composite zvd)")
+    parser.add_argument("--cases", nargs="*", default=list(CASES), choices=list(CASES),
+                        help=f"cases (default: {' '.join(CASES)})")
+    parser.add_argument("--out", default="out/evaluate", help="output folder (default: out/evaluate)")
+    parser.add_argument("--trust-model-file", action="store_true",
+                        help="load agent files with SB3's full loader, which runs code in them (default: safe load)")
     args = parser.parse_args(argv)
     t0 = time.perf_counter()
+    out = pathlib.Path(args.out)
     try:
         specs = [PolicySpec(c, "controller") for c in args.controllers]
         if args.pretrained:
             specs += pretrained_specs()
-        specs += [parse_agent(a) for a in args.agent]
+        specs += [parse_agent(a, args.trust_model_file) for a in args.agent]
         if not specs:
             raise ConfigError("nothing to evaluate: give --controllers, --agent or --pretrained")
+        check_writable(out)  # before the evaluation, not after it
         rows, series = evaluate(specs, args.cases)
-    except (ConfigError, ValueError) as e:
+    except (ConfigError, ValueError, OSError) as e:
         print(f"flexarm evaluate: error: {e}", file=sys.stderr)
         return 2
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     with open(out / "metrics.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
         w.writeheader()
@@ -302,8 +322,8 @@ def main(argv=None) -> int:
     (out / "summary.md").write_text(text + "\n")
     files = plot(out, series, summary)
     print(text)
-    print(f"\n{len(specs)} policies, {len(rows)} episodes; wrote metrics.csv, summary.md and {len(files)} figures "
-          f"to {out} in {time.perf_counter() - t0:.1f} s")
+    print(f"\n{plural(len(specs), 'policy', 'policies')}, {plural(len(rows), 'episode')}; wrote metrics.csv, summary.md and "
+          f"{plural(len(files), 'figure')} to {out} in {time.perf_counter() - t0:.1f} s")
     return 0
 
 

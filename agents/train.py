@@ -1,29 +1,45 @@
-"""``flexarm train``: train an SB3 agent on FlexArm-v0 (or the residual env).
+"""flexarm train: train an SB3 agent (SAC, TD3, PPO) on FlexArm-v0 or FlexArmResidual-v0.
 
-    flexarm train --algo sac [--timesteps N] [--seed S] [--env-kwargs key=value ...]
-                  [--residual] [--out runs] [--eval-freq 10000] [--tensorboard] [--resume CKPT]
-
-Each run writes into ``<out>/<algo>_<env>_<seed>/``: ``model.zip`` (final), ``best_model.zip``
-(best periodic evaluation, deterministic, on the same env settings), ``evaluations.npz``,
-``checkpoints/`` (the policy at every evaluation; every fifth, ``resume_<steps>_steps.zip``
-with the replay buffer, for ``--resume``), ``config.yml`` (the resolved
-hyperparameters, env kwargs, seed, versions, wall time) and ``command.txt``.
+Each run writes into its own folder <out>/<name> (default name <algo>_<env>_<seed>), which
+is never overwritten: config.yml (the resolved hyperparameters, env kwargs, seed, versions,
+status, total wall time and one entry per session), command.txt (every command, with its
+time), evaluations.npz, best_model.zip, model.zip, and checkpoints/ (the policy at every
+evaluation, and resume points: the model with its replay buffer). See agents.run_folder.
+--resume RUN_FOLDER (or a resume checkpoint in it) continues that run in its folder.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import pathlib
 import shlex
+import shutil
+import signal
 import sys
 import time
+import warnings
 
 from .config import ALGOS, ConfigError, load_hyperparams, parse_env_kwargs, sb3_arguments
+from .run_folder import CHECKPOINT_RE, RunFolder, check_writable, utc_now, validate_run_name
 
-__all__ = ["main", "train"]
+__all__ = ["main", "train", "TrainingInterrupted", "ENV_IDS_BY_FLAG"]
 
 ENV_ID = "FlexArm-v0"
+RESIDUAL_ID = "FlexArmResidual-v0"
+ENV_IDS_BY_FLAG = {False: ENV_ID, True: RESIDUAL_ID}
+RESUME_EVERY = 5          # a resume point every fifth evaluation, and at the end of every session
+KEEP_BUFFERS = 2          # replay buffers kept on disk (each is buffer_size transitions: 16-24 MB for SAC here)
+MAX_THREADS = 256
+
+
+class TrainingInterrupted(KeyboardInterrupt):
+    """Training stopped by SIGINT/SIGTERM after saving a resume point (``checkpoint``, at ``steps``)."""
+
+    def __init__(self, run: pathlib.Path, steps: int, checkpoint: pathlib.Path, signum: int):
+        super().__init__(f"interrupted at {steps} steps; resume point {checkpoint}")
+        self.run, self.steps, self.checkpoint, self.signum = run, steps, checkpoint, signum
 
 
 def _algo_class(algo: str):
@@ -33,149 +49,383 @@ def _algo_class(algo: str):
 
 
 def make_env_fn(env_id: str, env_kwargs: dict):
-    """A picklable env factory for worker processes (module-qualified ids)."""
-    qualified = {"FlexArm-v0": "flexarm_env:FlexArm-v0", "FlexArmResidual-v0": "agents.residual:FlexArmResidual-v0"}
+    """A module-qualified id for worker processes (Gymnasium's registry does not cross them)."""
+    qualified = {ENV_ID: "flexarm_env:FlexArm-v0", RESIDUAL_ID: "agents.residual:FlexArmResidual-v0"}
     return qualified.get(env_id, env_id), env_kwargs
 
 
-def replay_buffer_of(checkpoint: pathlib.Path) -> pathlib.Path:
-    """SB3's name for the replay buffer saved with ``<prefix>_<steps>_steps.zip``."""
-    prefix, steps = checkpoint.stem.rsplit("_", 2)[0], checkpoint.stem.rsplit("_", 2)[1]
-    return checkpoint.with_name(f"{prefix}_replay_buffer_{steps}_steps.pkl")
+def _positive_int(name: str, value, allow_none=False, upper=None):
+    if value is None and allow_none:
+        return None
+    import numbers
+
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
+        raise ConfigError(f"{name} must be a positive integer, got {value!r}")
+    if upper is not None and value > upper:
+        raise ConfigError(f"{name} must be at most {upper}, got {value!r}")
+    return int(value)
 
 
-def train(algo, env_id=ENV_ID, timesteps=None, seed=0, env_kwargs=None, out="runs", eval_freq=10000,
+@dataclasses.dataclass
+class _Plan:
+    """Everything a training session needs, resolved and validated before any file is written."""
+
+    algo: str
+    env_id: str
+    env_kwargs: dict
+    seed: int
+    hyper: dict
+    total: int
+    run_path: pathlib.Path
+    new_run: bool
+    start: int = 0
+    checkpoint: pathlib.Path | None = None
+    buffer: pathlib.Path | None = None
+    config: dict | None = None
+
+
+def _steps_of(path: pathlib.Path) -> int:
+    m = CHECKPOINT_RE.match(path.name)
+    if m:
+        return int(m.group(2))
+    from .model_files import model_summary
+
+    return int(model_summary(path).get("num_timesteps", 0))
+
+
+def _plan_resume(resume, algo, env_id, seed, env_kwargs, hyperparams_file, timesteps, off_policy_of, trust):
+    run = RunFolder.of(resume)
+    config = run.read_config()
+    for name, given, saved in (("--algo", algo, config["algo"]), ("the env (--residual)", env_id, config["env_id"]),
+                               ("--seed", seed, config.get("seed")), ("--env-kwargs", env_kwargs or None,
+                                                                     config.get("env_kwargs") or None)):
+        if given is not None and given != saved:
+            raise ConfigError(f"{name} is {given!r} but the run {str(run.path)!r} was trained with {saved!r}: "
+                              "a resumed run keeps its settings (omit the option)")
+    if hyperparams_file is not None:
+        raise ConfigError("--hyperparams cannot change a resumed run: its hyperparameters are in its config.yml")
+    algo = config["algo"]
+    if algo not in ALGOS:
+        raise ConfigError(f"run config {str(run.path / 'config.yml')!r}: unknown algo {algo!r}")
+    off_policy = off_policy_of(algo)
+    resume = pathlib.Path(resume)
+    if resume.is_dir():
+        points = [(s, p) for s, p in run.listed("resume") if not off_policy or run.buffer_path(s).is_file()]
+        if not points:
+            raise ConfigError(f"run {str(run.path)!r} has no resume point (checkpoints/resume_<steps>_steps.zip"
+                              + (" with its replay buffer" if off_policy else "") + ")")
+        start, checkpoint = points[-1]
+    else:
+        checkpoint, start = resume, _steps_of(resume)
+    from .model_files import model_summary
+
+    model_summary(checkpoint)  # a readable SB3 zip, before anything else is checked or loaded
+    latest = run.latest_step()
+    if start < latest:
+        raise ConfigError(f"{str(checkpoint)!r} is at step {start}, but the run went on to step {latest}: resuming "
+                          "from it would rewrite the run's history. Resume the run folder (its newest point), or "
+                          "start a new run")
+    buffer = None
+    if off_policy:
+        buffer = run.buffer_path(start)
+        if not buffer.is_file():
+            newest = [p.name for s, p in run.listed("resume") if run.buffer_path(s).is_file()]
+            raise ConfigError(f"no replay buffer {str(buffer)!r} for the checkpoint; resume from a resume point "
+                              f"with its buffer ({', '.join(newest) or 'none in this run'}) or the run folder")
+        if not trust:
+            run.verify(buffer)
+    total = timesteps if timesteps is not None else int(config.get("total_timesteps") or 0)
+    if total <= start:
+        raise ConfigError(f"the run is at {start} steps: --timesteps (the total, counting earlier sessions) must be "
+                          f"larger, got {total}")
+    hyper = config.get("hyperparams")
+    if not isinstance(hyper, dict):
+        raise ConfigError(f"run config {str(run.path / 'config.yml')!r} has no hyperparams mapping")
+    return _Plan(algo, config["env_id"], dict(config.get("env_kwargs") or {}), int(config.get("seed") or 0), hyper,
+                 total, run.path, False, start, checkpoint, buffer, config)
+
+
+def _disk_cost(model, algo_off_policy: bool, start: int, total: int, eval_freq: int, keep_buffers: int) -> int:
+    """Bytes this session will write at most: policy zips and the replay buffers kept."""
+    params = sum(p.numel() for p in model.policy.parameters())
+    zip_bytes = 12 * params + 100_000                 # float32 weights + Adam's two moments + data
+    n_evals = (total - start) // eval_freq + 1
+    n_points = (total - start) // (RESUME_EVERY * eval_freq) + 2
+    buffer_bytes = 0
+    if algo_off_policy:
+        rb = model.replay_buffer
+        buffer_bytes = sum(v.nbytes for v in vars(rb).values() if hasattr(v, "nbytes")) + 100_000
+    kept = n_points if keep_buffers == 0 else min(keep_buffers + 1, n_points)
+    return zip_bytes * (n_evals + n_points + 2) + buffer_bytes * kept
+
+
+def train(algo=None, env_id=None, timesteps=None, seed=None, env_kwargs=None, out="runs", eval_freq=10000,
           tensorboard=False, resume=None, threads=1, progress=True, hyperparams_file=None, command=None,
-          run_name=None):
+          run_name=None, keep_buffers=KEEP_BUFFERS, trust_model_file=False, printer=print):
+    """Train (or, with ``resume``, continue) a run; returns (run folder, config).
+
+    With ``resume`` (a run folder or a resume checkpoint in one) the algorithm, env, seed,
+    kwargs and hyperparameters come from the run's config.yml (``algo``, ``env_id``,
+    ``seed``, ``env_kwargs`` given as None mean "the run's"; a different value is refused) and
+    ``timesteps`` is the total over all sessions. Raises :class:`ConfigError` for anything
+    that cannot be used, before any file is written, and :class:`TrainingInterrupted` after
+    SIGINT/SIGTERM, once a resume point is saved.
+    """
     import gymnasium as gym
     import numpy as np
     import stable_baselines3
     import torch
-    import yaml
-    from stable_baselines3.common.callbacks import CheckpointCallback, EvalCallback
+    from stable_baselines3.common.callbacks import CallbackList
     from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 
     import agents  # noqa: F401  (registers FlexArmResidual-v0)
     import flexarm_env  # noqa: F401
 
+    from .callbacks import Interrupts, ResumePoints, RunEvaluation
+    from .model_files import load_agent
+
+    eval_freq = _positive_int("--eval-freq", eval_freq)
+    threads = _positive_int("--threads", threads, upper=MAX_THREADS)
+    timesteps = _positive_int("--timesteps", timesteps, allow_none=True)
+    if isinstance(keep_buffers, bool) or not isinstance(keep_buffers, int) or keep_buffers < 0:
+        raise ConfigError(f"--keep-buffers must be 0 (keep all) or a positive integer, got {keep_buffers!r}")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**32):
+        raise ConfigError(f"--seed must be an integer in [0, 2**32), got {seed!r}")
+    if env_kwargs is not None and not isinstance(env_kwargs, dict):
+        raise ConfigError(f"env_kwargs must be a mapping, got {env_kwargs!r}")
+
+    def off_policy_of(a):
+        return issubclass(_algo_class(a), OffPolicyAlgorithm)
+
+    if resume is not None:
+        if run_name is not None:
+            raise ConfigError("--name cannot be given with --resume: a resumed run continues in its own folder")
+        plan = _plan_resume(resume, algo, env_id, seed, env_kwargs, hyperparams_file, timesteps, off_policy_of,
+                            trust_model_file)
+    else:
+        if algo not in ALGOS:
+            raise ConfigError(f"unknown algorithm {algo!r}; choose from {', '.join(ALGOS)}")
+        env_kwargs = dict(env_kwargs or {})
+        seed = 0 if seed is None else seed
+        env_id = ENV_ID if env_id is None else env_id
+        hyper = load_hyperparams(algo, env_id, hyperparams_file)
+        name = validate_run_name(run_name if run_name is not None else f"{algo}_{env_id}_{seed}")
+        run_path = check_writable(out) / name
+        if run_path.exists():
+            raise ConfigError(f"run folder {str(run_path)!r} exists: continue it with --resume {str(run_path)!r}, "
+                              "or give another --name (a run folder is never overwritten)")
+        plan = _Plan(algo, env_id, env_kwargs, seed, hyper, 0, run_path, True)
+    trainer, kwargs = sb3_arguments(plan.algo, plan.hyper)
+    if plan.new_run:
+        plan.total = timesteps if timesteps is not None else _positive_int("n_timesteps", trainer["n_timesteps"])
+    off_policy = off_policy_of(plan.algo)
+    if off_policy:
+        starts = int(plan.hyper.get("learning_starts", 100))
+        if plan.total <= starts:
+            warnings.warn(f"the run ends at {plan.total} steps, before learning starts ({starts} steps: "
+                          "learning_starts): the saved model is untrained", UserWarning, stacklevel=2)
+    n_evals = (plan.total - plan.start) // eval_freq
+    if n_evals > 2000:
+        warnings.warn(f"--eval-freq {eval_freq} means {n_evals} evaluations and policy checkpoints in this session",
+                      UserWarning, stacklevel=2)
+
     torch.set_num_threads(threads)
-    env_kwargs = dict(env_kwargs or {})
-    hyper = load_hyperparams(algo, env_id, hyperparams_file)
-    trainer, kwargs = sb3_arguments(algo, hyper)
-    total = int(timesteps if timesteps is not None else trainer["n_timesteps"])
-    if total < 1:
-        raise ConfigError(f"--timesteps must be positive, got {total}")
-    gym_id, _ = make_env_fn(env_id, env_kwargs)
+    gym_id, _ = make_env_fn(plan.env_id, plan.env_kwargs)
     try:
-        probe = gym.make(gym_id, **env_kwargs)
-        probe.close()
+        eval_env = gym.make(gym_id, **plan.env_kwargs)
     except (TypeError, ValueError) as e:
-        raise ConfigError(f"the env rejects --env-kwargs {env_kwargs}: {e}") from None
-    run = pathlib.Path(out) / (run_name or f"{algo}_{env_id}_{seed}")
-    run.mkdir(parents=True, exist_ok=True)
+        raise ConfigError(f"the env rejects --env-kwargs {plan.env_kwargs}: {e}") from None
+    venv_seed = plan.seed + plan.start
+    n_envs = int(trainer["n_envs"])
     if trainer["vec_env"] == "batched":
-        if env_id != ENV_ID:
+        if plan.env_id != ENV_ID:
             raise ConfigError(f"vec_env: batched is for {ENV_ID} (the residual env wraps a Python controller)")
         from stable_baselines3.common.vec_env import VecMonitor
 
         from flexarm_env.envs.sb3 import FlexArmSB3VecEnv
 
-        venv = VecMonitor(FlexArmSB3VecEnv(int(trainer["n_envs"]), **env_kwargs))
-        venv.seed(seed)
+        venv = VecMonitor(FlexArmSB3VecEnv(n_envs, **plan.env_kwargs))
+        venv.seed(venv_seed)
     else:
-        venv = make_vec_env(gym_id, n_envs=int(trainer["n_envs"]), seed=seed, env_kwargs=env_kwargs)
-    eval_env = Monitor(gym.make(gym_id, **env_kwargs))
-    if trainer["vec_env"] == "batched":  # evaluation on one single env, wrapped like the training env
-        from stable_baselines3.common.vec_env import DummyVecEnv, VecMonitor
-
-        eval_env = VecMonitor(DummyVecEnv([lambda: gym.make(gym_id, **env_kwargs)]))
-    cls = _algo_class(algo)
+        venv = make_vec_env(gym_id, n_envs=n_envs, seed=venv_seed, env_kwargs=plan.env_kwargs)
+    cls = _algo_class(plan.algo)
     if tensorboard:
         try:
             import tensorboard as _tb  # noqa: F401
         except ImportError:
             raise ConfigError('--tensorboard needs the tensorboard package: pip install "flexarm[tensorboard]"') from None
-    tb = str(run / "tensorboard") if tensorboard else None
-    if resume:
-        resume = pathlib.Path(resume)
-        if not resume.is_file():
-            raise ConfigError(f"checkpoint {str(resume)!r} not found")
-        model = cls.load(resume, env=venv, device="cpu", tensorboard_log=tb)
-        if hasattr(model, "load_replay_buffer"):
-            buffer = replay_buffer_of(resume)
-            if not buffer.is_file():
-                raise ConfigError(f"no replay buffer {str(buffer)!r} next to the checkpoint; resume from a "
-                                  "'resume_<steps>_steps.zip' checkpoint, which keeps one")
-            model.load_replay_buffer(buffer)
-        remaining = max(total - model.num_timesteps, 0)
+    tb = str(plan.run_path / "tensorboard") if tensorboard else None
+    if plan.new_run:
+        model = cls(trainer["policy"], venv, seed=plan.seed, device="cpu", verbose=0, tensorboard_log=tb, **kwargs)
     else:
-        model = cls(trainer["policy"], venv, seed=seed, device="cpu", verbose=0, tensorboard_log=tb, **kwargs)
-        remaining = total
-    n_envs = int(trainer["n_envs"])
-    callbacks = [
-        EvalCallback(eval_env, best_model_save_path=str(run), log_path=str(run), n_eval_episodes=1,
-                     eval_freq=max(eval_freq // n_envs, 1), deterministic=True, verbose=0),
-        # the policy at every evaluation (for model selection), and every fifth a resume point
-        CheckpointCallback(save_freq=max(eval_freq // n_envs, 1), save_path=str(run / "checkpoints"), verbose=0),
-        CheckpointCallback(save_freq=max(5 * eval_freq // n_envs, 1), save_path=str(run / "checkpoints"),
-                           name_prefix="resume", save_replay_buffer=algo in ("sac", "td3"), verbose=0),
-    ]
-    def write_config(timesteps, wall):
-        config = {
-            "algo": algo,
-            "env_id": env_id,
-            "env_kwargs": env_kwargs,
-            "seed": seed,
-            "timesteps": timesteps,
-            "hyperparams": hyper,
-            "train_wall_time_s": wall,
-            "threads": threads,
-            "versions": {"stable_baselines3": str(stable_baselines3.__version__), "torch": str(torch.__version__),
-                         "gymnasium": str(gym.__version__), "numpy": str(np.__version__)},
-        }
-        (run / "config.yml").write_text(yaml.safe_dump(config, sort_keys=False))
-        return config
+        model = load_agent(plan.checkpoint, eval_env, plan.algo, plan.env_id, trust_model_file, plan.hyper,
+                           venv=venv).model
+        model.tensorboard_log = tb
+        if off_policy:
+            model.load_replay_buffer(plan.buffer)
+            held = model.replay_buffer.size() * model.replay_buffer.n_envs
+            expected = min(plan.start, model.replay_buffer.buffer_size * model.replay_buffer.n_envs)
+            if held != expected:
+                raise ConfigError(f"replay buffer {str(plan.buffer)!r} holds {held} transitions, the checkpoint is at "
+                                  f"{plan.start} steps (expected {expected})")
+        model.set_random_seed(venv_seed)
+        if model.num_timesteps != plan.start:
+            raise ConfigError(f"{str(plan.checkpoint)!r} holds {model.num_timesteps} steps, its name says {plan.start}")
+    cost = _disk_cost(model, off_policy, plan.start, plan.total, eval_freq, keep_buffers)
+    probe = plan.run_path if plan.run_path.exists() else check_writable(out)
+    while not probe.exists():
+        probe = probe.parent
+    free = shutil.disk_usage(probe).free
+    if cost > 0.9 * free:
+        raise ConfigError(f"this session may write {cost / 1e9:.2f} GB of checkpoints (every {eval_freq} steps, "
+                          f"keeping {keep_buffers or 'all'} replay buffers) but {free / 1e9:.2f} GB are free on "
+                          f"{str(probe)!r}: raise --eval-freq or lower --keep-buffers")
 
-    # written at the start (the run can be inspected while it trains) and completed at the end
-    write_config(total, None)
-    (run / "command.txt").write_text((command or "") + "\n")
+    # -- from here on, files are written ------------------------------------------------------
+    run = RunFolder.create(plan.run_path.parent, plan.run_path.name) if plan.new_run else RunFolder(plan.run_path)
+    started = utc_now()
+    versions = {"stable_baselines3": str(stable_baselines3.__version__), "torch": str(torch.__version__),
+                "gymnasium": str(gym.__version__), "numpy": str(np.__version__), "flexarm": flexarm_env.__version__}
+    config = plan.config or {"algo": plan.algo, "env_id": plan.env_id, "env_kwargs": plan.env_kwargs,
+                             "seed": plan.seed, "hyperparams": plan.hyper, "sessions": []}
+    config.setdefault("sessions", [])
+    session = {"command": command or "", "started": started, "from_step": plan.start, "to_step": None,
+               "wall_time_s": None, "status": "running", "eval_freq": eval_freq, "threads": threads,
+               "versions": versions}
+    config["sessions"].append(session)
+    config.update({"status": "running", "total_timesteps": plan.total, "timesteps": plan.start})
+    config["train_wall_time_s"] = round(sum(s["wall_time_s"] or 0 for s in config["sessions"]), 1)
+    run.write_config(config)
+    run.append_command(command or "(Python API)", started)
+
+    meta = {"algo": plan.algo, "env_id": plan.env_id, "env_kwargs": plan.env_kwargs, "seed": plan.seed}
+    evaluation = RunEvaluation(run, eval_env, eval_freq, meta, printer)
+    interrupts = Interrupts()
+    points = ResumePoints(run, RESUME_EVERY * eval_freq, keep_buffers, off_policy, meta, interrupts)
     t0 = time.perf_counter()
-    model.learn(remaining, callback=callbacks, progress_bar=progress, reset_num_timesteps=not resume)
-    wall = time.perf_counter() - t0
-    model.save(run / "model.zip")
-    config = write_config(int(model.num_timesteps), round(wall, 1))
+
+    def finish(status, steps):
+        session.update({"status": status, "to_step": int(steps), "ended": utc_now(),
+                        "wall_time_s": round(time.perf_counter() - t0, 1)})
+        config.update({"status": status, "timesteps": int(steps),
+                       "train_wall_time_s": round(sum(s["wall_time_s"] or 0 for s in config["sessions"]), 1)})
+        run.write_config(config)
+
+    try:
+        with interrupts:
+            model.learn(plan.total - plan.start, callback=CallbackList([evaluation, points]), progress_bar=progress,
+                        reset_num_timesteps=plan.new_run)
+    except BaseException:
+        finish("failed", points.saved_at if points.saved_at is not None else plan.start)
+        venv.close()
+        raise
+    if points.interrupted is not None:
+        signum, steps = points.interrupted
+        finish("interrupted", steps)
+        venv.close()
+        raise TrainingInterrupted(run.path, steps, run.checkpoint_path("resume", steps), signum)
+    steps = int(model.num_timesteps)
+    points.save()  # the final state is resumable
+    final = run.path / "model.zip"
+    tmp = run.path / ".model.zip.tmp"
+    model.save(tmp)
+    from .model_files import write_metadata
+
+    write_metadata(tmp, **meta, timesteps=steps)
+    tmp.replace(final)  # model.zip is the latest finished session's model (its earlier one is a resume point)
+    finish("finished", steps)
     venv.close()
-    return run, config
+    eval_env.close()
+    return run.path, config
+
+
+HELP_EPILOG = """\
+files:
+  A run folder holds config.yml, command.txt, evaluations.npz, best_model.zip, model.zip and
+  checkpoints/ (see 'python -c "import agents.run_folder; help(agents.run_folder)"').
+  A run folder is never overwritten: re-running a command whose folder exists is refused.
+
+resume and interruption:
+  Ctrl-C (SIGINT) or SIGTERM saves a resume point (model and replay buffer) and the config,
+  prints where, and exits with 130 / 143; a second Ctrl-C aborts at once. The end of every
+  run is a resume point too. 'flexarm train --resume RUN_FOLDER [--timesteps TOTAL]'
+  continues the run in its own folder: evaluation history extended, best model replaced only
+  by a better one, the command appended, wall time summed.
+
+security:
+  Model (.zip) and replay-buffer (.pkl) files can hold code. Models are loaded without
+  unpickling anything (spaces, classes and schedules are supplied by flexarm; a file with any
+  other pickled entry is refused); replay buffers are loaded only when this user's flexarm
+  signed them when writing them. --trust-model-file lifts both guards: use it only for files
+  you trust as you would a program.
+"""
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="flexarm train", description=__doc__.splitlines()[0])
-    parser.add_argument("--algo", required=True, choices=ALGOS)
-    parser.add_argument("--residual", action="store_true", help="train on FlexArmResidual-v0 (composite + correction)")
-    parser.add_argument("--timesteps", type=int, default=None, help="default: n_timesteps of the YAML")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--env-kwargs", nargs="*", default=[], metavar="KEY=VALUE")
-    parser.add_argument("--hyperparams", default=None, help="YAML file (default: agents/hyperparams/<algo>.yml)")
-    parser.add_argument("--out", default="runs")
-    parser.add_argument("--name", default=None, help="run folder name (default: <algo>_<env>_<seed>)")
-    parser.add_argument("--eval-freq", type=int, default=10000, help="env steps between evaluations")
-    parser.add_argument("--tensorboard", action="store_true")
-    parser.add_argument("--resume", default=None, help="checkpoint .zip to continue from")
-    parser.add_argument("--threads", type=int, default=1, help="torch threads (1 per run: 2 runs on 2 cores)")
-    parser.add_argument("--no-progress", action="store_true")
+    parser = argparse.ArgumentParser(prog="flexarm train", description=__doc__.splitlines()[0],
+                                     epilog=HELP_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--algo", choices=ALGOS, default=None,
+                        help="the algorithm (required for a new run; a resumed run keeps its own)")
+    parser.add_argument("--residual", action="store_true",
+                        help="train on FlexArmResidual-v0 (a bounded correction added to composite control) "
+                             "instead of FlexArm-v0 (default: FlexArm-v0)")
+    parser.add_argument("--timesteps", type=int, default=None,
+                        help="total env steps of the run, counting earlier sessions when resuming "
+                             "(default: n_timesteps of the hyperparameters; when resuming, the run's total)")
+    parser.add_argument("--seed", type=int, default=None, help="seed of torch, numpy and the envs (default: 0)")
+    parser.add_argument("--env-kwargs", nargs="*", default=[], metavar="KEY=VALUE",
+                        help="FlexArm-v0 arguments, YAML values, e.g. tip_weight=1.5 payload_mass_range=[0,0.3] "
+                             "(default: none)")
+    parser.add_argument("--hyperparams", default=None, metavar="FILE",
+                        help="zoo-style YAML keyed by env id (default: agents/hyperparams/<algo>.yml)")
+    parser.add_argument("--out", default="runs", help="folder that holds the run folders (default: runs)")
+    parser.add_argument("--name", default=None,
+                        help="run folder name, one plain name inside --out (default: <algo>_<env id>_<seed>)")
+    parser.add_argument("--eval-freq", type=int, default=10000,
+                        help="env steps between evaluations and policy checkpoints; a resume point every "
+                             f"{RESUME_EVERY}th (default: 10000)")
+    parser.add_argument("--keep-buffers", type=int, default=KEEP_BUFFERS,
+                        help=f"replay buffers kept on disk, newest first; 0 keeps all (default: {KEEP_BUFFERS})")
+    parser.add_argument("--tensorboard", action="store_true", help="log to <run>/tensorboard (default: off)")
+    parser.add_argument("--resume", default=None, metavar="RUN",
+                        help="continue this run folder from its newest resume point, or from the given "
+                             "resume_<steps>_steps.zip or model.zip in it (default: start a new run)")
+    parser.add_argument("--threads", type=int, default=1,
+                        help="torch threads, 1 per run lets 2 runs share 2 cores (default: 1)")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar (default: shown)")
+    parser.add_argument("--trust-model-file", action="store_true",
+                        help="load the resumed model and replay buffer with SB3's full loader, which runs code "
+                             "in them (default: safe load, signed buffers only)")
     args = parser.parse_args(argv)
     argv_list = sys.argv[1:] if argv is None else list(argv)
     command = "flexarm train " + " ".join(shlex.quote(a) for a in argv_list)
-    env_id = "FlexArmResidual-v0" if args.residual else ENV_ID
+
+    def fail(message):
+        print(f"flexarm train: error: {message}", file=sys.stderr)
+        return 2
+
+    if args.algo is None and args.resume is None:
+        return fail("--algo is required (or --resume RUN to continue a run)")
+    # resuming: the run's own env, unless --residual says otherwise (and is then checked against it)
+    env_id = ENV_IDS_BY_FLAG[args.residual] if args.resume is None or args.residual else None
     try:
         env_kwargs = parse_env_kwargs(args.env_kwargs)
-        run, config = train(args.algo, env_id, args.timesteps, args.seed, env_kwargs, args.out, args.eval_freq,
-                            args.tensorboard, args.resume, args.threads, not args.no_progress, args.hyperparams,
-                            command, args.name)
+        run, config = train(args.algo, env_id, args.timesteps, args.seed, env_kwargs or None, args.out,
+                            args.eval_freq, args.tensorboard, args.resume, args.threads, not args.no_progress,
+                            args.hyperparams, command, args.name, args.keep_buffers, args.trust_model_file,
+                            printer=lambda line: print(line, flush=True))
     except ConfigError as e:
-        print(f"flexarm train: error: {e}", file=sys.stderr)
-        return 2
+        return fail(e)
+    except TrainingInterrupted as e:
+        name = signal.Signals(e.signum).name
+        print(f"flexarm train: {name}: stopped at {e.steps} steps; saved the resume point {e.checkpoint} and "
+              f"{e.run / 'config.yml'}; continue with: flexarm train --resume {shlex.quote(str(e.run))}",
+              file=sys.stderr)
+        return 128 + int(e.signum)
+    except KeyboardInterrupt:
+        print("flexarm train: interrupted (nothing more saved)", file=sys.stderr)
+        return 130
     print(json.dumps({"run": str(run), "timesteps": config["timesteps"], "wall_s": config["train_wall_time_s"]}))
     return 0
 

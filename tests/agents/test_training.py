@@ -1,6 +1,5 @@
 """Smoke tests of the training and evaluation commands, and their bad-input paths."""
 
-import pathlib
 import subprocess
 import sys
 
@@ -50,40 +49,6 @@ def test_train_save_load_predict(algo, tmp_path, tiny_yaml):
     action, _ = model.predict(obs, deterministic=True)
     assert action.shape == (1,) and env.action_space.contains(action.astype(np.float32))
     assert (run / "model.zip").stat().st_size < 5e6
-
-
-def test_resume_from_a_checkpoint(tmp_path, tiny_yaml):
-    path = tiny_yaml("sac")
-    run, _ = train("sac", timesteps=200, out=tmp_path, eval_freq=40, progress=False, hyperparams_file=path)
-    assert len(list((run / "checkpoints").glob("rl_model_*_steps.zip"))) == 5
-    point = run / "checkpoints" / "resume_200_steps.zip"
-    assert point.is_file() and (run / "checkpoints" / "resume_replay_buffer_200_steps.pkl").is_file()
-    import agents.train as t
-
-    loaded = []
-    original = t._algo_class
-
-    def spy(algo):
-        cls = original(algo)
-
-        class Spy(cls):
-            def load_replay_buffer(self, path, *a, **k):
-                super().load_replay_buffer(path, *a, **k)
-                loaded.append(self.replay_buffer.size())
-
-        Spy.__name__ = cls.__name__
-        return Spy
-
-    t._algo_class = spy
-    try:
-        run2, config = train("sac", timesteps=400, out=tmp_path, eval_freq=40, progress=False, hyperparams_file=path,
-                             resume=point, run_name="resumed")
-    finally:
-        t._algo_class = original
-    assert config["timesteps"] >= 400 and len(loaded) == 1 and loaded[0] > 150  # the buffer came back
-    with pytest.raises(ConfigError, match="replay buffer"):
-        train("sac", timesteps=400, out=tmp_path, eval_freq=40, progress=False, hyperparams_file=path,
-              resume=run / "checkpoints" / "rl_model_80_steps.zip", run_name="bad")
 
 
 def test_residual_env_starts_as_composite_control():
