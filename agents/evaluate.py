@@ -196,6 +196,7 @@ def format_summary(summary) -> str:
             ("rise_time", "rise [s]"), ("overshoot", "overshoot [%]"), ("steady_state_error", "ss error [deg]"),
             ("peak_tip_deflection", "peak tip [mm]"), ("residual_vibration", "residual [mm]"),
             ("peak_torque", "peak T [N m]"), ("control_energy", "int T^2"), ("torque_chatter", "chatter [N m]"),
+            ("torque_chatter_episode", "chatter (ep) [N m]"),
             ("itae", "ITAE"),
             ("episode_return", "return")]
 

@@ -19,6 +19,7 @@ import argparse
 import csv
 import math
 import pathlib
+import tempfile
 import time
 
 import numpy as np
@@ -159,20 +160,28 @@ def format_rows(rows) -> str:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="flexarm compare", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="flexarm compare", description=__doc__.splitlines()[0].replace("``", ""))
     parser.add_argument("--out", default="out/compare", help="output folder (default: out/compare)")
-    parser.add_argument("--t-final", type=float, default=3.0, help="simulated time [s]")
-    parser.add_argument("--control-dt", type=float, default=5e-3, help="control period [s] (the env's: 0.005)")
-    parser.add_argument("--dt", type=float, default=1e-3, help="simulator step [s]")
-    parser.add_argument("--max-torque", type=float, default=20.0, help="torque limit [N m]")
+    parser.add_argument("--t-final", type=float, default=3.0, help="simulated time [s] (default: 3.0)")
+    parser.add_argument("--control-dt", type=float, default=5e-3,
+                        help="control period [s] (default: 0.005, the env's)")
+    parser.add_argument("--dt", type=float, default=1e-3, help="simulator step [s] (default: 0.001)")
+    parser.add_argument("--max-torque", type=float, default=20.0, help="torque limit [N m] (default: 20.0)")
     args = parser.parse_args(argv)
     t0 = time.perf_counter()
+    out = pathlib.Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=out):  # a folder we cannot write is found before the work
+            pass
+    except OSError as e:
+        parser.exit(2, f"flexarm compare: error: --out {str(out)!r} is not a writable folder: {e.strerror or e}\n")
     try:
         runs, walls, controllers = run_comparison(args.t_final, args.dt, args.control_dt, args.max_torque)
     except ValueError as e:
         parser.exit(2, f"flexarm compare: error: {e}\n")
     rows = metrics_rows(runs, args.max_torque)
-    files = write_outputs(pathlib.Path(args.out), runs, rows)
+    files = write_outputs(out, runs, rows)
     fl, cc = controllers["fl"], controllers["composite"]
     K, _, E = cc.fast_gain(0.0)
     t_opt, _ = time_optimal_slew(math.pi / 2, args.max_torque)
@@ -185,7 +194,7 @@ def main(argv=None) -> int:
           f"time-optimal with mode 1 at rest {t_opt:.3f} s, ZV {zv.slew_time(math.pi / 2):.3f} s, "
           f"ZVD {zvd.slew_time(math.pi / 2):.3f} s\n")
     print(format_rows(rows))
-    print(f"\nwrote {len(files)} figures, metrics.csv and timeseries.csv to {args.out} "
+    print(f"\nwrote {len(files)} figure{'' if len(files) == 1 else 's'}, metrics.csv and timeseries.csv to {args.out} "
           f"in {time.perf_counter() - t0:.1f} s")
     return 0
 
