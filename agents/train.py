@@ -255,13 +255,11 @@ def train(algo=None, env_id=None, timesteps=None, seed=None, env_kwargs=None, ou
             import tensorboard as _tb  # noqa: F401
         except ImportError:
             raise ConfigError('--tensorboard needs the tensorboard package: pip install "flexarm[tensorboard]"') from None
-    tb = str(plan.run_path / "tensorboard") if tensorboard else None
     if plan.new_run:
-        model = cls(trainer["policy"], venv, seed=plan.seed, device="cpu", verbose=0, tensorboard_log=tb, **kwargs)
+        model = cls(trainer["policy"], venv, seed=plan.seed, device="cpu", verbose=0, **kwargs)
     else:
         model = load_agent(plan.checkpoint, eval_env, plan.algo, plan.env_id, trust_model_file, plan.hyper,
                            venv=venv).model
-        model.tensorboard_log = tb
         if off_policy:
             model.load_replay_buffer(plan.buffer)
             held = model.replay_buffer.size() * model.replay_buffer.n_envs
@@ -299,6 +297,14 @@ def train(algo=None, env_id=None, timesteps=None, seed=None, env_kwargs=None, ou
     run.write_config(config)
     run.append_command(command or "(Python API)", started)
 
+    # SB3's default logger makes a folder in /tmp for every run; ours writes only what was asked for
+    from stable_baselines3.common.logger import Logger, configure
+
+    if tensorboard:
+        model.set_logger(configure(str(run.path / "tensorboard" / f"session_{len(config['sessions'])}"),
+                                   ["tensorboard"]))
+    else:
+        model.set_logger(Logger(folder=None, output_formats=[]))
     meta = {"algo": plan.algo, "env_id": plan.env_id, "env_kwargs": plan.env_kwargs, "seed": plan.seed}
     evaluation = RunEvaluation(run, eval_env, eval_freq, meta, printer)
     interrupts = Interrupts()

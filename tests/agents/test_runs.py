@@ -95,6 +95,9 @@ def test_rerun_and_stale_resume_are_refused(tmp_path, hyper):
 
 
 def test_every_run_ends_resumable_and_buffers_are_pruned(tmp_path, hyper):
+    import tempfile
+
+    sb3_logs = set(pathlib.Path(tempfile.gettempdir()).glob("SB3-*"))
     run, _ = train("sac", timesteps=70, out=tmp_path, eval_freq=1000, progress=False, hyperparams_file=hyper)
     assert (run / "checkpoints" / "resume_70_steps.zip").is_file()  # shorter than one evaluation period
     assert _buffer_size(run / "checkpoints" / "resume_replay_buffer_70_steps.pkl") == 70
@@ -103,6 +106,7 @@ def test_every_run_ends_resumable_and_buffers_are_pruned(tmp_path, hyper):
     buffers = sorted(p.name for p in (run / "checkpoints").glob("*.pkl"))
     assert buffers == ["resume_replay_buffer_150_steps.pkl", "resume_replay_buffer_200_steps.pkl"]
     assert len(list((run / "checkpoints").glob("resume_*_steps.zip"))) == 4  # the policies stay
+    assert set(pathlib.Path(tempfile.gettempdir()).glob("SB3-*")) == sb3_logs  # no log folders left in /tmp
 
 
 def test_a_buffer_from_elsewhere_is_not_loaded(tmp_path, hyper):
