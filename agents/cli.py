@@ -1,4 +1,4 @@
-"""The ``flexarm`` command: ``compare`` (classical baselines), ``train``, ``evaluate``, ``select`` (agents).
+"""The flexarm command: compare (classical baselines), train, evaluate, select (agents), warmup.
 
 Subcommands import their dependencies lazily: ``flexarm compare`` needs neither torch nor
 Stable-Baselines3.
@@ -8,14 +8,17 @@ from __future__ import annotations
 
 import sys
 
-USAGE = """usage: flexarm {compare,train,evaluate,select} [options]
+USAGE = """usage: flexarm {compare,train,evaluate,select,warmup} [options]
 
   compare    the paper's example: both controllers on both formulations, metrics and figures
-  train      train an SB3 agent (sac, td3, ppo) on FlexArm-v0
+  train      train an SB3 agent (sac, td3, ppo) on FlexArm-v0 or FlexArmResidual-v0
   evaluate   evaluate agents and classical controllers on the step, payload, noise, targets
   select     rank a training run's checkpoints on the nominal step by the bar
+  warmup     compile the simulator kernels into numba's cache (the first run otherwise does)
 
-'flexarm <command> --help' for the options of a command."""
+'flexarm <command> --help' for the options of a command.
+Model (.zip) and replay-buffer (.pkl) files can hold code: flexarm loads them without
+running it, and --trust-model-file, where offered, lifts that guard for files you trust."""
 
 
 def main(argv=None) -> int:
@@ -32,6 +35,8 @@ def main(argv=None) -> int:
         from agents.evaluate import main as run
     elif command == "select":
         from agents.select import main as run
+    elif command == "warmup":
+        from flexarm_env.warmup import main as run
     else:
         print(f"flexarm: unknown command {command!r}\n\n{USAGE}", file=sys.stderr)
         return 2

@@ -5,7 +5,8 @@ calls in another module does: after editing (or upgrading) one module, a cached 
 go on running the old callee, silently (we caught a step computed by an out-of-date Newton
 iteration this way). So every flexarm kernel caches into a directory named after a hash of
 all the package's sources: any change to any of them recompiles everything, once. A cache
-directory set by the user (``NUMBA_CACHE_DIR``) is left alone.
+directory set by the user (``NUMBA_CACHE_DIR``) is left alone. Entries that do not load
+(a corrupt or empty file) are discarded and recompiled by :mod:`flexarm_env._jit`.
 """
 
 from __future__ import annotations

@@ -1,8 +1,8 @@
-"""Exceptions of the simulator."""
+"""Exceptions and warnings of the simulator."""
 
 from __future__ import annotations
 
-__all__ = ["SimulationError"]
+__all__ = ["SimulationError", "CorruptCacheWarning"]
 
 
 class SimulationError(RuntimeError):
@@ -23,3 +23,11 @@ class SimulationError(RuntimeError):
 
     def __reduce__(self):  # picklable across processes (SubprocVecEnv)
         return (SimulationError, (self.reason, self.time, self.iterations, self.residual))
+
+
+class CorruptCacheWarning(RuntimeWarning):
+    """An entry of numba's on-disk cache did not load; flexarm discarded it and recompiled.
+
+    Emitted at most once per process by :class:`flexarm_env._jit.GuardedCache`; the message
+    names the cache folder.
+    """

@@ -15,7 +15,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from ._jit import cached_njit
 
 from .errors import SimulationError
 from .integrators import STATUS_MESSAGES, GeneralizedAlpha, make_integrator
@@ -35,7 +35,7 @@ def check_step(dt, name: str = "dt") -> float:
     return float(dt)
 
 
-@njit(cache=True)
+@cached_njit(no_cpython_wrapper=True)
 def workspace_views(wf, piv, n, m, nm):
     """View the flat scratch buffer as the integrator's workspace tuple."""
     N = n + m
@@ -73,7 +73,7 @@ def state_size(n: int, m: int, na: int) -> int:
     return 2 * (5 * n + m) + na
 
 
-@njit(cache=True)
+@cached_njit
 def advance_core(fb, ib, settings, n_steps, u, restart, drives, x, wf, piv, info):
     """Advance one system ``n_steps`` with ``u`` held; returns (status, steps done).
 
@@ -91,7 +91,7 @@ def advance_core(fb, ib, settings, n_steps, u, restart, drives, x, wf, piv, info
     return advance_model(model, ws, settings, n_steps, u, restart, drives, x, info)
 
 
-@njit(cache=True)
+@cached_njit(inline="always")
 def advance_model(model, ws, settings, n_steps, u, restart, drives, x, info):
     """:func:`advance_core` on an unpacked model and workspace (the batched kernel's entry)."""
     coeffs = settings[0:4]
@@ -134,7 +134,7 @@ def advance_model(model, ws, settings, n_steps, u, restart, drives, x, info):
     return OK, n_steps
 
 
-@njit(cache=True)
+@cached_njit
 def residual_core(fb, ib, x, drive):
     """max |phi(q, t)| at the state held in ``x``."""
     model = unpack_model(fb, ib)

@@ -49,7 +49,7 @@ import dataclasses
 import math
 
 import numpy as np
-from numba import njit
+from .._jit import cached_njit
 
 from ..model.lagrange import LagrangeModel
 from ..model.parameters import ArmParameters
@@ -153,7 +153,7 @@ def angle_band(target: float, initial_angle: float) -> float:
     return max(ANGLE_BAND_FRACTION * abs(target - initial_angle), MIN_ANGLE_BAND)
 
 
-@njit(cache=True)
+@cached_njit
 def _scale_and_clip(values, scales, bounds):
     """values / scales, clipped to [-bounds, bounds], in place."""
     for k in range(values.shape[0]):
@@ -165,7 +165,7 @@ def _scale_and_clip(values, scales, bounds):
         values[k] = v
 
 
-@njit(cache=True)
+@cached_njit
 def evaluate_task(q, qd, i_theta, i_mode, n, tip_shape, torque, target, band, task, obs, terms, readout):
     """Observation (clipped to the bounds), reward terms, read-outs and bound check.
 
@@ -217,7 +217,7 @@ def evaluate_task(q, qd, i_theta, i_mode, n, tip_shape, torque, target, band, ta
     return code
 
 
-@njit(cache=True)
+@cached_njit
 def sensor_readings(q, qd, qdd, i_theta, i_mode, n, tip_shape, tip_H, strain_shape, length, target,
                     noise_std, noise, scales, bounds, out):
     """The ``observation="sensors"`` channels (see the env docstring), clipped to bounds.

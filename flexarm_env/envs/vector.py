@@ -27,7 +27,8 @@ from gymnasium import spaces
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
-from numba import njit, prange
+from numba import prange
+from .._jit import cached_njit
 
 from ..integrators import STATUS_MESSAGES
 from ..integrators.generalized_alpha import OK
@@ -43,7 +44,7 @@ __all__ = ["FlexArmVectorEnv", "batch_step"]
 _BOUND_NAMES = np.array(BOUND_NAMES, dtype=object)
 
 
-@njit(parallel=True, cache=True)
+@cached_njit(parallel=True)
 def batch_step(fb, ib, settings, n_steps, torque, restart, active, drives, x, wf, piv, info, nq, i_theta, i_mode,
                n_modes, tip_shape, target, band, task, obs, terms, readout, codes, status, residual,
                sensors, tip_H, strain_shape, length, noise_std, noise, sensor_scales, sensor_bounds, sensor_obs):

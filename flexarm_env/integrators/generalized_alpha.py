@@ -65,6 +65,13 @@ them from scratch. For HHT and generalized-alpha it keeps the method's algorithm
 acceleration history; re-solving from scratch at every input change would throw that
 history away and make HHT first-order accurate when the input changes every step (we
 measured a 1.2e-3 rad error halving only to 5.6e-4 with dt on a two-link arm).
+
+:func:`consistent_state`, :func:`input_jump` and :func:`newton_step` are for compiled
+callers only (they take ``evaluate`` and the workspace tuple; no Python wrapper is built,
+which saves compile time). They pass ``tangents`` to ``evaluate`` as ``bool(...)``, never
+as a bare ``True``/``False``: numba would compile ``evaluate`` once more for each literal
+(``Literal[bool](False)``, and ``Literal[bool](True)`` while it types the Newton loop),
+three copies of the largest kernel on the first step instead of one.
 """
 
 from __future__ import annotations
@@ -73,7 +80,8 @@ import dataclasses
 import math
 
 import numpy as np
-from numba import njit
+
+from .._jit import cached_njit
 
 __all__ = [
     "GeneralizedAlpha",
@@ -140,7 +148,7 @@ def generalized_alpha(rho_inf: float = 0.8) -> GeneralizedAlpha:
     return GeneralizedAlpha("generalized-alpha", am, af, 0.25 * (1.0 - am + af) ** 2, gamma)
 
 
-@njit(cache=True)
+@cached_njit
 def lu_factor_inplace(A, piv):
     """LU factorization with partial pivoting, in place (L below the diagonal, unit).
 
@@ -173,7 +181,7 @@ def lu_factor_inplace(A, piv):
     return True
 
 
-@njit(cache=True)
+@cached_njit
 def lu_solve_factored(A, piv, b):
     """Solve with the factors of :func:`lu_factor_inplace`; x overwrites b."""
     N = A.shape[0]
@@ -195,7 +203,7 @@ def lu_solve_factored(A, piv, b):
         b[k] = acc / A[k, k]
 
 
-@njit(cache=True)
+@cached_njit
 def lu_solve_inplace(A, b, piv):
     """Solve A x = b (Gaussian elimination, partial pivoting); x overwrites b, A destroyed.
 
@@ -207,7 +215,7 @@ def lu_solve_inplace(A, b, piv):
     return True
 
 
-@njit(cache=True)
+@cached_njit(no_cpython_wrapper=True)
 def consistent_state(evaluate, model, q, v, u, drive, a, lam, i_n, f_n, ws):
     """Accelerations and multipliers consistent with (q, v, u) at one time; history reset.
 
@@ -219,7 +227,7 @@ def consistent_state(evaluate, model, q, v, u, drive, a, lam, i_n, f_n, ws):
     m = lam.shape[0]
     lam[:] = 0.0
     a[:] = 0.0
-    evaluate(model, q, v, a, lam, u, drive, False, M, f, dMa, dfq, dfv, phi, phiq, gamma, work)
+    evaluate(model, q, v, a, lam, u, drive, bool(False), M, f, dMa, dfq, dfv, phi, phiq, gamma, work)  # noqa: UP018 (not a literal)
     J[:, :] = 0.0
     for i in range(n):
         for j in range(n):
@@ -247,7 +255,7 @@ def consistent_state(evaluate, model, q, v, u, drive, a, lam, i_n, f_n, ws):
     return OK
 
 
-@njit(cache=True)
+@cached_njit(no_cpython_wrapper=True)
 def input_jump(evaluate, input_force, model, q, v, u_old, u_new, drive, a, lam, i_n, f_n, ws):
     """Add to (a, lam, i_n, f_n) the jump caused by changing the input from u_old to u_new.
 
@@ -256,7 +264,7 @@ def input_jump(evaluate, input_force, model, q, v, u_old, u_new, drive, a, lam, 
     M, f, dMa, dfq, dfv, phi, phiq, gamma, work, J, rhs, piv = ws
     n = q.shape[0]
     m = lam.shape[0]
-    evaluate(model, q, v, a, lam, u_new, drive, False, M, f, dMa, dfq, dfv, phi, phiq, gamma, work)
+    evaluate(model, q, v, a, lam, u_new, drive, bool(False), M, f, dMa, dfq, dfv, phi, phiq, gamma, work)  # noqa: UP018 (not a literal)
     rhs[:] = 0.0
     input_force(model, u_new, 1.0, rhs)
     input_force(model, u_old, -1.0, rhs)  # rhs[:n] = F(u_new) - F(u_old)
@@ -290,8 +298,9 @@ def input_jump(evaluate, input_force, model, q, v, u_old, u_new, drive, a, lam, 
     return OK
 
 
-@njit(cache=True)
-def newton_step(evaluate, model, h, coeffs, tol, max_iter, u, drive, q0, v0, a0, i0, f0, q1, v1, a1, lam1, i1, f1, ws, info):
+@cached_njit(no_cpython_wrapper=True)
+def newton_step(evaluate, model, h, coeffs, tol, max_iter, u, drive, q0, v0, a0, i0, f0, q1, v1, a1, lam1, i1, f1, ws,
+                info):
     """One generalized-alpha step; the new state goes to q1, v1, a1, lam1, i1, f1.
 
     ``lam1`` holds the initial guess of the multipliers on entry. ``info`` receives
@@ -314,7 +323,7 @@ def newton_step(evaluate, model, h, coeffs, tol, max_iter, u, drive, q0, v0, a0,
     prev = np.inf
     res = np.inf
     it = 0
-    fresh = True  # the factorization in J belongs to the current iterate's tangents
+    fresh = bool(True)  # noqa: UP018 (typed bool) -- the factorization in J belongs to the current tangents
     while it < max_iter:
         it += 1
         for i in range(n):

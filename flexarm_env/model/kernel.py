@@ -36,9 +36,13 @@ torque on the child [N m].
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
-__all__ = ["evaluate", "input_force", "constraint_residual", "joint_angle", "point_position", "momentum_and_energy", "work_size"]
+from .._jit import cached_njit
+
+__all__ = [
+    "evaluate", "input_force", "constraint_residual", "joint_angle", "point_position", "momentum_and_energy",
+    "work_size",
+]
 
 REVOLUTE, WELD = 0, 1
 
@@ -48,7 +52,7 @@ def work_size(model) -> tuple[int, int]:
     return (6, model.phibar.shape[1])
 
 
-@njit(cache=True)
+@cached_njit
 def evaluate(model, q, qd, a, lam, u, drive, tangents, M, f, dMa, dfq, dfv, phi, phiq, gamma, work):
     """Fill M, f, phi, phi_q, gamma (and the tangents if ``tangents``) at (q, qd, a, lam).
 
@@ -289,7 +293,7 @@ def evaluate(model, q, qd, a, lam, u, drive, tangents, M, f, dMa, dfq, dfv, phi,
     input_force(model, u, -1.0, f)
 
 
-@njit(cache=True)
+@cached_njit
 def input_force(model, u, scale, out):
     """Add ``scale`` times the generalized force F(u) of the joint torques to ``out``.
 
@@ -310,9 +314,13 @@ def input_force(model, u, scale, out):
                 out[fo + j] += sign * tau * model.jt_psi[jt, side, j]
 
 
-@njit(cache=True)
+@cached_njit(inline="always")
 def constraint_residual(model, q, drive):
-    """max |phi(q, t)|: the position constraints only, without the rest of :func:`evaluate`."""
+    """max |phi(q, t)|: the position constraints only, without the rest of :func:`evaluate`.
+
+    Inlined into its compiled callers with :func:`point_position` and :func:`joint_angle`
+    (one library to compile on the first reset instead of four).
+    """
     out = 0.0
     for jt in range(model.jt_type.shape[0]):
         px = 0.0
@@ -338,7 +346,7 @@ def constraint_residual(model, q, drive):
     return out
 
 
-@njit(cache=True)
+@cached_njit(no_cpython_wrapper=True)
 def _angle_row(model, jt, row, q, lam_row, phi, phiq, f):
     """Relative angle (child - parent cross-section) into one constraint row."""
     for side in range(2):
@@ -358,7 +366,7 @@ def _angle_row(model, jt, row, q, lam_row, phi, phiq, f):
             f[fo + j] += sign * p * lam_row
 
 
-@njit(cache=True)
+@cached_njit(inline="always")
 def joint_angle(model, jt, q, qd):
     """Relative angle and rate of joint ``jt`` (child cross-section minus parent's)."""
     angle = model.jt_offset[jt]
@@ -378,7 +386,7 @@ def joint_angle(model, jt, q, qd):
     return angle, rate
 
 
-@njit(cache=True)
+@cached_njit(inline="always")
 def point_position(b, u0, S, H, q, body_f, body_nm):
     """Inertial position of a body point r = R + A(theta) u(q_f)."""
     r = 3 * b
@@ -397,7 +405,7 @@ def point_position(b, u0, S, H, q, body_f, body_nm):
     return q[r] + c * ux - s * uy, q[r + 1] + s * ux + c * uy
 
 
-@njit(cache=True)
+@cached_njit
 def momentum_and_energy(model, M, q, qd):
     """Angular momentum about the origin, kinetic and strain energy, given M(q).
 
@@ -426,7 +434,7 @@ def momentum_and_energy(model, M, q, qd):
     return angular, kinetic, strain
 
 
-@njit(cache=True)
+@cached_njit
 def constraint_tangents(model, q, qd, a, dPa, dgq, dgv, work):
     """Second derivatives of the position constraints, for linearization.
 

@@ -9,8 +9,8 @@ inside compiled code, where building the tuple of views is free.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from .._jit import cached_njit
 from .assembly import KernelModel
 
 __all__ = ["pack_model", "unpack_model"]
@@ -32,7 +32,7 @@ def pack_model(model: KernelModel) -> tuple[np.ndarray, np.ndarray]:
     return floats, ints
 
 
-@njit(cache=True)
+@cached_njit(no_cpython_wrapper=True)  # compiled callers only
 def unpack_model(fb, ib):
     n, m, nb, nm, nj, nd, na = ib[0], ib[1], ib[2], ib[3], ib[4], ib[5], ib[6]
     o = 0

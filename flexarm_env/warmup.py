@@ -1,0 +1,160 @@
+"""``flexarm warmup``: compile (or load from the cache) the kernels of the common paths.
+
+    flexarm warmup [--all] [--list] [TARGET ...]
+
+Each target runs the real code path for a few steps, so that exactly the signatures a
+run needs are compiled into numba's on-disk cache (the folder of
+:mod:`flexarm_env._numba_cache`, or ``NUMBA_CACHE_DIR``); a later process loads them in a
+fraction of a second instead of compiling for 10-30 s on its first step. Without targets
+the default set runs; ``--all`` adds the rest. Run it after installing or editing the
+package (any source change keys a new cache folder).
+
+==========  ==========================================================================
+target      what runs
+==========  ==========================================================================
+env         ``FlexArm-v0``: make, reset, two steps, with each MBD integrator (default)
+vector      the batched env, ``gym.make_vec(..., vectorization_mode="vector_entry_point")``
+            (a ``parallel=True`` kernel; default)
+simulate    :func:`flexarm_env.simulate.simulate` of the MBD arm (default)
+sensors     ``FlexArm-v0`` with ``observation="sensors"`` (``--all``)
+model       the model's read-outs the controllers use: mass matrix, generalized force,
+            tip position, energy, linearization (``--all``)
+==========  ==========================================================================
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+__all__ = ["main", "TARGETS", "DEFAULT_TARGETS"]
+
+INTEGRATORS = ("hht", "newmark", "generalized-alpha")
+
+
+def _env() -> str:
+    import gymnasium as gym
+
+    for integrator in INTEGRATORS:
+        env = gym.make("FlexArm-v0", integrator=integrator)
+        env.reset(seed=0)
+        env.step(env.action_space.high)  # first step: consistent accelerations
+        env.step(env.action_space.low)  # a torque change: the input jump
+        env.close()
+    return ", ".join(INTEGRATORS)
+
+
+def _vector() -> str:
+    import gymnasium as gym
+    import numpy as np
+
+    env = gym.make_vec("FlexArm-v0", num_envs=2, vectorization_mode="vector_entry_point")
+    env.reset(seed=0)
+    env.step(np.ones((2, 1), dtype=np.float32))
+    env.close()
+    return "2 arms"
+
+
+def _simulate() -> str:
+    from .simulate import simulate
+
+    simulate(lambda t, state: 1.0 if t < 0.005 else -1.0, 0.01)
+    return "MBD, 10 steps"
+
+
+def _sensors() -> str:
+    import gymnasium as gym
+
+    env = gym.make("FlexArm-v0", observation="sensors")
+    env.reset(seed=0)
+    env.step(env.action_space.high)
+    env.close()
+    return 'observation="sensors"'
+
+
+def _model() -> str:
+    import numpy as np
+
+    from .model import ArmParameters
+    from .model.arm import BEAM, one_link_arm
+    from .model.linearize import linearize
+
+    params = ArmParameters()
+    system = one_link_arm(params)
+    q, qd = system.assemble(np.zeros(system.n_coordinates), np.zeros(system.n_coordinates))
+    system.mass_matrix(q)
+    system.generalized_force(np.ones(system.n_inputs))
+    system.point_position(BEAM, params.length, q)
+    system.momentum_and_energy(q, qd)
+    linearize(system, q, qd, np.zeros(system.n_inputs))
+    return "read-outs, linearize"
+
+
+#: name -> (runner, description); the runner returns a short note on what it ran.
+TARGETS = {
+    "env": (_env, "FlexArm-v0 with each MBD integrator"),
+    "vector": (_vector, "the batched FlexArm-v0"),
+    "simulate": (_simulate, "flexarm_env.simulate.simulate"),
+    "sensors": (_sensors, "FlexArm-v0 with sensor observations"),
+    "model": (_model, "model read-outs and linearization (controllers)"),
+}
+DEFAULT_TARGETS = ("env", "vector", "simulate")
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="flexarm warmup",
+        description="Compile (or load from numba's cache) the kernels of the common paths.",
+    )
+    parser.add_argument("targets", nargs="*", metavar="TARGET",
+                        help=f"what to warm up: {', '.join(TARGETS)} (default: {', '.join(DEFAULT_TARGETS)})")
+    parser.add_argument("--all", action="store_true", help="every target")
+    parser.add_argument("--list", action="store_true", help="list the targets and exit")
+    return parser
+
+
+def main(argv=None) -> int:
+    """Run the warm-up targets; print what compiled, what loaded and how long each took.
+
+    Parameters
+    ----------
+    argv : command-line arguments (without the program name); ``None`` reads ``sys.argv``.
+
+    Returns
+    -------
+    int
+        0 (a failing target raises).
+    """
+    parser = _parser()
+    args = parser.parse_args(argv)
+    unknown = [t for t in args.targets if t not in TARGETS]
+    if unknown:
+        parser.error(f"unknown target(s) {', '.join(unknown)}; choose from {', '.join(TARGETS)}")
+    if args.list:
+        for name, (_, description) in TARGETS.items():
+            print(f"{name:10s} {description}{'' if name in DEFAULT_TARGETS else '  (--all)'}")
+        return 0
+    names = list(TARGETS) if args.all else (list(dict.fromkeys(args.targets)) or list(DEFAULT_TARGETS))
+
+    from numba.core import config
+
+    from ._jit import compile_counts, silence_compile_notice
+
+    silence_compile_notice()  # the lines below say what compiles
+    print(f"flexarm warmup: numba cache {config.CACHE_DIR or '(numba default: __pycache__ folders)'}")
+    start = time.perf_counter()
+    for name in names:
+        runner, description = TARGETS[name]
+        print(f"  {name:10s} {description} ...", end="", flush=True)
+        compiled0, loaded0 = compile_counts()
+        t0 = time.perf_counter()
+        note = runner()
+        compiled1, loaded1 = compile_counts()
+        compiled, loaded = compiled1 - compiled0, loaded1 - loaded0
+        print(f" {time.perf_counter() - t0:6.1f} s  compiled {compiled}, loaded {loaded} ({note})", flush=True)
+    print(f"flexarm warmup: done in {time.perf_counter() - start:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())
