@@ -19,11 +19,44 @@ from .errors import SimulationError
 from .model.arm import BEAM, JOINT, one_link_arm
 from .model.lagrange import LagrangeModel
 from .model.parameters import ArmParameters
-from .simulator import MBDSimulator, check_step
+from .simulator import MBDSimulator
+from .validation import flag, integer, real, time_step
 
 __all__ = ["ArmState", "MBDArm", "LagrangeArm", "make_arm", "ODE_METHODS"]
 
 ODE_METHODS = ("RK45", "DOP853", "RK23", "Radau", "BDF", "LSODA")
+#: solve_ivp's tolerances: rtol from 100 machine epsilons (below, solve_ivp raises it with
+#: a warning) to 0.1 (a 10 % error is no solution); atol [rad, m] at most 0.1 as well.
+RTOL_RANGE = (100 * np.finfo(float).eps, 0.1)
+ATOL_MAX = 0.1
+#: Right-hand-side evaluations solve_ivp may spend per step of dt (two seconds of
+#: computation; the paper's arm needs about ten): a solution that needs more is too stiff
+#: for the method (use Radau, BDF or the MBD model) and fails with a SimulationError
+#: instead of running for hours.
+MAX_RHS_CALLS = 100_000
+#: Largest magnitudes of an initial state: joint angle [rad] (1.6e5 turns; float64 still
+#: resolves it to 1e-10 rad), joint rate [rad/s] (1e5 rpm, beyond any joint), modal
+#: coordinate [m] (100 m, the longest beam; q_i is the peak deflection of mode i) and modal
+#: rate [m/s] (twice the speed of sound in steel).
+INITIAL_STATE_BOUNDS = {"theta": 1e6, "theta_dot": 1e4, "q": 100.0, "q_dot": 1e4}
+
+
+def check_initial_state(n_modes: int, theta, theta_dot, q, q_dot):
+    """Checked (theta, theta_dot, q, q_dot) of a reset; q, q_dot None or ``n_modes`` numbers."""
+    b = INITIAL_STATE_BOUNDS
+    theta = real("theta", theta, -b["theta"], b["theta"], unit="rad")
+    theta_dot = real("theta_dot", theta_dot, -b["theta_dot"], b["theta_dot"], unit="rad/s")
+    out = []
+    for name, v in (("q", q), ("q_dot", q_dot)):
+        if v is not None:
+            try:
+                v = np.array(v, dtype=float).reshape(n_modes)
+            except (TypeError, ValueError):
+                raise ValueError(f"{name} must be None or {n_modes} numbers, got {v!r}") from None
+            if not np.all(np.abs(v) <= b[name]):  # also catches NaN
+                raise ValueError(f"{name} must be finite and within +-{b[name]:g}, got {v.tolist()}")
+        out.append(v)
+    return theta, theta_dot, out[0], out[1]
 
 
 class ArmState(NamedTuple):
@@ -35,6 +68,10 @@ class ArmState(NamedTuple):
     theta_dot: float
     q: np.ndarray
     q_dot: np.ndarray
+
+
+class _OverBudget(Exception):
+    """solve_ivp spent its evaluations (see MAX_RHS_CALLS)."""
 
 
 class MBDArm:
@@ -52,7 +89,7 @@ class MBDArm:
         basis: ArmParameters | None = None,
     ):
         self.params = params
-        self.system = one_link_arm(params, merge_welds=merge_welds, basis=basis)
+        self.system = one_link_arm(params, merge_welds=flag("merge_welds", merge_welds), basis=basis)
         self.sim = MBDSimulator(self.system, integrator, dt, newton_tol)
         self.dt = self.sim.dt
         b = self.system.body_index(BEAM)
@@ -101,6 +138,7 @@ class MBDArm:
         return self.sim.qdd
 
     def reset(self, theta: float = 0.0, theta_dot: float = 0.0, q=None, q_dot=None) -> None:
+        theta, theta_dot, q, q_dot = check_initial_state(self.params.n_modes, theta, theta_dot, q, q_dot)
         n = self.system.n_coordinates
         x = np.zeros(n)
         v = np.zeros(n)
@@ -113,7 +151,10 @@ class MBDArm:
         self.sim.reset(x, v, independent=self._independent)
 
     def step(self, torque: float, n_steps: int = 1) -> None:
-        """Hold ``torque`` [N m] over ``n_steps`` steps of ``dt``."""
+        """Hold ``torque`` [N m] over ``n_steps`` steps of ``dt``; on a SimulationError the
+        state and ``t`` stay at the last good step (see :meth:`MBDSimulator.step`)."""
+        if type(torque) is not float:
+            torque = real("joint torque", torque, unit="N m")
         self._u[0] = torque
         self.sim.step(self._u, n_steps)
 
@@ -150,7 +191,8 @@ class MBDArm:
     def state(self) -> ArmState:
         q = self.sim.q
         v = self.sim.qd
-        return ArmState(self.t, float(q[self._theta]), float(v[self._theta]), q[self._modes].copy(), v[self._modes].copy())
+        return ArmState(self.t, float(q[self._theta]), float(v[self._theta]), q[self._modes].copy(),
+                        v[self._modes].copy())
 
 
 class LagrangeArm:
@@ -172,9 +214,9 @@ class LagrangeArm:
         self.params = params
         self.model = LagrangeModel(params, basis)
         self.method = method
-        self.dt = check_step(dt)
-        self.rtol = float(rtol)
-        self.atol = float(atol)
+        self.dt = time_step(dt)
+        self.rtol = real("rtol", rtol, *RTOL_RANGE)
+        self.atol = real("atol", atol, 0.0, ATOL_MAX, unit="rad or m")
         n = params.n_modes
         self._n = n
         self._tip_H = self.model.beam.slope_integral(params.length) if params.geometric_stiffening else np.zeros((n, n))
@@ -211,6 +253,7 @@ class LagrangeArm:
         return self.model.accelerations(self._x, self._torque)
 
     def reset(self, theta: float = 0.0, theta_dot: float = 0.0, q=None, q_dot=None) -> None:
+        theta, theta_dot, q, q_dot = check_initial_state(self._n, theta, theta_dot, q, q_dot)
         n = self._n
         self._x = np.zeros(2 * (n + 1))
         self._x[0] = theta
@@ -223,17 +266,38 @@ class LagrangeArm:
         self._torque = 0.0
 
     def step(self, torque: float, n_steps: int = 1) -> None:
-        torque = float(torque)
+        """Hold ``torque`` [N m] over ``n_steps`` steps of ``dt``; on a SimulationError the
+        state, ``t`` and the torque behind :meth:`accelerations` stay at the last good step."""
+        if type(torque) is not float:
+            torque = real("joint torque", torque, unit="N m")
         if not math.isfinite(torque):
             raise ValueError(f"joint torque must be finite, got {torque!r}")
-        self._torque = torque
+        if type(n_steps) is not int or n_steps < 0:
+            n_steps = integer("n_steps", n_steps, 0)
         if n_steps == 0:
+            self._torque = torque
             return
         t0 = self.t
         t1 = t0 + n_steps * self.dt
-        sol = solve_ivp(self.model.rhs, (t0, t1), self._x, method=self.method, args=(torque,), rtol=self.rtol, atol=self.atol)
+        budget = MAX_RHS_CALLS * n_steps
+        calls = 0
+
+        def rhs(t, x, tau):
+            nonlocal calls
+            calls += 1
+            if calls > budget:
+                raise _OverBudget
+            return self.model.rhs(t, x, tau)
+
+        try:
+            with np.errstate(over="ignore", invalid="ignore"):  # a diverging solution fails below
+                sol = solve_ivp(rhs, (t0, t1), self._x, method=self.method, args=(torque,), rtol=self.rtol,
+                                atol=self.atol)
+        except _OverBudget:
+            raise SimulationError(f"solve_ivp ({self.method}) needed more than {budget} evaluations", t1) from None
         if not sol.success or not np.all(np.isfinite(sol.y[:, -1])):
             raise SimulationError(f"solve_ivp ({self.method}) failed: {sol.message}", t1)
+        self._torque = torque
         self._x = sol.y[:, -1]
         self._steps += n_steps
 
@@ -270,7 +334,8 @@ class LagrangeArm:
 
     def state(self) -> ArmState:
         n = self._n
-        return ArmState(self.t, float(self._x[0]), float(self._x[n + 1]), self._x[1 : n + 1].copy(), self._x[n + 2 :].copy())
+        return ArmState(self.t, float(self._x[0]), float(self._x[n + 1]), self._x[1 : n + 1].copy(),
+                        self._x[n + 2 :].copy())
 
 
 def make_arm(model: str = "mbd", integrator=None, dt: float = 1e-3, params: ArmParameters = ArmParameters(), **kwargs):
@@ -278,6 +343,9 @@ def make_arm(model: str = "mbd", integrator=None, dt: float = 1e-3, params: ArmP
     :class:`LagrangeArm` (``integrator`` a solve_ivp method, 'RK45' by default)."""
     if not isinstance(params, ArmParameters):
         raise ValueError(f"params must be an ArmParameters, got {params!r}")
+    basis = kwargs.get("basis")
+    if basis is not None and not isinstance(basis, ArmParameters):
+        raise ValueError(f"basis must be None or an ArmParameters, got {basis!r}")
     if model == "mbd":
         return MBDArm(params, "hht" if integrator is None else integrator, dt, **kwargs)
     if model == "lagrange":

@@ -9,18 +9,28 @@ import numpy as np
 
 from .model.parameters import ArmParameters
 from .physics import ArmState, make_arm
-from .simulator import check_step
+from .validation import MAX_SUBSTEPS, duration, real, steps_in, time_step
 
-__all__ = ["simulate", "SimulationResult", "steps_in"]
+__all__ = ["simulate", "SimulationResult", "steps_in", "MAX_SAMPLES"]
+
+#: Most steps one call records: every array holds a sample per step, 10 million samples
+#: are about 1 GB of results with 8 modes (run an arm object directly for longer runs).
+MAX_SAMPLES = 10_000_000
+INITIAL_STATE_KEYS = ("theta", "theta_dot", "q", "q_dot")
 
 
-def steps_in(duration: float, dt: float, what: str = "t_final", step_name: str = "dt") -> int:
-    """Number of whole steps of ``dt`` in ``duration``; ValueError if it does not divide."""
-    ratio = duration / dt
-    k = round(ratio)
-    if k < 1 or abs(ratio - k) > 1e-9 * max(1.0, ratio):
-        raise ValueError(f"{what} = {duration!r} s is not a whole multiple of {step_name} = {dt!r} s")
-    return int(k)
+def _torque_value(value, t: float) -> float:
+    """The torque law's value at ``t``, checked: a finite number [N m]."""
+    if not isinstance(value, (str, bytes, bool)):
+        try:
+            tau = float(value)
+        except (TypeError, ValueError):
+            pass
+        else:
+            if not math.isfinite(tau):
+                raise ValueError(f"the torque callable returned {tau!r} at t = {t:.6g} s; it must be finite")
+            return tau
+    raise ValueError(f"the torque callable returned {value!r} at t = {t:.6g} s; it must be a number [N m]")
 
 
 @dataclasses.dataclass
@@ -66,13 +76,25 @@ def simulate(
         ``"DOP853"``; ``rtol``, ``atol`` go in ``arm_options``.
     dt : integration step (MBD) and sampling period [s]; must divide ``t_final``.
     initial_state : optional dict with keys theta, theta_dot, q, q_dot.
+
+    ``t_final`` is at most :data:`~flexarm_env.validation.MAX_DURATION` and
+    :data:`MAX_SAMPLES` steps, ``dt`` and ``control_dt`` are in
+    [:data:`~flexarm_env.validation.MIN_STEP`, :data:`~flexarm_env.validation.MAX_STEP`]
+    with at most :data:`~flexarm_env.validation.MAX_SUBSTEPS` steps per control period.
+    Raises ``ValueError`` for a bad input and
+    :class:`~flexarm_env.errors.SimulationError` if the integrator fails.
     """
-    t_final = check_step(t_final, "t_final")
-    dt = check_step(dt)
-    n_steps = steps_in(t_final, dt)
-    control_dt = dt if control_dt is None else check_step(control_dt, "control_dt")
-    hold = steps_in(control_dt, dt, "control_dt")
-    law = torque if callable(torque) else (lambda t, s, _v=float(torque): _v)
+    t_final = duration(t_final, "t_final")
+    dt = time_step(dt)
+    n_steps = steps_in(t_final, dt, max_steps=MAX_SAMPLES - 1)
+    control_dt = dt if control_dt is None else time_step(control_dt, "control_dt")
+    hold = steps_in(control_dt, dt, "control_dt", max_steps=MAX_SUBSTEPS)
+    law = torque if callable(torque) else (lambda t, s, _v=real("torque", torque, unit="N m"): _v)
+    if initial_state is not None and not isinstance(initial_state, dict):
+        raise ValueError(f"initial_state must be None or a dict with keys {INITIAL_STATE_KEYS}, got {initial_state!r}")
+    unknown = set(initial_state or {}) - set(INITIAL_STATE_KEYS)
+    if unknown:
+        raise ValueError(f"unknown initial_state key(s) {sorted(unknown)}; use {INITIAL_STATE_KEYS}")
     arm = make_arm(model, integrator, dt, params, **arm_options)
     arm.reset(**(initial_state or {}))
 
@@ -102,13 +124,11 @@ def simulate(
     for k in range(n_steps):
         if k % hold == 0:
             t = k * dt
-            tau = float(law(t, arm.state()))
-            if not math.isfinite(tau):
-                raise ValueError(f"the torque callable returned {tau!r} at t = {t:.6g} s; it must be finite")
+            tau = _torque_value(law(t, arm.state()), t)
             arm.step(tau, 0)  # MBD: accelerations and multipliers consistent with the new torque
         record(k, tau)
         arm.step(tau, 1)
-    record(n_steps, float(law(n_steps * dt, arm.state())))
+    record(n_steps, _torque_value(law(n_steps * dt, arm.state()), n_steps * dt))
     return SimulationResult(
         t=np.arange(N) * dt,
         theta=out["theta"],

@@ -12,27 +12,24 @@ torque causes at t_n (see :mod:`flexarm_env.integrators.generalized_alpha`).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
-from ._jit import cached_njit
 
+from ._jit import cached_njit
 from .errors import SimulationError
 from .integrators import STATUS_MESSAGES, GeneralizedAlpha, make_integrator
 from .integrators.generalized_alpha import OK, consistent_state, input_jump, newton_step
 from .model import kernel
 from .model.packing import pack_model, unpack_model
 from .model.system import MultibodySystem
+from .validation import integer, real, time_step
 
-__all__ = ["MBDSimulator", "check_step", "advance_core", "advance_model", "workspace_views"]
+__all__ = ["MBDSimulator", "advance_core", "advance_model", "workspace_views", "MAX_NEWTON_TOL", "MAX_ITERATIONS"]
 
 BAD_INPUT = -1
-
-
-def check_step(dt, name: str = "dt") -> float:
-    if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not math.isfinite(dt) or dt <= 0:
-        raise ValueError(f"{name} must be a positive finite number of seconds, got {dt!r}")
-    return float(dt)
+#: Loosest Newton tolerance [m or rad]: a position correction of 1 mm is no solution.
+MAX_NEWTON_TOL = 1e-3
+#: Most Newton iterations per step: a converging step takes 2 or 3; more only burns time.
+MAX_ITERATIONS = 1000
 
 
 @cached_njit(no_cpython_wrapper=True)
@@ -93,7 +90,11 @@ def advance_core(fb, ib, settings, n_steps, u, restart, drives, x, wf, piv, info
 
 @cached_njit(inline="always")
 def advance_model(model, ws, settings, n_steps, u, restart, drives, x, info):
-    """:func:`advance_core` on an unpacked model and workspace (the batched kernel's entry)."""
+    """:func:`advance_core` on an unpacked model and workspace (the batched kernel's entry).
+
+    Inlined into its two callers (numba IR): compiled on its own, its library would link the
+    whole integrator and kernel, and each caller would optimize all of it once more.
+    """
     coeffs = settings[0:4]
     h = settings[4]
     tol = settings[5]
@@ -149,10 +150,10 @@ class MBDSimulator:
     system : the assembled system.
     integrator : ``"hht"`` (default, alpha = -0.05), ``"newmark"``, ``"generalized-alpha"``
         or a :class:`~flexarm_env.integrators.GeneralizedAlpha`.
-    dt : step [s].
+    dt : step [s], in [MIN_STEP, MAX_STEP] of :mod:`flexarm_env.validation`.
     newton_tol : Newton stops when the position correction beta h^2 |delta qdd|_inf is at
-        most this [m or rad].
-    max_iterations : Newton iterations before a :class:`SimulationError`.
+        most this [m or rad], in (0, MAX_NEWTON_TOL].
+    max_iterations : Newton iterations before a :class:`SimulationError`, 1..MAX_ITERATIONS.
     drive : for systems with driving constraints, ``drive(t) -> (n_drivers, 3)`` array of
         (theta_d, dtheta_d/dt, d^2theta_d/dt^2).
     """
@@ -168,11 +169,9 @@ class MBDSimulator:
     ):
         self.system = system
         self.integrator = make_integrator(integrator)
-        self.dt = check_step(dt)
-        if not (isinstance(newton_tol, (int, float)) and math.isfinite(newton_tol) and newton_tol > 0):
-            raise ValueError(f"newton_tol must be a positive number, got {newton_tol!r}")
-        if isinstance(max_iterations, bool) or not isinstance(max_iterations, int) or max_iterations < 1:
-            raise ValueError(f"max_iterations must be a positive integer, got {max_iterations!r}")
+        self.dt = time_step(dt)
+        newton_tol = real("newton_tol", newton_tol, 0.0, MAX_NEWTON_TOL, low_open=True, unit="m or rad")
+        max_iterations = integer("max_iterations", max_iterations, 1, MAX_ITERATIONS)
         if system.n_drivers and drive is None:
             raise ValueError(f"the system has driving constraints {system.driver_names}: pass drive=callable(t)")
         self.newton_tol = float(newton_tol)
@@ -184,6 +183,7 @@ class MBDSimulator:
         n, m, na = system.n_coordinates, system.n_constraints, system.n_inputs
         self._fb, self._ib = pack_model(system.model)
         self._x = np.zeros(state_size(n, m, na))
+        self._last_good = np.zeros_like(self._x)  # the state before a step, put back if it fails
         self._wf = np.zeros(workspace_size(n, m, system.model.phibar.shape[1]))
         self._piv = np.zeros(n + m, dtype=np.int64)
         self._info = np.zeros(3)
@@ -208,6 +208,7 @@ class MBDSimulator:
 
     def __setstate__(self, state):
         self.__dict__.update(state)
+        self.__dict__.setdefault("_last_good", np.zeros_like(self._x))
         self._bind_views()
 
     # -- state ----------------------------------------------------------------------
@@ -219,11 +220,14 @@ class MBDSimulator:
         (default: chosen by a pivoted QR of phi_q).
         """
         n = self.system.n_coordinates
-        q = np.zeros(n) if q is None else np.array(q, dtype=float).reshape(n)
-        qd = np.zeros(n) if qd is None else np.array(qd, dtype=float).reshape(n)
+        try:
+            q = np.zeros(n) if q is None else np.array(q, dtype=float).reshape(n)
+            qd = np.zeros(n) if qd is None else np.array(qd, dtype=float).reshape(n)
+        except (TypeError, ValueError):
+            raise ValueError(f"initial q and qd must be {n} numbers each, got q={q!r}, qd={qd!r}") from None
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
             raise ValueError("initial q and qd must be finite")
-        self._t0 = float(t)
+        self._t0 = real("t", t)
         self._steps = 0
         drive = self._drives(0)[0] if self.system.n_drivers else None
         q, qd = self.system.assemble(q, qd, independent, drive)
@@ -276,15 +280,19 @@ class MBDSimulator:
     def step(self, u, n_steps: int = 1) -> None:
         """Advance ``n_steps`` steps of ``dt`` with the joint torques ``u`` held [N m].
 
-        Raises ValueError for a bad ``u`` (state untouched) and SimulationError if the
-        integrator fails (the state is then left at the last good step).
+        Raises ValueError for a bad ``u`` or ``n_steps`` (state untouched) and
+        SimulationError if the integrator fails: the state (q, qd, qdd, lambda, the held
+        input) and ``t`` are then left at the last good step.
         """
+        if type(n_steps) is not int or n_steps < 0:
+            n_steps = integer("n_steps", n_steps, 0)
         u = np.asarray(u, dtype=float).reshape(-1)
         if u.shape[0] != self.system.n_inputs:
             raise ValueError(
                 f"expected {self.system.n_inputs} joint torque(s) {self.system.input_names}, got {u.shape[0]}"
             )
         drives = self._drives(n_steps)
+        np.copyto(self._last_good, self._x)
         status, done = advance_core(
             self._fb, self._ib, self._settings, n_steps, u, self._restart, drives,
             self._x, self._wf, self._piv, self._info,
@@ -295,6 +303,8 @@ class MBDSimulator:
         self._restart = False
         self.newton_iterations = int(self._info[0])
         if status != OK:
+            if done == 0:  # a failed restart, jump or first step: put back what they changed
+                np.copyto(self._x, self._last_good)
             self._restart = True
             raise SimulationError(
                 STATUS_MESSAGES[status], self.t + self.dt, int(self._info[0]), float(self._info[1])

@@ -251,3 +251,85 @@ def test_geometric_stiffening_matters_on_the_slew():
                    rtol=1e-10, atol=1e-12)
     change = np.abs(on.tip_deflection - off.tip_deflection).max() / np.abs(on.tip_deflection).max()
     assert 0.03 < change < 0.07
+
+
+def test_a_failed_first_step_leaves_accelerations_multipliers_and_input_at_the_last_good_step():
+    sim = MBDSimulator(one_link_arm(), dt=1e-3)
+    sim.step([1.0], 3)
+    before = [a.copy() for a in (sim.q, sim.qd, sim.qdd, sim.lam, sim.input)] + [sim.t]
+    with pytest.raises(SimulationError):
+        sim.step([1e300], 10)  # the torque jump succeeds, its first step overflows
+    for a, b in zip(before, [sim.q, sim.qd, sim.qdd, sim.lam, sim.input, sim.t], strict=True):
+        np.testing.assert_array_equal(a, b)
+    sim.step([1.0], 2)  # and the next step restarts from there
+    assert np.all(np.isfinite(sim.lam)) and sim.t == pytest.approx(5e-3)
+
+
+def test_a_failure_after_good_steps_leaves_the_state_of_the_last_good_one():
+    params = ArmParameters(hub_inertia=0.0, payload_mass=0.0, payload_inertia=0.0)
+    arm, twin = MBDArm(params), MBDArm(params)
+    for a in (arm, twin):
+        a.reset()
+    with pytest.raises(SimulationError) as err:
+        arm.step(1e4, 5)  # Newton fails in the fifth step
+    assert err.value.time == pytest.approx(5e-3)
+    twin.step(1e4, 4)
+    assert arm.t == twin.t
+    for a, b in [(arm.state_arrays(), twin.state_arrays()), (arm.accelerations(), twin.accelerations()),
+                 (arm.multipliers(), twin.multipliers())]:
+        for x, y in zip(a, b, strict=True):
+            np.testing.assert_array_equal(x, y)
+
+
+def test_lagrange_failure_keeps_the_accelerations_and_an_over_stiff_solution_fails_instead_of_hanging(monkeypatch):
+    from flexarm_env import physics
+
+    arm = physics.LagrangeArm()
+    arm.step(1.0, 10)
+    before = arm.accelerations()
+    with pytest.raises(SimulationError):
+        arm.step(1e308, 1)
+    assert arm.accelerations()[0] == before[0] and arm.t == pytest.approx(1e-2)
+    np.testing.assert_array_equal(arm.accelerations()[1], before[1])
+    monkeypatch.setattr(physics, "MAX_RHS_CALLS", 200)
+    rest = physics.LagrangeArm()
+    with pytest.raises(SimulationError, match="evaluations"):
+        rest.step(1e200, 1)  # stiffens without bound: solve_ivp would run for hours
+    assert rest.t == 0.0 and rest.joint_rate() == 0.0
+
+
+def test_simulator_arguments_take_numpy_numbers_and_refuse_bad_step_counts():
+    sim = MBDSimulator(one_link_arm(), dt=np.float64(1e-3), newton_tol=np.float32(1e-10),
+                       max_iterations=np.int64(25))
+    sim.step([1.0], np.int64(2))
+    for bad in (-1, 2.5, True):
+        with pytest.raises(ValueError, match="n_steps"):
+            sim.step([1.0], bad)
+    assert sim.t == pytest.approx(2e-3)  # time never runs backwards
+    for kwargs, name in [({"dt": 1e-300}, "dt"), ({"newton_tol": 1.0}, "newton_tol"),
+                         ({"max_iterations": 10**6}, "max_iterations")]:
+        with pytest.raises(ValueError, match=name):
+            MBDSimulator(one_link_arm(), **kwargs)
+
+
+@pytest.mark.parametrize(
+    "args, kwargs, match",
+    [
+        ((0.0, 1e308), {}, "t_final"),
+        ((0.0, 0.1), {"dt": 1e-300}, "dt"),
+        ((0.0, 0.1), {"control_dt": 1e308}, "control_dt"),
+        ((0.0, 100.0), {"dt": 1e-5}, "9999999"),
+        (("1", 0.1), {}, "torque"),
+        ((lambda t, s: "1", 0.1), {}, "callable"),
+        ((0.0, 0.1), {"model": "lagrange", "initial_state": {"theta": float("nan")}}, "theta"),
+        ((0.0, 0.1), {"initial_state": {"theta_dot": 1e200}}, "theta_dot"),
+        ((0.0, 0.1), {"initial_state": {"q": [0.0, 0.0, 0.0]}}, "q"),
+        ((0.0, 0.1), {"initial_state": {"omega": 1.0}}, "omega"),
+        ((0.0, 0.1), {"model": "lagrange", "rtol": float("nan")}, "rtol"),
+        ((0.0, 0.1), {"model": "lagrange", "atol": -1.0}, "atol"),
+        ((0.0, 0.1), {"merge_welds": "no"}, "merge_welds"),
+    ],
+)
+def test_simulate_refuses_bad_inputs_with_a_value_error_naming_them(args, kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        simulate(*args, **kwargs)

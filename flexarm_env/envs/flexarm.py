@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import collections
+import collections.abc
 import dataclasses
 import inspect
 import math
@@ -12,9 +13,10 @@ import numpy as np
 from gymnasium import spaces
 
 from ..errors import SimulationError
-from ..model.parameters import ArmParameters
-from ..physics import LagrangeArm, MBDArm
-from ..simulate import steps_in
+from ..integrators import make_integrator
+from ..model.parameters import PARAMETER_RANGES, ArmParameters
+from ..physics import ODE_METHODS, LagrangeArm, MBDArm
+from ..validation import MAX_DURATION, MAX_STEP, MAX_SUBSTEPS, MIN_STEP, duration, real, steps_in, time_step
 from .rendering import ArmRenderer
 from .task import (
     ANGLE_ERROR_BOUND,
@@ -25,6 +27,7 @@ from .task import (
     ObservationSpec,
     SlewTask,
     angle_band,
+    check_bounds,
     evaluate_task,
     sensor_readings,
 )
@@ -41,32 +44,43 @@ STRAIN_SCALE = 1e-4
 ACCEL_SCALE = 10.0  # [m/s^2]
 ACCEL_BOUND = 1000.0  # [m/s^2]
 
-
-def _number(name, value, *, positive=False, nonnegative=False, low=None, high=None) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise ValueError(f"{name} must be a real number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"{name} must be finite, got {value!r}")
-    if positive and value <= 0:
-        raise ValueError(f"{name} must be > 0, got {value!r}")
-    if nonnegative and value < 0:
-        raise ValueError(f"{name} must be >= 0, got {value!r}")
-    if low is not None and value < low or high is not None and value > high:
-        raise ValueError(f"{name} must be in [{low}, {high}], got {value!r}")
-    return value
+# Ranges of the env's own numbers (the arm's are ArmParameters' PARAMETER_RANGES).
+#: max_torque [N m]: a micro-actuator to beyond the largest electric joint drives (1e5 N m).
+TORQUE_RANGE = (1e-6, 1e6)
+#: Reward weights: at most 1e6, so that a week at the state bounds costs below 1e16.
+MAX_WEIGHT = 1e6
+#: observation_noise [observation units] and sensor_noise [-]: observations are of order
+#: one, and a thousand times that is noise only.
+MAX_NOISE = 1e3
+#: render_exaggeration: 1e4 draws a 10 um vibration 10 cm tall.
+MAX_EXAGGERATION = 1e4
+RESET_OPTIONS = ("target", "initial_angle", "payload_mass", "payload_inertia")
 
 
-def _range(name, value):
+def _angle(name, value) -> float:
+    return real(name, value, -ANGLE_ERROR_BOUND, ANGLE_ERROR_BOUND, unit="rad")
+
+
+def _payload(name, value, field) -> float:
+    """A payload mass or inertia, in the range of ArmParameters' ``field``."""
+    low, high, unit = PARAMETER_RANGES[field]
+    return real(name, value, low, high, unit=unit)
+
+
+def _range(name, value, field):
     if value is None:
         return None
-    try:
-        lo, hi = (float(v) for v in value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be None or a (low, high) pair, got {value!r}") from None
-    if not (math.isfinite(lo) and math.isfinite(hi)) or lo < 0 or hi < lo:
-        raise ValueError(f"{name} must be a (low, high) pair with 0 <= low <= high, got {value!r}")
+    if isinstance(value, (str, bytes)) or np.ndim(value) != 1 or len(value) != 2:
+        raise ValueError(f"{name} must be None or a (low, high) pair, got {value!r}")
+    lo, hi = (_payload(f"{name}[{i}]", v, field) for i, v in enumerate(value))
+    if hi < lo:
+        raise ValueError(f"{name} must be a (low, high) pair with low <= high, got {value!r}")
     return lo, hi
+
+
+def _check_step_size(target: float, initial: float) -> None:
+    if abs(target - initial) > ANGLE_ERROR_BOUND:
+        raise ValueError(f"the step from initial_angle {initial} to target {target} exceeds 2 pi")
 
 
 class FlexArmEnv(gym.Env):
@@ -91,8 +105,9 @@ class FlexArmEnv(gym.Env):
     | 0     | joint torque | max_torque N m| [-1, 1] |
 
     The torque is held over the control period (``control_dt``, a whole number of
-    simulator steps ``dt``). Finite values outside [-1, 1] are clipped; NaN or infinity
-    raises ``ValueError`` before anything changes. The default ``max_torque`` = 20 N m
+    simulator steps ``dt``). An action has shape (1,) (or is a scalar); finite values
+    outside [-1, 1] are clipped; NaN, infinity or another shape raises ``ValueError``
+    before anything changes. The default ``max_torque`` = 20 N m
     lets the time-optimal rest-to-rest slew of 90 degrees take 0.49 s, about two and a
     half periods of the first flexible mode (5.1 Hz): fast enough that vibration is the
     problem to solve, with room to spare for the classical controllers' peak torques.
@@ -145,15 +160,16 @@ class FlexArmEnv(gym.Env):
     the return counts settling time, the quantity the evaluation metrics reward; the L1
     terms guide towards it. (With a weight of 1 the returns of composite control and of
     the ZVD-shaped slew, which settles 0.43 s sooner, differed by 0.2; with 10 the
-    classical baselines rank by settling time, vibration still counted.) Each term is in ``info`` (``reward_angle``, ``reward_tip``,
-    ``reward_rate``, ``reward_torque``, ``reward_settle``, ``reward_termination``) and the
-    reward is their sum.
+    classical baselines rank by settling time, vibration still counted.) Each term is in
+    ``info`` (``reward_angle``, ``reward_tip``, ``reward_rate``, ``reward_torque``,
+    ``reward_settle``, ``reward_termination``) and the reward is their sum.
 
     ## Starting State
 
     At rest, beam undeformed, at ``initial_angle`` (0), target ``target`` (pi/2), nominal
     payload; ``reset(options=...)`` accepts ``target``, ``initial_angle`` [rad],
-    ``payload_mass`` [kg] and ``payload_inertia`` [kg m^2]. With ``payload_mass_range`` or
+    ``payload_mass`` [kg] and ``payload_inertia`` [kg m^2] (in the ranges of
+    ``ArmParameters``), all checked before anything changes. With ``payload_mass_range`` or
     ``payload_inertia_range`` the payload is drawn uniformly from them at every reset
     (domain randomisation, off by default). All randomness comes from ``self.np_random``.
     The clamped-mass modes stay those of the nominal payload, so observations mean the
@@ -166,14 +182,18 @@ class FlexArmEnv(gym.Env):
       ``gym.make`` with another horizon or control period).
     * Termination: the state leaves its bounds (``info["out_of_bounds"]`` names which), or
       the simulator fails (``SimulationError``, its message in
-      ``info["simulation_error"]``). The terminal step pays ``reward_termination`` = -(time
-      left) x (cost rate at the state bounds), so ending early never pays.
+      ``info["simulation_error"]``); the observation and ``info`` then show the state
+      of the last good simulator step (``info["time"]`` its time). The terminal step
+      pays ``reward_termination`` = -(time left) x (cost rate at the state bounds), so
+      ending early never pays.
 
     ``step`` raises only for an invalid action; a valid one always returns.
 
     ## Arguments
 
-    ``gym.make("FlexArm-v0", **kwargs)``; defaults:
+    ``gym.make("FlexArm-v0", **kwargs)``; numbers may be Python or numpy scalars, each is
+    checked at construction (``ValueError`` naming it and its value), with the observation
+    bounds that follow from them (finite float32 numbers); defaults:
 
     {arguments}
 
@@ -229,41 +249,46 @@ class FlexArmEnv(gym.Env):
             name = "n_modes" if "n_modes" in str(e) else "geometric_stiffening"
             raise ValueError(f"{name}: {e}") from None
         self.params = params
-        self.target = _number("target", target, low=-ANGLE_ERROR_BOUND, high=ANGLE_ERROR_BOUND)
-        self.initial_angle = _number("initial_angle", initial_angle, low=-ANGLE_ERROR_BOUND, high=ANGLE_ERROR_BOUND)
-        self.dt = _number("dt", dt, positive=True)
-        self.control_dt = _number("control_dt", control_dt, positive=True)
-        self.horizon = _number("horizon", horizon, positive=True)
-        self.substeps = steps_in(self.control_dt, self.dt, "control_dt", "dt")
+        self.target = _angle("target", target)
+        self.initial_angle = _angle("initial_angle", initial_angle)
+        _check_step_size(self.target, self.initial_angle)
+        self.dt = time_step(dt, "dt")
+        self.control_dt = time_step(control_dt, "control_dt")
+        self.horizon = duration(horizon, "horizon")
+        self.substeps = steps_in(self.control_dt, self.dt, "control_dt", "dt", max_steps=MAX_SUBSTEPS)
         self.horizon_steps = steps_in(self.horizon, self.control_dt, "horizon", "control_dt")
-        self.max_torque = _number("max_torque", max_torque, positive=True)
+        self.max_torque = real("max_torque", max_torque, *TORQUE_RANGE, unit="N m")
         if model not in ("mbd", "lagrange"):
             raise ValueError(f"model must be 'mbd' or 'lagrange', got {model!r}")
         self.model = model
         if integrator is not None and not isinstance(integrator, str):
             raise ValueError(f"integrator must be a name, got {integrator!r}")
         self.integrator = integrator or ("hht" if model == "mbd" else "RK45")
+        try:
+            if model == "mbd":
+                make_integrator(self.integrator)
+            elif self.integrator not in ODE_METHODS:
+                raise ValueError(f"unknown ODE method {self.integrator!r}; use one of {ODE_METHODS}")
+        except ValueError as e:
+            raise ValueError(f"integrator: {e}") from None
         if observation not in ("state", "sensors"):
             raise ValueError(f"observation must be 'state' or 'sensors', got {observation!r}")
         self.observation = observation
-        self.observation_noise = _number("observation_noise", observation_noise, nonnegative=True)
-        self.sensor_noise = _number("sensor_noise", sensor_noise, nonnegative=True)
-        self.payload_mass_range = _range("payload_mass_range", payload_mass_range)
-        self.payload_inertia_range = _range("payload_inertia_range", payload_inertia_range)
+        self.observation_noise = real("observation_noise", observation_noise, 0.0, MAX_NOISE)
+        self.sensor_noise = real("sensor_noise", sensor_noise, 0.0, MAX_NOISE)
+        self.payload_mass_range = _range("payload_mass_range", payload_mass_range, "payload_mass")
+        self.payload_inertia_range = _range("payload_inertia_range", payload_inertia_range, "payload_inertia")
         weights = {}
         for name, value in (("angle_weight", angle_weight), ("tip_weight", tip_weight), ("rate_weight", rate_weight),
                             ("torque_weight", torque_weight), ("settle_weight", settle_weight)):
-            weights[name] = _number(name, value, nonnegative=True)
+            weights[name] = real(name, value, 0.0, MAX_WEIGHT)
         self.task = SlewTask(**weights)
-        self.render_exaggeration = _number("render_exaggeration", render_exaggeration, positive=True)
+        self.render_exaggeration = real("render_exaggeration", render_exaggeration, 0.0, MAX_EXAGGERATION,
+                                        low_open=True)
         self.metadata = dict(self.metadata, render_fps=int(round(1.0 / self.control_dt)))
 
-        # Build the nominal physics now: bad combinations (an unknown integrator) fail here.
         self._physics_cache = collections.OrderedDict()
-        try:
-            self.physics = self._physics_for(params.payload_mass, params.payload_inertia)
-        except ValueError as e:
-            raise ValueError(f"integrator: {e}") from None
+        self.physics = self._physics_for(params.payload_mass, params.payload_inertia)
         self.observation_spec = ObservationSpec.for_arm(params, self.max_torque)
         self._task_vector = self.task.vector(self.observation_spec, self.max_torque, self.control_dt)
         n = params.n_modes
@@ -275,6 +300,8 @@ class FlexArmEnv(gym.Env):
             )
             bounds = np.array([ANGLE_ERROR_BOUND / ANGLE_SCALE, 2.0, strain_bound / STRAIN_SCALE,
                                ACCEL_BOUND / ACCEL_SCALE, ACCEL_BOUND / ACCEL_SCALE, ANGLE_ERROR_BOUND / ANGLE_SCALE])
+            check_bounds(bounds, ("angle_error", "joint_rate", "root_strain", "tip_accel_along", "tip_accel_across",
+                                  "target"), f"{params!r}")
         self._obs_bounds = bounds
         self.observation_space = spaces.Box(-bounds.astype(np.float32), bounds.astype(np.float32), dtype=np.float32)
         self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
@@ -315,34 +342,42 @@ class FlexArmEnv(gym.Env):
             self._physics_cache.move_to_end(key)
         return physics
 
+    def episode_options(self, options) -> dict:
+        """The reset ``options``, each checked (ValueError naming the option), as a dict of
+        floats with ``target`` and ``initial_angle`` always present; draws nothing."""
+        if options is None:
+            options = {}
+        elif not isinstance(options, collections.abc.Mapping):
+            raise ValueError(f"options must be None or a dict, got {options!r}")
+        unknown = set(options) - set(RESET_OPTIONS)
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {sorted(unknown, key=str)}; use {', '.join(RESET_OPTIONS)}")
+        out = {
+            "target": _angle("options['target']", options.get("target", self.target)),
+            "initial_angle": _angle("options['initial_angle']", options.get("initial_angle", self.initial_angle)),
+        }
+        _check_step_size(out["target"], out["initial_angle"])
+        for name in ("payload_mass", "payload_inertia"):
+            if name in options:
+                out[name] = _payload(f"options[{name!r}]", options[name], name)
+        return out
+
     def episode_settings(self, options, rng) -> tuple[float, float, float, float]:
         """(target, initial angle, payload mass, payload inertia) of a new episode.
 
-        Draws the randomised payload from ``rng`` (mass, then inertia), then applies the
-        reset options, each checked (ValueError naming the option).
+        Checks the options (:meth:`episode_options`, which its own result passes
+        unchanged), draws the randomised payload from ``rng`` (mass, then inertia), then
+        applies the options.
         """
-        options = {} if options is None else dict(options)
-        unknown = set(options) - {"target", "initial_angle", "payload_mass", "payload_inertia"}
-        if unknown:
-            raise ValueError(
-                f"unknown reset option(s) {sorted(unknown)}; use target, initial_angle, payload_mass, payload_inertia"
-            )
-        target = _number("options['target']", options.get("target", self.target),
-                         low=-ANGLE_ERROR_BOUND, high=ANGLE_ERROR_BOUND)
-        initial = _number("options['initial_angle']", options.get("initial_angle", self.initial_angle),
-                          low=-ANGLE_ERROR_BOUND, high=ANGLE_ERROR_BOUND)
-        if abs(target - initial) > ANGLE_ERROR_BOUND:
-            raise ValueError(f"the step from initial_angle {initial} to target {target} exceeds 2 pi")
+        options = self.episode_options(options)
         mass, inertia = self.params.payload_mass, self.params.payload_inertia
         if self.payload_mass_range is not None:
             mass = float(rng.uniform(*self.payload_mass_range))
         if self.payload_inertia_range is not None:
             inertia = float(rng.uniform(*self.payload_inertia_range))
-        if "payload_mass" in options:
-            mass = _number("options['payload_mass']", options["payload_mass"], nonnegative=True)
-        if "payload_inertia" in options:
-            inertia = _number("options['payload_inertia']", options["payload_inertia"], nonnegative=True)
-        return target, initial, mass, inertia
+        mass = options.get("payload_mass", mass)
+        inertia = options.get("payload_inertia", inertia)
+        return options["target"], options["initial_angle"], mass, inertia
 
     def termination_penalty(self, steps_done: int, band: float) -> float:
         """reward_termination of a step ending the episode after ``steps_done`` steps."""
@@ -351,6 +386,7 @@ class FlexArmEnv(gym.Env):
 
     # -- gym API -----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        options = self.episode_options(options)  # before anything changes, the generator included
         super().reset(seed=seed)
         target, initial, mass, inertia = self.episode_settings(options, self.np_random)
         self.physics = self._physics_for(mass, inertia)
@@ -369,8 +405,11 @@ class FlexArmEnv(gym.Env):
         return self._observe(), info
 
     def step(self, action):
-        a = np.asarray(action, dtype=np.float64)
-        if a.size != 1:
+        try:
+            a = np.asarray(action, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"action must be a number or an array of shape (1,), got {action!r}") from None
+        if a.shape not in ((1,), ()):
             raise ValueError(f"action must have shape (1,), got shape {a.shape}")
         a = float(a.reshape(()))
         if not math.isfinite(a):
@@ -389,6 +428,8 @@ class FlexArmEnv(gym.Env):
         reward = float(self._terms.sum()) + penalty
         truncated = (not terminated) and self._steps >= self.horizon_steps
         info = self._info(penalty, BOUND_NAMES[code], error)
+        if error:  # the state is that of the last good simulator step
+            info["time"] = self.physics.t
         if self.render_mode == "human":
             self.render()
         return self._observe(), reward, terminated, truncated, info
@@ -480,26 +521,28 @@ _DESCRIPTIONS = {
     "render_mode": 'None, "rgb_array" (uint8 H x W x 3 frames) or "human" (a window, needs pygame)',
     "target": "target angle theta* [rad]",
     "initial_angle": "joint angle at reset [rad]",
-    "horizon": "episode length [s]",
-    "control_dt": "control period [s], a whole multiple of dt",
-    "dt": "simulator step [s]",
-    "max_torque": "torque at action 1 [N m]",
+    "horizon": f"episode length [s], at most {MAX_DURATION:g} (a week)",
+    "control_dt": f"control period [s], in [{MIN_STEP:g}, {MAX_STEP:g}], a whole multiple of dt (at most "
+                  f"{MAX_SUBSTEPS} of them)",
+    "dt": f"simulator step [s], in [{MIN_STEP:g}, {MAX_STEP:g}]",
+    "max_torque": f"torque at action 1 [N m], in [{TORQUE_RANGE[0]:g}, {TORQUE_RANGE[1]:g}]",
     "model": '"mbd" (multibody DAE) or "lagrange" (reduced ODE)',
     "integrator": 'None ("hht" for mbd, "RK45" for lagrange), "newmark", "generalized-alpha", or a solve_ivp method',
     "params": "ArmParameters of the arm; None: the paper's",
     "n_modes": "number of clamped-mass modes (None: from params, 2)",
     "geometric_stiffening": "keep the foreshortening of the beam (None: from params, True)",
     "observation": '"state" (full state) or "sensors" (encoder, strain gauge, accelerometer)',
-    "observation_noise": "std of Gaussian noise on the state observation, in observation units",
-    "sensor_noise": "multiplier of the sensor noise standard deviations",
-    "payload_mass_range": "None or (low, high) [kg]: payload mass drawn at every reset",
+    "observation_noise": f"std of Gaussian noise on the state observation, in observation units (at most "
+                         f"{MAX_NOISE:g})",
+    "sensor_noise": f"multiplier of the sensor noise standard deviations (at most {MAX_NOISE:g})",
+    "payload_mass_range": "None or (low, high) [kg]: payload mass drawn at every reset (bounds as ArmParameters')",
     "payload_inertia_range": "None or (low, high) [kg m^2]: payload inertia drawn at every reset",
-    "angle_weight": "w_angle",
+    "angle_weight": f"w_angle (each weight in [0, {MAX_WEIGHT:g}])",
     "tip_weight": "w_tip",
     "rate_weight": "w_rate",
     "torque_weight": "w_torque",
     "settle_weight": "w_settle",
-    "render_exaggeration": "factor on the drawn transverse deflection",
+    "render_exaggeration": f"factor on the drawn transverse deflection, in (0, {MAX_EXAGGERATION:g}]",
 }
 
 

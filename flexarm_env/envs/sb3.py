@@ -41,7 +41,7 @@ class FlexArmSB3VecEnv(VecEnv):
     def reset(self):
         seed = self._seeds if any(s is not None for s in self._seeds) else None
         options = {}
-        for i, o in enumerate(self._options):
+        for o in self._options:
             if o:
                 raise ValueError("per-env reset options are not supported by the batched VecEnv; use env kwargs")
         obs, infos = self.venv.reset(seed=seed, options=options or None)
@@ -52,7 +52,18 @@ class FlexArmSB3VecEnv(VecEnv):
         return obs
 
     def step_async(self, actions) -> None:
-        self._actions = np.asarray(actions, dtype=np.float32).reshape(self.num_envs, -1)
+        """``actions`` of shape (num_envs, 1) or (num_envs,), as SB3's policies give them."""
+        N = self.num_envs
+        try:
+            with np.errstate(over="ignore"):  # beyond float32: infinite, refused by the step
+                a = np.asarray(actions, dtype=np.float32)
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"actions must be an array of numbers of shape ({N}, 1) or ({N},), got {actions!r}"
+            ) from None
+        if a.shape not in ((N, 1), (N,)):
+            raise ValueError(f"actions must have shape ({N}, 1) or ({N},), got shape {a.shape}")
+        self._actions = a.reshape(N, 1)
 
     def step_wait(self):
         obs, rewards, terminated, truncated, infos = self.venv.step(self._actions)

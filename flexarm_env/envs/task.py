@@ -49,12 +49,14 @@ import dataclasses
 import math
 
 import numpy as np
-from .._jit import cached_njit
 
+from .._jit import cached_njit
 from ..model.lagrange import LagrangeModel
 from ..model.parameters import ArmParameters
 
-__all__ = ["ObservationSpec", "SlewTask", "evaluate_task", "sensor_readings", "REWARD_TERMS", "BOUND_NAMES"]
+__all__ = [
+    "ObservationSpec", "SlewTask", "evaluate_task", "sensor_readings", "check_bounds", "REWARD_TERMS", "BOUND_NAMES",
+]
 
 REWARD_TERMS = ("angle", "tip", "rate", "torque", "settle")
 #: Reason codes returned by :func:`evaluate_task` (0: inside all bounds).
@@ -71,6 +73,21 @@ ANGLE_BAND_FRACTION = 0.02
 MIN_ANGLE_BAND = 1e-3  # [rad]
 
 
+def check_bounds(bounds: np.ndarray, names, inputs: str) -> None:
+    """ValueError unless every observation bound is a positive, finite float32 number.
+
+    ``inputs`` names the arguments the bounds came from, for the message.
+    """
+    f32 = np.finfo(np.float32)
+    bad = ~((bounds >= f32.tiny) & (bounds <= f32.max))  # NaN fails both
+    if bad.any():
+        which = {names[i]: float(bounds[i]) for i in np.flatnonzero(bad)}
+        raise ValueError(
+            f"the observation bounds {which} (in observation units) are not positive finite float32 numbers "
+            f"for {inputs}: the observation scales of this arm are out of range"
+        )
+
+
 @dataclasses.dataclass(frozen=True)
 class ObservationSpec:
     """Scales and bounds of the full-state observation; :meth:`decode` inverts it."""
@@ -83,7 +100,7 @@ class ObservationSpec:
     names: tuple
 
     @staticmethod
-    def for_arm(params: ArmParameters, max_torque: float) -> "ObservationSpec":
+    def for_arm(params: ArmParameters, max_torque: float) -> ObservationSpec:
         lag = LagrangeModel(params)
         n = params.n_modes
         omega = np.sqrt(np.diag(lag.K) / np.diag(lag.M_ff))
@@ -91,15 +108,17 @@ class ObservationSpec:
         q_bound = TIP_BOUND * np.sqrt(lag.K[0, 0] / np.diag(lag.K))
         qd_bound = omega * q_bound
         scales = np.concatenate([[ANGLE_SCALE, RATE_SCALE], q_s, omega * q_s, [TIP_SCALE, ANGLE_SCALE]])
-        bounds = np.concatenate(
-            [[ANGLE_ERROR_BOUND, RATE_BOUND], q_bound, qd_bound, [TIP_BOUND, ANGLE_ERROR_BOUND]]
-        ) / scales
+        with np.errstate(all="ignore"):  # a zero or infinite scale is reported below
+            bounds = np.concatenate(
+                [[ANGLE_ERROR_BOUND, RATE_BOUND], q_bound, qd_bound, [TIP_BOUND, ANGLE_ERROR_BOUND]]
+            ) / scales
         names = (
             ("angle_error", "joint_rate")
             + tuple(f"q{i + 1}" for i in range(n))
             + tuple(f"q{i + 1}_rate" for i in range(n))
             + ("tip_deflection", "target")
         )
+        check_bounds(bounds, names, f"max_torque = {max_torque!r} and {params!r}")
         return ObservationSpec(n, scales, bounds, q_bound, qd_bound, names)
 
     @property

@@ -10,45 +10,57 @@ observation and reward (:mod:`flexarm_env.envs.task`). Payloads change by the af
 :class:`~flexarm_env.model.payload.PayloadFamily`, without re-assembling.
 
 Truncation at the horizon (or at ``max_episode_steps``, which ``gym.make_vec`` passes from
-the registration, if smaller). Autoreset: ``autoreset_mode`` is Gymnasium 1.x's ``NEXT_STEP`` by default (the step after an
-episode ends resets that sub-environment, ignores its action and returns its first
+the registration, if smaller). Autoreset: ``autoreset_mode`` is Gymnasium 1.x's
+``NEXT_STEP`` by default (the step after an episode ends resets that sub-environment,
+ignores its action and returns its first
 observation with reward 0), or ``SAME_STEP`` (it resets in the step that ended the episode;
 ``info["final_obs"]`` and ``info["final_info"]`` hold what the ending step returned), the
 mode the SB3 adapter (:mod:`flexarm_env.envs.sb3`) uses. ``info`` is a dict of arrays with
 Gymnasium's ``_key`` masks. A ``SimulationError`` in one sub-environment terminates that
-one only. The MBD model only (``model="lagrange"`` has no batched kernel: use
-``vectorization_mode="sync"``).
+one only, its state (observation, multipliers, ``info["time"]``) left at its last good
+simulator step as in FlexArm-v0. Actions have shape (N, 1) or (N,); ``reset`` checks the
+seeds and every option of every sub-environment before it changes any. The MBD model
+only (``model="lagrange"`` has no batched kernel: use ``vectorization_mode="sync"``).
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
-from gymnasium import spaces
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numba import prange
-from .._jit import cached_njit
 
+from .._jit import cached_njit
+from ..errors import SimulationError
 from ..integrators import STATUS_MESSAGES
 from ..integrators.generalized_alpha import OK
-from ..model.payload import PayloadFamily
 from ..model.kernel import constraint_residual
 from ..model.packing import unpack_model
+from ..model.payload import PayloadFamily
 from ..simulator import advance_model, state_size, workspace_size, workspace_views
-from .flexarm import ACCEL_NOISE, ENCODER_ANGLE_NOISE, ENCODER_RATE_NOISE, STRAIN_NOISE, FlexArmEnv
+from ..validation import integer
+from .flexarm import FlexArmEnv
 from .task import BOUND_NAMES, REWARD_TERMS, angle_band, evaluate_task, sensor_readings
 
-__all__ = ["FlexArmVectorEnv", "batch_step"]
+__all__ = ["FlexArmVectorEnv", "batch_step", "MAX_NUM_ENVS"]
 
 _BOUND_NAMES = np.array(BOUND_NAMES, dtype=object)
+#: Most sub-environments: each holds 3 kB (2 modes) to 12 kB (8 modes) of model, state and
+#: workspace, so the largest batch takes at most 0.8 GB, and one step of it some seconds.
+MAX_NUM_ENVS = 65_536
 
 
 @cached_njit(parallel=True)
 def batch_step(fb, ib, settings, n_steps, torque, restart, active, drives, x, wf, piv, info, nq, i_theta, i_mode,
                n_modes, tip_shape, target, band, task, obs, terms, readout, codes, status, residual,
                sensors, tip_H, strain_shape, length, noise_std, noise, sensor_scales, sensor_bounds, sensor_obs):
-    """Step the active arms ``n_steps`` with their torques held, then evaluate every arm's task."""
+    """Step the active arms ``n_steps`` with their torques held, then evaluate every arm's task.
+
+    ``info[k]`` receives Newton's (iterations, correction, residual) and the steps done.
+    """
     for k in prange(x.shape[0]):
         model = unpack_model(fb[k], ib)  # once per arm and step
         if active[k]:
@@ -56,8 +68,10 @@ def batch_step(fb, ib, settings, n_steps, torque, restart, active, drives, x, wf
                 status[k] = -1
             else:
                 ws = workspace_views(wf[k], piv[k], model.n, model.m, model.phibar.shape[1])
-                st, _ = advance_model(model, ws, settings, n_steps, torque[k:k + 1], restart[k], drives, x[k], info[k])
+                st, done = advance_model(model, ws, settings, n_steps, torque[k:k + 1], restart[k], drives, x[k],
+                                         info[k])
                 status[k] = st
+                info[k, 3] = done
         q = x[k, 0:nq]
         qd = x[k, nq:2 * nq]
         codes[k] = evaluate_task(q, qd, i_theta, i_mode, n_modes, tip_shape, torque[k], target[k], band[k], task,
@@ -73,8 +87,7 @@ class FlexArmVectorEnv(VectorEnv):
 
     def __init__(self, num_envs: int = 1, autoreset_mode=AutoresetMode.NEXT_STEP, render_mode=None,
                  max_episode_steps: int | None = None, **kwargs):
-        if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
-            raise ValueError(f"num_envs must be a positive integer, got {num_envs!r}")
+        num_envs = integer("num_envs", num_envs, 1, MAX_NUM_ENVS)
         if render_mode is not None:
             raise ValueError("the batched env does not render; use gym.make('FlexArm-v0', render_mode=...)")
         try:
@@ -87,8 +100,8 @@ class FlexArmVectorEnv(VectorEnv):
         if t.model != "mbd":
             raise ValueError("the batched env runs the MBD model; for model='lagrange' use vectorization_mode='sync'")
         self.num_envs = N = int(num_envs)
-        if max_episode_steps is not None and (isinstance(max_episode_steps, bool) or int(max_episode_steps) < 1):
-            raise ValueError(f"max_episode_steps must be a positive integer, got {max_episode_steps!r}")
+        if max_episode_steps is not None:
+            max_episode_steps = integer("max_episode_steps", max_episode_steps, 1)
         # truncation like gym.make's TimeLimit on top of the env's own horizon
         self.max_steps = t.horizon_steps if max_episode_steps is None else min(int(max_episode_steps), t.horizon_steps)
         self.render_mode = None
@@ -106,9 +119,10 @@ class FlexArmVectorEnv(VectorEnv):
         self._buffers = {}
         self._fb = np.zeros((N, self.family.buffer(0.0, 0.0).size))
         self._x = np.zeros((N, state_size(n, m, na)))
+        self._x_saved = np.zeros_like(self._x)  # the states before a step, put back where it fails
         self._wf = np.zeros((N, workspace_size(n, m, system.model.phibar.shape[1])))
         self._piv = np.zeros((N, n + m), dtype=np.int64)
-        self._info = np.zeros((N, 3))
+        self._info = np.zeros((N, 4))  # Newton's (iterations, correction, residual), steps done
         self._settings = sim._settings
         self._drives = np.zeros((t.substeps + 1, 0, 3))
         self._restart = np.ones(N, dtype=bool)
@@ -214,16 +228,24 @@ class FlexArmVectorEnv(VectorEnv):
         return out
 
     # -- VectorEnv API ------------------------------------------------------------------------
-    def reset(self, *, seed=None, options=None):
+    def _seeds(self, seed) -> list:
+        """One seed (None or an integer >= 0) per sub-environment, checked."""
         N = self.num_envs
         if seed is None:
-            seeds = [None] * N
-        elif isinstance(seed, (int, np.integer)):
-            seeds = [int(seed) + i for i in range(N)]
-        else:
-            seeds = list(seed)
-            if len(seeds) != N:
-                raise ValueError(f"seed must be an int or a list of {N}, got {len(seeds)} seeds")
+            return [None] * N
+        if not isinstance(seed, (str, bytes)) and np.ndim(seed) == 0:
+            seed = integer("seed", seed, 0)
+            return [seed + i for i in range(N)]
+        seeds = list(seed) if not isinstance(seed, (str, bytes)) else None
+        if seeds is None or len(seeds) != N:
+            raise ValueError(f"seed must be None, an integer or a list of {N} of them, got {seed!r}")
+        return [None if s is None else integer(f"seed[{i}]", s, 0) for i, s in enumerate(seeds)]
+
+    def reset(self, *, seed=None, options=None):
+        N = self.num_envs
+        seeds = self._seeds(seed)
+        if options is not None and not isinstance(options, Mapping):
+            raise ValueError(f"options must be None or a dict, got {options!r}")
         options = {} if options is None else dict(options)
         mask = options.pop("reset_mask", None)
         if mask is None:
@@ -232,10 +254,18 @@ class FlexArmVectorEnv(VectorEnv):
             mask = np.asarray(mask)
             if mask.shape != (N,) or mask.dtype != np.bool_ or not mask.any():
                 raise ValueError(f"options['reset_mask'] must be a boolean array of shape ({N},) with a True")
-        per_env = {k: v for k, v in options.items() if np.ndim(v) == 1 and len(v) == N}
+        per_env = {k: v for k, v in options.items()
+                   if not isinstance(v, (str, bytes)) and np.ndim(v) == 1 and len(v) == N}
+        # Check every option of every sub-environment before any changes.
+        checked = {}
         for i in np.flatnonzero(mask):
             opts = {k: (v[i] if k in per_env else v) for k, v in options.items()}
-            self._reset_one(i, seeds[i], opts)
+            try:
+                checked[i] = self.template.episode_options(opts)
+            except ValueError as e:
+                raise ValueError(f"sub-environment {i}: {e}") from None
+        for i in np.flatnonzero(mask):
+            self._reset_one(i, seeds[i], checked[i])
         self._autoreset[mask] = False
         self._evaluate(np.zeros(N, dtype=bool), 0, mask)
         for i in np.flatnonzero(mask):
@@ -245,12 +275,18 @@ class FlexArmVectorEnv(VectorEnv):
 
     def step(self, actions):
         N = self.num_envs
-        a = np.asarray(actions, dtype=np.float64)
-        if a.size != N:
-            raise ValueError(f"actions must have shape ({N}, 1), got {a.shape}")
+        try:
+            a = np.asarray(actions, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(
+                f"actions must be an array of numbers of shape ({N}, 1) or ({N},), got {actions!r}"
+            ) from None
+        if a.shape not in ((N, 1), (N,)):
+            raise ValueError(f"actions must have shape ({N}, 1) or ({N},), got shape {a.shape}")
         a = a.reshape(N)
         if not np.all(np.isfinite(a)):
-            raise ValueError(f"actions must be finite; sub-environments {np.flatnonzero(~np.isfinite(a)).tolist()} are not")
+            bad = np.flatnonzero(~np.isfinite(a)).tolist()
+            raise ValueError(f"actions must be finite; sub-environments {bad} are not")
         t = self.template
         next_step = self.autoreset_mode == AutoresetMode.NEXT_STEP
         resetting = self._autoreset.copy() if next_step else np.zeros(N, dtype=bool)
@@ -259,15 +295,26 @@ class FlexArmVectorEnv(VectorEnv):
         active = ~resetting
         torque = np.clip(a, -1.0, 1.0) * t.max_torque
         self._torque[active] = torque[active]
+        np.copyto(self._x_saved, self._x)
         self._evaluate(active, t.substeps, np.ones(N, dtype=bool))
         ok = self._status == OK
+        failed = active & ~ok
+        # As MBDSimulator.step: a sub-environment that failed in its first substep gets back
+        # what the restart or the jump changed, and every one is evaluated at its last good step.
+        sim_time = {}
+        if failed.any():
+            for i in np.flatnonzero(failed):
+                done = int(self._info[i, 3])
+                if done == 0:
+                    self._x[i] = self._x_saved[i]
+                sim_time[i] = (int(self._steps[i]) * t.substeps + done) * t.dt
+            self._evaluate(np.zeros(N, dtype=bool), 0, np.zeros(N, dtype=bool))
         self._restart[active] = ~ok[active]
         self._steps[active] += 1
         errors = np.array([""] * N, dtype=object)
-        failed = active & ~ok
-        for i in np.flatnonzero(failed):
-            errors[i] = (f"{STATUS_MESSAGES[int(self._status[i])]} at t = "
-                         f"{(self._steps[i]) * t.control_dt:.6g} s (iterations: {int(self._info[i, 0])})")
+        for i, t_good in sim_time.items():
+            errors[i] = str(SimulationError(STATUS_MESSAGES[int(self._status[i])], t_good + t.dt,
+                                            int(self._info[i, 0]), float(self._info[i, 1])))
         terminated = active & ((self._codes != 0) | failed)
         truncated = active & ~terminated & (self._steps >= self.max_steps)
         penalty = np.zeros(N)
@@ -279,6 +326,8 @@ class FlexArmVectorEnv(VectorEnv):
         else:  # no per-env randomness: one cast for the batch
             obs = self._obs.astype(np.float32)
         infos = self._infos(np.ones(N, dtype=bool), penalty, errors)
+        for i, t_good in sim_time.items():
+            infos["time"][i] = t_good
         rewards[resetting] = 0.0
         self._status[:] = OK
         done = terminated | truncated

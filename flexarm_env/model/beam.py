@@ -130,7 +130,7 @@ class BeamModes:
         x = np.atleast_1d(np.asarray(x, dtype=float))
         xi = x / self.length
         out = np.empty((self.n_modes, x.size))
-        for i, (lam, a) in enumerate(zip(self.eigenvalues, self.coefficients)):
+        for i, (lam, a) in enumerate(zip(self.eigenvalues, self.coefficients, strict=True)):
             out[i] = (lam / self.length) ** derivative * (a @ _basis(lam, xi, derivative))
         return out
 
@@ -171,6 +171,17 @@ def clamped_mass_modes(
     # roots); a grid of pi/64 cannot step over one.
     step = np.pi / 64
     grid = np.arange(0.25, (n_modes + 2) * np.pi, step)
+    # A tip body hundreds of times the beam's mass (mu > 767 or j > 255) moves the first
+    # root below the grid: refuse it rather than silently return the next modes. The
+    # closed form is accurate there (no cancellation at small lambda); it is 2 at lambda = 0,
+    # and a geometric grid resolves the two low roots of a heavy and bulky tip body.
+    low = np.concatenate([np.linspace(0.0, grid[0], 257), np.geomspace(1e-6, grid[0], 257)])
+    if np.any(frequency_equation(low, mu, j) <= 0.0):
+        raise ValueError(
+            f"the tip body (payload) of the clamped-mass modes, mass {tip_mass!r} kg and inertia {tip_inertia!r} "
+            f"kg m^2, is {mu:.3g} beam masses and {j:.3g} M L^2: its first mode has lambda < {grid[0]}, outside "
+            "the mode solver, which takes up to 767 beam masses or 255 M L^2 (each alone)"
+        )
     values = np.array([det(lam) for lam in grid])
     roots = []
     for k in np.flatnonzero(np.sign(values[:-1]) * np.sign(values[1:]) < 0):

@@ -34,10 +34,10 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import math
 
 import numpy as np
 
+from ..validation import integer, real
 from .beam import BeamModes, clamped_mass_modes, span_quadrature
 
 __all__ = [
@@ -49,13 +49,10 @@ __all__ = [
 ]
 
 
-def _check(owner: str, name: str, value, *, positive: bool = False, nonnegative: bool = False) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise ValueError(f"{owner}.{name} must be a finite real number, got {value!r}")
-    if positive and value <= 0:
-        raise ValueError(f"{owner}.{name} must be > 0, got {value!r}")
-    if nonnegative and value < 0:
-        raise ValueError(f"{owner}.{name} must be >= 0, got {value!r}")
+def _check(body, owner: str, name: str, *, positive: bool = False, nonnegative: bool = False) -> None:
+    """Check ``body.name`` (a Python or numpy number) and store it as a Python float."""
+    low = 0.0 if positive or nonnegative else None
+    object.__setattr__(body, name, real(f"{owner}.{name}", getattr(body, name), low, low_open=positive))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -67,8 +64,8 @@ class RigidBody:
     inertia: float  # [kg m^2] about the centre of mass
 
     def __post_init__(self) -> None:
-        _check(f"RigidBody({self.name!r})", "mass", self.mass, nonnegative=True)
-        _check(f"RigidBody({self.name!r})", "inertia", self.inertia, nonnegative=True)
+        _check(self, f"RigidBody({self.name!r})", "mass", nonnegative=True)
+        _check(self, f"RigidBody({self.name!r})", "inertia", nonnegative=True)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -91,14 +88,11 @@ class FlexibleBeam:
 
     def __post_init__(self) -> None:
         owner = f"FlexibleBeam({self.name!r})"
-        _check(owner, "length", self.length, positive=True)
-        _check(owner, "mass", self.mass, positive=True)
-        _check(owner, "flexural_rigidity", self.flexural_rigidity, positive=True)
-        _check(owner, "damping_ratio", self.damping_ratio, nonnegative=True)
-        _check(owner, "mode_tip_mass", self.mode_tip_mass, nonnegative=True)
-        _check(owner, "mode_tip_inertia", self.mode_tip_inertia, nonnegative=True)
-        if isinstance(self.n_modes, bool) or not isinstance(self.n_modes, int) or self.n_modes < 1:
-            raise ValueError(f"{owner}.n_modes must be an integer >= 1, got {self.n_modes!r}")
+        for name in ("length", "mass", "flexural_rigidity"):
+            _check(self, owner, name, positive=True)
+        for name in ("damping_ratio", "mode_tip_mass", "mode_tip_inertia"):
+            _check(self, owner, name, nonnegative=True)
+        object.__setattr__(self, "n_modes", integer(f"{owner}.n_modes", self.n_modes, 1))
 
     @functools.cached_property
     def modes(self) -> BeamModes:
@@ -158,7 +152,7 @@ class BodyInvariants:
         return len(self.phibar)
 
     @staticmethod
-    def rigid(mass: float, first_moment, inertia_about_origin: float) -> "BodyInvariants":
+    def rigid(mass: float, first_moment, inertia_about_origin: float) -> BodyInvariants:
         z1, z2 = np.zeros(0), np.zeros((0, 0))
         return BodyInvariants(
             float(mass), np.asarray(first_moment, dtype=float), float(inertia_about_origin),
@@ -166,7 +160,7 @@ class BodyInvariants:
         )
 
     @staticmethod
-    def beam(beam: FlexibleBeam, attachments=(), geometric_stiffening: bool = True) -> "BodyInvariants":
+    def beam(beam: FlexibleBeam, attachments=(), geometric_stiffening: bool = True) -> BodyInvariants:
         modes = beam.modes
         rho = beam.mass / beam.length
         L = beam.length
@@ -217,12 +211,12 @@ class PointData:
     psi: np.ndarray  # (n,) cross-section rotation per modal coordinate, phi'(x)
 
     @staticmethod
-    def rigid(point) -> "PointData":
+    def rigid(point) -> PointData:
         z1, z2 = np.zeros(0), np.zeros((0, 0))
         return PointData(np.asarray(point, dtype=float).reshape(2), z1, z2, z1)
 
     @staticmethod
-    def on_beam(beam: FlexibleBeam, x: float, geometric_stiffening: bool) -> "PointData":
+    def on_beam(beam: FlexibleBeam, x: float, geometric_stiffening: bool) -> PointData:
         if not 0.0 <= x <= beam.length:
             raise ValueError(
                 f"point x={x!r} is off FlexibleBeam({beam.name!r}), whose axis spans [0, {beam.length}]"

@@ -19,7 +19,9 @@ parent, at the cross-sections it connects.
 from __future__ import annotations
 
 import dataclasses
-import math
+import numbers
+
+from ..validation import real
 
 __all__ = ["GROUND", "Revolute", "Weld"]
 
@@ -28,18 +30,15 @@ GROUND = "ground"
 
 
 def _point(value, joint: str, side: str) -> tuple[float, float]:
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        point = (float(value), 0.0)
-    else:
-        try:
-            point = tuple(float(v) for v in value)
-        except (TypeError, ValueError):
-            raise ValueError(f"joint {joint!r}: {side} must be a number or an (x, y) pair, got {value!r}") from None
-        if len(point) != 2:
-            raise ValueError(f"joint {joint!r}: {side} must be a number or an (x, y) pair, got {value!r}")
-    if not all(math.isfinite(v) for v in point):
-        raise ValueError(f"joint {joint!r}: {side} must be finite, got {value!r}")
-    return point
+    """A point [m]: a number x (on the body's axis) or an (x, y) pair of numbers."""
+    if isinstance(value, numbers.Real) and not isinstance(value, bool):
+        return (real(f"joint {joint!r}: {side}", value), 0.0)
+    try:
+        if isinstance(value, (str, bytes)) or len(value) != 2:
+            raise TypeError
+        return tuple(real(f"joint {joint!r}: {side}[{k}]", v) for k, v in enumerate(value))
+    except TypeError:
+        raise ValueError(f"joint {joint!r}: {side} must be a number or an (x, y) pair, got {value!r}") from None
 
 
 @dataclasses.dataclass(frozen=True)
@@ -75,5 +74,4 @@ class Weld:
 
     def __post_init__(self) -> None:
         Revolute.__post_init__(self)  # same point and name checks
-        if not math.isfinite(self.angle):
-            raise ValueError(f"joint {self.name!r}: angle must be finite, got {self.angle!r}")
+        object.__setattr__(self, "angle", real(f"joint {self.name!r}: angle", self.angle))

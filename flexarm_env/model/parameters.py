@@ -12,22 +12,27 @@ Variants are made with :func:`dataclasses.replace`::
 from __future__ import annotations
 
 import dataclasses
-import math
 
-__all__ = ["ArmParameters", "MAX_MODES"]
+from ..validation import flag, integer, real
+
+__all__ = ["ArmParameters", "MAX_MODES", "PARAMETER_RANGES"]
 
 #: Largest number of assumed modes the model accepts.
 MAX_MODES = 8
 
-
-def _check_positive(name: str, value: float, *, allow_zero: bool = False) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"ArmParameters.{name} must be a real number, got {value!r}")
-    if not math.isfinite(value):
-        raise ValueError(f"ArmParameters.{name} must be finite, got {value!r}")
-    if value < 0 or (value == 0 and not allow_zero):
-        bound = ">= 0" if allow_zero else "> 0"
-        raise ValueError(f"ArmParameters.{name} must be {bound}, got {value!r}")
+#: Accepted range of each physical parameter, (low, high, unit), bounds included. Wide
+#: enough for any arm from a micro-cantilever to a space manipulator (the Canadarm2: 17 m,
+#: 1.8 t, payloads of 116 t), narrow enough that the assembled matrices, the natural
+#: frequencies and the observation scales stay far from float64 over- and underflow.
+PARAMETER_RANGES = {
+    "beam_mass": (1e-6, 1e6, "kg"),  # 1 mg (a micro-cantilever) to a 1000 t boom
+    "length": (1e-3, 100.0, "m"),  # 1 mm to a 100 m boom
+    "flexural_rigidity": (1e-6, 1e12, "N m^2"),  # a 0.1 mm polymer strip to a bridge girder (1 m steel I: 2e9)
+    "payload_mass": (0.0, 1e6, "kg"),  # none to 1000 t
+    "payload_inertia": (0.0, 1e8, "kg m^2"),  # none to 1000 t at a 10 m radius of gyration
+    "hub_inertia": (0.0, 1e8, "kg m^2"),  # as the payload
+    "damping_ratio": (0.0, 10.0, ""),  # ten times critical: no structure is damped more
+}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -40,7 +45,9 @@ class ArmParameters:
     frequency and modal mass of the beam clamped at the hub).
     ``geometric_stiffening`` keeps the axial foreshortening of the bent beam in the
     kinetic energy (centrifugal stiffening); ``False`` gives the paper's linear-elastic
-    floating-frame model.
+    floating-frame model. Each number must lie in its :data:`PARAMETER_RANGES` entry
+    (``ValueError`` naming the field and the value otherwise); numpy scalars are accepted
+    and stored as Python numbers.
     """
 
     beam_mass: float = 0.2  # [kg] M, uniform beam
@@ -54,26 +61,13 @@ class ArmParameters:
     geometric_stiffening: bool = True  # foreshortening (centrifugal stiffening) on
 
     def __post_init__(self) -> None:
-        _check_positive("beam_mass", self.beam_mass)
-        _check_positive("length", self.length)
-        _check_positive("flexural_rigidity", self.flexural_rigidity)
-        _check_positive("payload_mass", self.payload_mass, allow_zero=True)
-        _check_positive("payload_inertia", self.payload_inertia, allow_zero=True)
-        _check_positive("hub_inertia", self.hub_inertia, allow_zero=True)
-        _check_positive("damping_ratio", self.damping_ratio, allow_zero=True)
-        if (
-            isinstance(self.n_modes, bool)
-            or not isinstance(self.n_modes, int)
-            or not 1 <= self.n_modes <= MAX_MODES
-        ):
-            raise ValueError(
-                f"ArmParameters.n_modes must be an integer in 1..{MAX_MODES}, got {self.n_modes!r}"
-            )
-        if not isinstance(self.geometric_stiffening, bool):
-            raise ValueError(
-                "ArmParameters.geometric_stiffening must be True or False, "
-                f"got {self.geometric_stiffening!r}"
-            )
+        # Store plain Python numbers (np.float32 or np.int64 inputs are accepted).
+        for name, (low, high, unit) in PARAMETER_RANGES.items():
+            object.__setattr__(self, name, real(f"ArmParameters.{name}", getattr(self, name), low, high, unit=unit))
+        object.__setattr__(self, "n_modes", integer("ArmParameters.n_modes", self.n_modes, 1, MAX_MODES))
+        object.__setattr__(
+            self, "geometric_stiffening", flag("ArmParameters.geometric_stiffening", self.geometric_stiffening)
+        )
 
     @property
     def linear_density(self) -> float:

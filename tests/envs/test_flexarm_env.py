@@ -9,9 +9,9 @@ import sys
 import warnings
 
 import gymnasium as gym
-from gymnasium.utils.env_checker import check_env as gym_check_env
 import numpy as np
 import pytest
+from gymnasium.utils.env_checker import check_env as gym_check_env
 
 import flexarm_env  # noqa: F401
 from flexarm_env.envs.flexarm import FlexArmEnv
@@ -65,7 +65,7 @@ def test_same_seed_same_actions_are_bit_identical():
     actions = np.random.default_rng(1).uniform(-1, 1, size=(300, 1)).astype(np.float32)
     ra, rb = rollout(a, actions, seed=7), rollout(b, actions, seed=7)
     assert len(ra) == len(rb)
-    for (oa, rwa, ta, tra, ia), (ob, rwb, tb, trb, ib) in zip(ra, rb):
+    for (oa, rwa, ta, tra, ia), (ob, rwb, tb, trb, ib) in zip(ra, rb, strict=True):
         assert oa.tobytes() == ob.tobytes() and rwa == rwb and ta == tb and tra == trb
         assert ia.keys() == ib.keys()
         for k in ia:
@@ -139,19 +139,20 @@ def test_settled_arm_pays_only_small_costs():
 def test_termination_on_state_bounds_with_penalty():
     env = gym.make("FlexArm-v0")
     env.reset(seed=0)
-    for k in range(600):
+    for k in range(600):  # noqa: B007 - k counts the steps taken
         _, r, term, trunc, info = env.step(np.ones(1, dtype=np.float32))  # spins up past 20 rad/s
         if term:
             break
     assert term and not trunc and info["out_of_bounds"] == "joint rate"
     remaining = (600 - (k + 1)) * 0.005
-    assert info["reward_termination"] == pytest.approx(-remaining * env.unwrapped.task.max_cost_rate(env.unwrapped._band))
+    rate = env.unwrapped.task.max_cost_rate(env.unwrapped._band)
+    assert info["reward_termination"] == pytest.approx(-remaining * rate)
     # ending early never pays: the penalty exceeds anything the remaining steps could cost
     assert r < -remaining * 100
 
 
 def test_simulation_error_terminates_with_the_error_in_info():
-    env = FlexArmEnv(max_torque=1e300)
+    env = FlexArmEnv(max_torque=1e6, dt=1e-2, control_dt=5e-2, horizon=1.0)  # Newton fails in the first step
     obs0, _ = env.reset(seed=0)
     obs, r, term, trunc, info = env.step(np.ones(1, dtype=np.float32))
     assert term and "simulation_error" in info and info["simulation_error"]
@@ -267,7 +268,7 @@ def test_lagrange_env_agrees_with_mbd_env():
     actions = np.random.default_rng(3).uniform(-0.3, 0.3, size=(100, 1)).astype(np.float32)
     a = rollout(gym.make("FlexArm-v0"), actions)
     b = rollout(gym.make("FlexArm-v0", model="lagrange", integrator="DOP853"), actions)
-    for x, y in zip(a, b):
+    for x, y in zip(a, b, strict=True):
         assert abs(x[4]["theta"] - y[4]["theta"]) < 1e-4
         assert abs(x[4]["tip_deflection"] - y[4]["tip_deflection"]) < 2e-4
 

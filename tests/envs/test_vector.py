@@ -48,7 +48,7 @@ def test_matches_single_envs_across_autoresets(mode, observation):
 
 
 def test_a_simulation_error_in_one_env_does_not_disturb_the_others():
-    kwargs = dict(max_torque=1e300, horizon=0.1)
+    kwargs = dict(max_torque=1e6, dt=1e-2, control_dt=5e-2, horizon=0.5)  # Newton fails at full torque
     actions = np.zeros((N, 1), dtype=np.float32)
     actions[2] = 1.0  # only env 2 gets the absurd torque
 
@@ -98,7 +98,7 @@ def test_sb3_adapter_infos_and_ppo_smoke_training():
     venv.seed(7)
     obs = venv.reset()
     assert obs.shape == (4, 8)
-    for k in range(10):
+    for _ in range(10):
         obs, rewards, dones, infos = venv.step(np.zeros((4, 1), dtype=np.float32))
     assert dones.all() and all(i["TimeLimit.truncated"] for i in infos)  # 10 steps = the horizon
     assert all(i["terminal_observation"].shape == (8,) for i in infos)

@@ -145,6 +145,18 @@ def test_geometric_stiffening_integral_is_the_centrifugal_tension():
     xs = np.linspace(0, 1.2, 4001)
     d1 = beam.modes.shape(xs, 1)
     prod = np.einsum("ik,jk->ijk", d1, d1)
-    H = np.concatenate([np.zeros((3, 3, 1)), np.cumsum((prod[:, :, 1:] + prod[:, :, :-1]) / 2 * np.diff(xs), axis=2)], axis=2)
+    steps = np.cumsum((prod[:, :, 1:] + prod[:, :, :-1]) / 2 * np.diff(xs), axis=2)
+    H = np.concatenate([np.zeros((3, 3, 1)), steps], axis=2)
     G = np.trapezoid(H * (0.2 / 1.2) * xs, xs, axis=2)
     np.testing.assert_allclose(inv.G, G, rtol=1e-5)
+
+
+@pytest.mark.parametrize("tip_mass, tip_inertia", [(800.0, 0.0), (1e4, 0.0), (0.0, 300.0), (500.0, 200.0)])
+def test_a_tip_body_too_heavy_for_the_mode_solver_is_refused_not_skipped(tip_mass, tip_inertia):
+    """Its first eigenvalue would lie below the solver's grid (0.25): the modes returned
+    were silently those of the next roots."""
+    with pytest.raises(ValueError, match="tip body") as err:
+        clamped_mass_modes(1.0, 1.0, 1.0, 2, tip_mass, tip_inertia)
+    assert repr(tip_mass) in str(err.value)
+    lam = clamped_mass_modes(1.0, 1.0, 1.0, 2, 700.0).eigenvalues[0]  # just inside: mu = 700
+    assert abs(frequency_equation(lam, 700.0, 0.0)) < 1e-9 and 0.25 < lam < 0.26
