@@ -167,7 +167,7 @@ def evaluate(specs, cases, max_torque=20.0, batched=True):
                 else:
                     runs = [rollout(policy, env, seed, options) for _, options, seed in episodes]
                 env.close()
-                for (label, options, seed), run in zip(episodes, runs):
+                for (label, _, seed), run in zip(episodes, runs):
                     m = step_metrics(run["t"], run["theta"], run["tip_deflection"], run["torque"], run["target"],
                                      0.0, max_torque, run["rewards"])
                     rows.append({"policy": spec.name, "case": case, "variant": label, "seed": seed,
@@ -217,10 +217,13 @@ def format_summary(summary) -> str:
 
     table = [[h for _, h in cols]] + [[cell(k, r[k]) for k, _ in cols] for r in summary]
     widths = [max(len(row[i]) for row in table) for i in range(len(cols))]
-    lines = ["| " + " | ".join(c.ljust(w) if i < 3 else c.rjust(w) for i, (c, w) in enumerate(zip(table[0], widths))) + " |",
-             "|" + "|".join(("-" * (w + 2)) if i < 3 else ("-" * (w + 1) + ":") for i, w in enumerate(widths)) + "|"]
-    for row in table[1:]:
-        lines.append("| " + " | ".join(c.ljust(w) if i < 3 else c.rjust(w) for i, (c, w) in enumerate(zip(row, widths))) + " |")
+
+    def line(row):
+        cells = (c.ljust(w) if i < 3 else c.rjust(w) for i, (c, w) in enumerate(zip(row, widths)))
+        return "| " + " | ".join(cells) + " |"
+
+    rule = "|" + "|".join(("-" * (w + 2)) if i < 3 else ("-" * (w + 1) + ":") for i, w in enumerate(widths)) + "|"
+    lines = [line(table[0]), rule] + [line(row) for row in table[1:]]
     return "\n".join(lines)
 
 
@@ -323,8 +326,8 @@ def main(argv=None) -> int:
     (out / "summary.md").write_text(text + "\n")
     files = plot(out, series, summary)
     print(text)
-    print(f"\n{plural(len(specs), 'policy', 'policies')}, {plural(len(rows), 'episode')}; wrote metrics.csv, summary.md and "
-          f"{plural(len(files), 'figure')} to {out} in {time.perf_counter() - t0:.1f} s")
+    print(f"\n{plural(len(specs), 'policy', 'policies')}, {plural(len(rows), 'episode')}; wrote metrics.csv, "
+          f"summary.md and {plural(len(files), 'figure')} to {out} in {time.perf_counter() - t0:.1f} s")
     return 0
 
 

@@ -254,7 +254,8 @@ def train(algo=None, env_id=None, timesteps=None, seed=None, env_kwargs=None, ou
         try:
             import tensorboard as _tb  # noqa: F401
         except ImportError:
-            raise ConfigError('--tensorboard needs the tensorboard package: pip install "flexarm[tensorboard]"') from None
+            raise ConfigError('--tensorboard needs the tensorboard package: '
+                              'pip install "flexarm[tensorboard]"') from None
     if plan.new_run:
         model = cls(trainer["policy"], venv, seed=plan.seed, device="cpu", verbose=0, **kwargs)
     else:

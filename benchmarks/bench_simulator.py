@@ -49,8 +49,6 @@ def main(argv=None):
         arm.step(-4.66, 500)
         arm.step(0.0, 1000)
 
-    u = np.zeros(1)
-
     def mbd_calls():
         arm.reset()
         for k in range(2000):

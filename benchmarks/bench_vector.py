@@ -21,7 +21,6 @@ import flexarm_env  # noqa: F401
 def rate(make, n, seconds, repeats):
     env = make(n)
     env.reset(seed=0)
-    rng = np.random.default_rng(0)
     space = env.action_space
     actions = [space.sample() for _ in range(64)]
     for a in actions[:5]:

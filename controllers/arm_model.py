@@ -29,7 +29,8 @@ class ArmModel:
         self.n = s.n_coordinates
         child = int(s.model.jt_body[s.joint_index(joint), 1])
         self.i_theta = 3 * child + 2
-        self.flex = np.array([i for i, c in enumerate(s.coordinate_names) if c.split(".")[-1].startswith("q")], dtype=int)
+        self.flex = np.array([i for i, c in enumerate(s.coordinate_names) if c.split(".")[-1].startswith("q")],
+                             dtype=int)
         self.rigid = np.setdiff1d(np.arange(self.n), self.flex)
         self.independent = [self.i_theta, *self.flex]
         self.dependent = [i for i in range(self.n) if i not in self.independent]
@@ -87,7 +88,10 @@ class ArmModel:
             D = self.dependent
             a[D] = np.linalg.solve(phi_q[:, D], gamma - phi_q[:, self.independent] @ a[self.independent])
         r = M @ a - Qv + (0.0 if rigid_only else self.K @ q)
-        lam = np.linalg.lstsq(phi_q[:, self.dependent].T, -r[self.dependent], rcond=None)[0] if self.dependent else np.zeros(0)
+        if self.dependent:
+            lam = np.linalg.lstsq(phi_q[:, self.dependent].T, -r[self.dependent], rcond=None)[0]
+        else:
+            lam = np.zeros(0)
         r = r + phi_q.T @ lam
         T = float(self.B_u @ r / (self.B_u @ self.B_u))
         return T, lam, r

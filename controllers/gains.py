@@ -32,7 +32,8 @@ class JointGains:
     omega_1: float  # [rad/s]
 
 
-def gains_from_first_mode(params: ArmParameters = ArmParameters(), separation: float = 5.0, zeta: float = 1.0) -> JointGains:
+def gains_from_first_mode(params: ArmParameters = ArmParameters(), separation: float = 5.0,
+                          zeta: float = 1.0) -> JointGains:
     if not separation > 0 or not zeta > 0:
         raise ValueError(f"separation and zeta must be positive, got {separation!r}, {zeta!r}")
     modes = clamped_mass_modes(

@@ -1,7 +1,9 @@
-"""Open-loop comparison of the formulations on the bang-bang slew (``make demo``).
+"""Open-loop comparison of the formulations on the bang-bang slew: ``python -m flexarm_env.demo``.
 
 +4.66 N m on [0, 0.5) s, -4.66 N m on [0.5, 1.0) s, then zero to 2 s: a slew of about 90
 degrees. Every run is compared with the Lagrange model integrated by DOP853 at rtol 1e-12.
+It prints the table of the README's validation section (``make demo`` runs
+``flexarm compare`` and ``flexarm evaluate`` instead).
 """
 
 from __future__ import annotations

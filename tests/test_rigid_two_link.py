@@ -73,7 +73,7 @@ def _worst_joint_error(integrator, dt, T=1.0):
     for k in range(round(T / dt)):
         u = tau(k * dt)  # zero-order hold in both; the torque changes every step
         sim.step(u, 1)
-        sol = solve_ivp(lambda t, x: np.concatenate([x[2:], textbook_accelerations(x[:2], x[2:], u)]),
+        sol = solve_ivp(lambda t, x, u=u: np.concatenate([x[2:], textbook_accelerations(x[:2], x[2:], u)]),
                         (ode_t, ode_t + dt), ode_x, method="DOP853", rtol=1e-12, atol=1e-12)
         ode_t, ode_x = ode_t + dt, sol.y[:, -1]
         joint = np.array([sim.q[2], sim.q[5] - sim.q[2]])

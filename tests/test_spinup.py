@@ -20,7 +20,8 @@ def spin_up(t):
     if t < T_SPIN:
         c = T_SPIN / (2 * np.pi)
         a = OMEGA / T_SPIN
-        return np.array([[a * (t * t / 2 + c * c * (np.cos(t / c) - 1)), a * (t - c * np.sin(t / c)), a * (1 - np.cos(t / c))]])
+        angle = a * (t * t / 2 + c * c * (np.cos(t / c) - 1))
+        return np.array([[angle, a * (t - c * np.sin(t / c)), a * (1 - np.cos(t / c))]])
     return np.array([[OMEGA * (t - T_SPIN / 2), OMEGA, 0.0]])
 
 

@@ -19,7 +19,8 @@ on the paper's 90-degree slew. Other welds stay as constraint rows.
 from __future__ import annotations
 
 import dataclasses
-from typing import NamedTuple, Sequence
+from collections.abc import Sequence
+from typing import NamedTuple
 
 import numpy as np
 
@@ -123,7 +124,7 @@ class Assembly:
         return placement, attachments, kept
 
     def _absorb(self, weld: Weld, placement, attachments) -> bool:
-        for donor, d_point, keeper, k_point, sign in (
+        for donor, _donor_point, keeper, k_point, sign in (
             (weld.child, weld.child_point, weld.parent, weld.parent_point, 1.0),
             (weld.parent, weld.parent_point, weld.child, weld.child_point, -1.0),
         ):
@@ -155,7 +156,7 @@ class Assembly:
         return False
 
     # -- build ------------------------------------------------------------------------
-    def build(self, geometric_stiffening: bool = True, merge_welds: bool = True) -> "MultibodySystem":
+    def build(self, geometric_stiffening: bool = True, merge_welds: bool = True) -> MultibodySystem:
         """Assemble the kernel arrays (done once; the time-step loop reads only arrays)."""
         placement, attachments, joints = self._merge(merge_welds)
         names = [n for n in self.bodies if placement[n].host == n]

@@ -40,7 +40,6 @@ class ReferenceEnergy:
         for b, name in enumerate(system.body_names):
             beam = system.beams.get(name)
             if beam is None:
-                inv = system.invariants[b]
                 self.bodies.append((b, None))
                 continue
             x, w = span_quadrature(0.0, beam.length, n_panels, order)

@@ -246,7 +246,8 @@ class MultibodySystem:
         H = np.zeros((max(k, 1),) * 2)
         S[:k] = pd.S
         H[:k, :k] = pd.H if pd.H.size else 0.0
-        return np.array(kernel.point_position(b, pd.u0, S, H, np.asarray(q, dtype=float), self.model.body_f, self.model.body_nm))
+        q = np.asarray(q, dtype=float)
+        return np.array(kernel.point_position(b, pd.u0, S, H, q, self.model.body_f, self.model.body_nm))
 
     def joint_angle(self, name: str, q, qd) -> tuple[float, float]:
         return kernel.joint_angle(self.model, self.joint_index(name), np.asarray(q, float), np.asarray(qd, float))

@@ -31,8 +31,10 @@ def fd_linearization(system, idx, q, qd, u, h=1e-6):
     for j in range(k):
         e = np.zeros(k)
         e[j] = h
-        A[k:, j] = (reduced_dynamics(system, idx, q, z + e, zd, u) - reduced_dynamics(system, idx, q, z - e, zd, u)) / (2 * h)
-        A[k:, k + j] = (reduced_dynamics(system, idx, q, z, zd + e, u) - reduced_dynamics(system, idx, q, z, zd - e, u)) / (2 * h)
+        A[k:, j] = (reduced_dynamics(system, idx, q, z + e, zd, u)
+                    - reduced_dynamics(system, idx, q, z - e, zd, u)) / (2 * h)
+        A[k:, k + j] = (reduced_dynamics(system, idx, q, z, zd + e, u)
+                        - reduced_dynamics(system, idx, q, z, zd - e, u)) / (2 * h)
     B = np.zeros((2 * k, system.n_inputs))
     for j in range(system.n_inputs):  # exactly linear in u: a unit step has no truncation error
         e = np.zeros(system.n_inputs)
