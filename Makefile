@@ -4,26 +4,41 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 PIP := $(PY) -m pip
 STAMP := $(VENV)/.installed
+# torch is installed first, pinned: on PyPI an unpinned torch (and, on x86-64, even a pinned one)
+# is a multi-GB CUDA build. Where pip finds no local CPU wheel, give PyTorch's CPU index:
+#   make demo TORCH_INDEX=https://download.pytorch.org/whl/cpu
+TORCH_INDEX ?=
 
-.PHONY: demo test bench clean
+.PHONY: demo test test-fast lint warmup bench clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
 	$(PIP) install --upgrade pip
 
-# torch is installed first, pinned: an unpinned torch pulls a multi-GB CUDA build.
 $(STAMP): $(PY) pyproject.toml
-	$(PIP) install "torch==2.13.0"
+	$(PIP) install "torch==2.13.0" $(if $(TORCH_INDEX),--index-url $(TORCH_INDEX))
 	$(PIP) install -e ".[rl,test]"
 	touch $(STAMP)
 
+# Compile (or load) the simulator kernels once, with a message, before the jobs that use them.
+warmup: $(STAMP)
+	$(VENV)/bin/flexarm warmup
+
 # The paper's example, then the shipped agents next to the classical baselines (no training).
-demo: $(STAMP)
+demo: warmup
 	$(VENV)/bin/flexarm compare --out out/compare
 	$(VENV)/bin/flexarm evaluate --pretrained --controllers fl composite pd zv zvd --out out/evaluate
 
-test: $(STAMP)
+# The whole suite, slow tests included (what CI runs).
+test: warmup
 	$(PY) -m pytest -q
+
+# For development: everything but the tests marked slow (CLI subprocesses, long rollouts).
+test-fast: warmup
+	$(PY) -m pytest -q -m "not slow"
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_simulator.py
