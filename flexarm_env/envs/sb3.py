@@ -25,7 +25,7 @@ except ImportError as e:  # pragma: no cover
 
 from gymnasium.vector import AutoresetMode
 
-from .vector import FlexArmVectorEnv
+from .vector import FlexArmVectorEnv, batch_actions
 
 __all__ = ["FlexArmSB3VecEnv"]
 
@@ -54,16 +54,7 @@ class FlexArmSB3VecEnv(VecEnv):
     def step_async(self, actions) -> None:
         """``actions`` of shape (num_envs, 1) or (num_envs,), as SB3's policies give them."""
         N = self.num_envs
-        try:
-            with np.errstate(over="ignore"):  # beyond float32: infinite, refused by the step
-                a = np.asarray(actions, dtype=np.float32)
-        except (TypeError, ValueError):
-            raise ValueError(
-                f"actions must be an array of numbers of shape ({N}, 1) or ({N},), got {actions!r}"
-            ) from None
-        if a.shape not in ((N, 1), (N,)):
-            raise ValueError(f"actions must have shape ({N}, 1) or ({N},), got shape {a.shape}")
-        self._actions = a.reshape(N, 1)
+        self._actions = batch_actions(actions, N, np.float32).reshape(N, 1)
 
     def step_wait(self):
         obs, rewards, terminated, truncated, infos = self.venv.step(self._actions)

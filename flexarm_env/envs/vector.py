@@ -45,12 +45,25 @@ from ..validation import integer
 from .flexarm import FlexArmEnv
 from .task import BOUND_NAMES, REWARD_TERMS, angle_band, evaluate_task, sensor_readings
 
-__all__ = ["FlexArmVectorEnv", "batch_step", "MAX_NUM_ENVS"]
+__all__ = ["MAX_NUM_ENVS", "FlexArmVectorEnv", "batch_actions", "batch_step"]
 
 _BOUND_NAMES = np.array(BOUND_NAMES, dtype=object)
 #: Most sub-environments: each holds 3 kB (2 modes) to 12 kB (8 modes) of model, state and
 #: workspace, so the largest batch takes at most 0.8 GB, and one step of it some seconds.
 MAX_NUM_ENVS = 65_536
+
+
+def batch_actions(actions, num_envs: int, dtype) -> np.ndarray:
+    """``actions`` as an array of shape (num_envs, 1) or (num_envs,), or a ValueError naming the shape."""
+    N = num_envs
+    try:
+        with np.errstate(over="ignore"):  # beyond float32: infinite, refused by the step
+            a = np.asarray(actions, dtype=dtype)
+    except (TypeError, ValueError):
+        raise ValueError(f"actions must be an array of numbers of shape ({N}, 1) or ({N},), got {actions!r}") from None
+    if a.shape not in ((N, 1), (N,)):
+        raise ValueError(f"actions must have shape ({N}, 1) or ({N},), got shape {a.shape}")
+    return a
 
 
 @cached_njit(parallel=True)
@@ -275,15 +288,7 @@ class FlexArmVectorEnv(VectorEnv):
 
     def step(self, actions):
         N = self.num_envs
-        try:
-            a = np.asarray(actions, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ValueError(
-                f"actions must be an array of numbers of shape ({N}, 1) or ({N},), got {actions!r}"
-            ) from None
-        if a.shape not in ((N, 1), (N,)):
-            raise ValueError(f"actions must have shape ({N}, 1) or ({N},), got shape {a.shape}")
-        a = a.reshape(N)
+        a = batch_actions(actions, N, np.float64).reshape(N)
         if not np.all(np.isfinite(a)):
             bad = np.flatnonzero(~np.isfinite(a)).tolist()
             raise ValueError(f"actions must be finite; sub-environments {bad} are not")
