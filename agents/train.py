@@ -190,8 +190,12 @@ def train(algo=None, env_id=None, timesteps=None, seed=None, env_kwargs=None, ou
     timesteps = _positive_int("--timesteps", timesteps, allow_none=True)
     if isinstance(keep_buffers, bool) or not isinstance(keep_buffers, int) or keep_buffers < 0:
         raise ConfigError(f"--keep-buffers must be 0 (keep all) or a positive integer, got {keep_buffers!r}")
-    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**32):
+    import numbers
+
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, numbers.Integral)
+                             or not 0 <= seed < 2**32):
         raise ConfigError(f"--seed must be an integer in [0, 2**32), got {seed!r}")
+    seed = None if seed is None else int(seed)
     if env_kwargs is not None and not isinstance(env_kwargs, dict):
         raise ConfigError(f"env_kwargs must be a mapping, got {env_kwargs!r}")
 
@@ -236,7 +240,7 @@ def train(algo=None, env_id=None, timesteps=None, seed=None, env_kwargs=None, ou
         eval_env = gym.make(gym_id, **plan.env_kwargs)
     except (TypeError, ValueError) as e:
         raise ConfigError(f"the env rejects --env-kwargs {plan.env_kwargs}: {e}") from None
-    venv_seed = plan.seed + plan.start
+    venv_seed = (plan.seed + plan.start) % 2**32  # a resumed session draws new random numbers
     n_envs = int(trainer["n_envs"])
     if trainer["vec_env"] == "batched":
         if plan.env_id != ENV_ID:
@@ -257,7 +261,11 @@ def train(algo=None, env_id=None, timesteps=None, seed=None, env_kwargs=None, ou
             raise ConfigError('--tensorboard needs the tensorboard package: '
                               'pip install "flexarm[tensorboard]"') from None
     if plan.new_run:
-        model = cls(trainer["policy"], venv, seed=plan.seed, device="cpu", verbose=0, **kwargs)
+        try:
+            model = cls(trainer["policy"], venv, seed=plan.seed, device="cpu", verbose=0, **kwargs)
+        except (TypeError, ValueError, AssertionError, KeyError) as e:
+            venv.close()
+            raise ConfigError(f"{plan.algo.upper()} does not accept these hyperparameters: {e}") from None
     else:
         model = load_agent(plan.checkpoint, eval_env, plan.algo, plan.env_id, trust_model_file, plan.hyper,
                            venv=venv).model
@@ -405,6 +413,7 @@ def main(argv=None) -> int:
                         help="load the resumed model and replay buffer with SB3's full loader, which runs code "
                              "in them (default: safe load, signed buffers only)")
     args = parser.parse_args(argv)
+    warnings.formatwarning = lambda message, category, *rest: f"flexarm train: warning: {message}\n"
     argv_list = sys.argv[1:] if argv is None else list(argv)
     command = "flexarm train " + " ".join(shlex.quote(a) for a in argv_list)
 
