@@ -154,3 +154,16 @@ def test_metadata_of_a_run_folder_file_comes_from_its_config(tmp_path):
     algo, env_id, _, source = describe(run / "checkpoints" / "rl_model_5_steps.zip")
     assert (algo, env_id) == ("sac", "FlexArmResidual-v0") and source.endswith("config.yml")
     assert os.path.basename(source) == "config.yml"
+
+
+def test_select_runs_no_code_from_a_checkpoint(tmp_path, marker, capsys):
+    from agents.select import rank_checkpoints
+
+    run = tmp_path / "run"
+    (run / "checkpoints").mkdir(parents=True)
+    (run / "config.yml").write_text("algo: sac\nenv_id: FlexArm-v0\n")
+    _rewrite(SAC_ZIP, run / "checkpoints" / "rl_model_10_steps.zip",
+             data=lambda d: d.update(extra_entry=_serialized(_Touch(marker))))
+    rows = rank_checkpoints(run)
+    assert [r["checkpoint"] for r in rows] == ["composite control"]  # the crafted file is skipped, named
+    assert "extra_entry" in capsys.readouterr().err and not marker.exists()
