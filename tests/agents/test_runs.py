@@ -166,8 +166,10 @@ def cli(*args, **kw):
 
 
 @pytest.mark.slow
-def test_sigint_saves_a_resumable_checkpoint(tmp_path, hyper):
-    """Ctrl-C during training: a resume point (model + full buffer) and the config; exit 130; resumable."""
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_signal_saves_a_resumable_checkpoint(tmp_path, hyper, signum):
+    """Ctrl-C / SIGTERM during training: a resume point (model + full buffer) and the config; exit 128 + signal;
+    the run then resumes."""
     out = tmp_path / "runs"
     proc = subprocess.Popen([sys.executable, "-m", "agents.cli", "train", "--algo", "sac", "--hyperparams",
                              str(hyper), "--out", str(out), "--eval-freq", "50", "--timesteps", "1000000",
@@ -175,9 +177,9 @@ def test_sigint_saves_a_resumable_checkpoint(tmp_path, hyper):
     line = proc.stdout.readline()  # the first evaluation: training is under way
     assert line.startswith("eval at"), line + proc.stderr.read()
     time.sleep(0.5)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(signum)
     stdout, stderr = proc.communicate(timeout=120)
-    assert proc.returncode == 130, stderr
+    assert proc.returncode == 128 + signum, stderr
     assert "Traceback" not in stderr and "resume point" in stderr
     run = RunFolder(out / "sac_FlexArm-v0_0")
     config = run.read_config()
