@@ -15,11 +15,21 @@ import pathlib
 
 import yaml
 
-__all__ = ["ALGOS", "ConfigError", "load_hyperparams", "sb3_arguments", "parse_env_kwargs", "HYPERPARAMS_DIR"]
+__all__ = ["ALGOS", "HYPERPARAMS_DIR", "ConfigError", "algo_class", "load_hyperparams", "parse_env_kwargs",
+           "sb3_arguments"]
 
 HYPERPARAMS_DIR = pathlib.Path(__file__).parent / "hyperparams"
 ALGOS = ("sac", "td3", "ppo")
 TRAINER_KEYS = ("n_timesteps", "n_envs", "policy", "noise_type", "noise_std", "vec_env")
+
+
+def algo_class(algo: str):
+    """The Stable-Baselines3 class of ``algo`` (one of :data:`ALGOS`)."""
+    if algo not in ALGOS:
+        raise ConfigError(f"unknown algorithm {algo!r}; choose from {', '.join(ALGOS)}")
+    import stable_baselines3
+
+    return getattr(stable_baselines3, algo.upper())
 
 
 class ConfigError(ValueError):

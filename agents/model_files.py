@@ -28,7 +28,7 @@ import zipfile
 
 import yaml
 
-from .config import ALGOS, ConfigError
+from .config import ALGOS, ConfigError, algo_class
 
 __all__ = ["ModelFileError", "LoadedAgent", "load_agent", "read_metadata", "write_metadata", "model_summary",
            "METADATA_MEMBER", "ENV_IDS"]
@@ -284,13 +284,12 @@ def describe(path, algo: str | None = None, env_id: str | None = None, trust_mod
 
 def _custom_objects(path, data, algo, env, hyperparams):
     """Everything serialized in ``data``, supplied, so that SB3 unpickles nothing."""
-    from stable_baselines3 import PPO, SAC, TD3
     from stable_baselines3.common.buffers import ReplayBuffer, RolloutBuffer
 
     from .config import sb3_arguments
 
     serialized = _refuse_unknown_serialized(path, data)
-    cls = {"sac": SAC, "td3": TD3, "ppo": PPO}[algo]
+    cls = algo_class(algo)
     for key in ("replay_buffer_class", "rollout_buffer_class"):
         entry = data.get(key)
         if isinstance(entry, dict) and entry.get("__module__") != "stable_baselines3.common.buffers":
@@ -353,8 +352,6 @@ def load_agent(path, env, algo: str | None = None, env_id: str | None = None, tr
         needed to resume training; inference does not use them).
     venv : a VecEnv to attach (to resume training).
     """
-    from stable_baselines3 import PPO, SAC, TD3
-
     path = pathlib.Path(path)
     if algo is not None and algo not in ALGOS:
         raise ConfigError(f"unknown algorithm {algo!r}; choose from {', '.join(ALGOS)}")
@@ -362,7 +359,7 @@ def load_agent(path, env, algo: str | None = None, env_id: str | None = None, tr
     if not trust_model_file:
         _refuse_unknown_serialized(path, data)
     algo, saved_env, meta, source = describe(path, algo, env_id, trust_model_file, data)
-    cls = {"sac": SAC, "td3": TD3, "ppo": PPO}[algo]
+    cls = algo_class(algo)
     custom = None
     if not trust_model_file:
         custom = _custom_objects(path, data, algo, env, hyperparams)

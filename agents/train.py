@@ -21,7 +21,7 @@ import sys
 import time
 import warnings
 
-from .config import ALGOS, ConfigError, load_hyperparams, parse_env_kwargs, sb3_arguments
+from .config import ALGOS, ConfigError, algo_class, load_hyperparams, parse_env_kwargs, sb3_arguments
 from .run_folder import CHECKPOINT_RE, RunFolder, check_writable, utc_now, validate_run_name
 
 __all__ = ["main", "train", "TrainingInterrupted", "ENV_IDS_BY_FLAG"]
@@ -40,12 +40,6 @@ class TrainingInterrupted(KeyboardInterrupt):
     def __init__(self, run: pathlib.Path, steps: int, checkpoint: pathlib.Path, signum: int):
         super().__init__(f"interrupted at {steps} steps; resume point {checkpoint}")
         self.run, self.steps, self.checkpoint, self.signum = run, steps, checkpoint, signum
-
-
-def _algo_class(algo: str):
-    from stable_baselines3 import PPO, SAC, TD3
-
-    return {"sac": SAC, "td3": TD3, "ppo": PPO}[algo]
 
 
 def make_env_fn(env_id: str, env_kwargs: dict):
@@ -200,7 +194,7 @@ def train(algo=None, env_id=None, timesteps=None, seed=None, env_kwargs=None, ou
         raise ConfigError(f"env_kwargs must be a mapping, got {env_kwargs!r}")
 
     def off_policy_of(a):
-        return issubclass(_algo_class(a), OffPolicyAlgorithm)
+        return issubclass(algo_class(a), OffPolicyAlgorithm)
 
     if resume is not None:
         if run_name is not None:
@@ -253,7 +247,7 @@ def train(algo=None, env_id=None, timesteps=None, seed=None, env_kwargs=None, ou
         venv.seed(venv_seed)
     else:
         venv = make_vec_env(gym_id, n_envs=n_envs, seed=venv_seed, env_kwargs=plan.env_kwargs)
-    cls = _algo_class(plan.algo)
+    cls = algo_class(plan.algo)
     if tensorboard:
         try:
             import tensorboard as _tb  # noqa: F401
