@@ -190,7 +190,8 @@ def main(argv=None) -> int:
     print(f"gains (omega_1 / 5, critically damped): kp = {fl.kp:.2f} 1/s^2, kv = {fl.kv:.2f} 1/s; "
           f"fast LQR (Q = 35 I, R = 8): K = {np.array2string(K.ravel(), precision=3)}")
     zv, zvd = controllers["zv"], controllers["zvd"]
-    print(f"reference slews: rigid minimum time {2 * math.sqrt(math.pi / 2 * 0.741 / args.max_torque):.3f} s, "
+    rigid_time = 2 * math.sqrt(math.pi / 2 * ArmParameters().rigid_inertia / args.max_torque)
+    print(f"reference slews: rigid minimum time {rigid_time:.3f} s, "
           f"time-optimal with mode 1 at rest {t_opt:.3f} s, ZV {zv.slew_time(math.pi / 2):.3f} s, "
           f"ZVD {zvd.slew_time(math.pi / 2):.3f} s\n")
     print(format_rows(rows))

@@ -199,7 +199,7 @@ class FlexArmEnv(gym.Env):
 
     ## Version History
 
-    * v0: initial version.
+    * v0: initial version (what bumps the version: ``CHANGELOG.md``, "Versions of the environments").
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 200}

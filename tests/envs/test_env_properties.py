@@ -1,6 +1,5 @@
 """Property-based tests of FlexArm-v0's constructor and step (hypothesis)."""
 
-import math
 
 import numpy as np
 import pytest
@@ -71,8 +70,7 @@ def test_invalid_render_mode():
     seed=st.integers(0, 2**31 - 1),
 )
 def test_valid_arguments_and_actions_never_crash(kwargs, actions, seed):
-    if abs(kwargs.get("target", math.pi / 2) - kwargs.get("initial_angle", 0.0)) > 2 * math.pi:
-        return
+    # |target - initial_angle| <= 4 < 2 pi over VALID's ranges: every draw is a valid env
     env = FlexArmEnv(**kwargs)
     obs, info = env.reset(seed=seed)
     assert obs in env.observation_space

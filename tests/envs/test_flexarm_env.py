@@ -286,10 +286,24 @@ def test_rgb_array_frames_show_the_arm_and_change_when_it_moves():
 
 
 def test_human_render_headless():
+    """render_mode="human" shows in a pygame window (SDL's dummy driver here) exactly the frame
+    that rgb_array returns, and close() shuts the window, twice without error."""
+    import pygame
+
     env = gym.make("FlexArm-v0", render_mode="human")
+    ref = gym.make("FlexArm-v0", render_mode="rgb_array")
     env.reset(seed=0)
-    env.step(np.zeros(1, dtype=np.float32))
+    ref.reset(seed=0)
+    env.step(np.full(1, 0.5, dtype=np.float32))
+    ref.step(np.full(1, 0.5, dtype=np.float32))
+    window = env.unwrapped._renderer.window
+    assert window is not None and window.get_size() == (500, 500)
+    shown = np.transpose(pygame.surfarray.array3d(window), (1, 0, 2))
+    expected = ref.render()
+    assert shown.shape == expected.shape and np.array_equal(shown, expected)
+    assert len(np.unique(expected.reshape(-1, 3), axis=0)) > 2  # the arm is drawn, not a blank frame
     env.close()
+    assert env.unwrapped._renderer is None and not pygame.display.get_init()
     env.close()
 
 
