@@ -23,3 +23,11 @@ def test_importing_the_package_registers_the_env_without_torch():
     code = "import sys, gymnasium as gym, flexarm_env; print('FlexArm-v0' in gym.registry, 'torch' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.split() == ["True", "False"]
+
+
+def test_the_version_is_written_once():
+    import importlib.metadata
+
+    import flexarm_env
+
+    assert importlib.metadata.version("flexarm") == flexarm_env.__version__
