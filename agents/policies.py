@@ -13,6 +13,8 @@ import pathlib
 
 import yaml
 
+from controllers import CONTROLLERS
+
 from .config import ALGOS, ConfigError
 from .model_files import ENV_IDS
 
@@ -20,7 +22,7 @@ __all__ = ["PolicySpec", "PRETRAINED_DIR", "load_manifest", "parse_agent", "agen
            "CONTROLLER_NAMES", "export_for_shipping"]
 
 PRETRAINED_DIR = pathlib.Path(__file__).parent / "pretrained"
-CONTROLLER_NAMES = ("fl", "composite", "pd", "zv", "zvd")
+CONTROLLER_NAMES = tuple(CONTROLLERS)  # fl, composite, pd, zv, zvd
 
 
 @dataclasses.dataclass(frozen=True)

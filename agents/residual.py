@@ -64,4 +64,7 @@ def make_residual_env(residual_bound: float = 0.25, render_mode=None, **kwargs) 
 
 def register() -> None:
     if RESIDUAL_ID not in gym.registry:
-        gym.register(id=RESIDUAL_ID, entry_point="agents.residual:make_residual_env", max_episode_steps=600)
+        import flexarm_env  # noqa: F401  (registers FlexArm-v0, whose episode length this env keeps)
+
+        steps = gym.spec("FlexArm-v0").max_episode_steps
+        gym.register(id=RESIDUAL_ID, entry_point="agents.residual:make_residual_env", max_episode_steps=steps)

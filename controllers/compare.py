@@ -43,7 +43,7 @@ LABELS = {
     "torque": ("control torque", "T [N m]", 1.0),
     "theta": ("joint angle", "theta [deg]", 180 / math.pi),
 }
-CONTROLLER_NAMES = {"fl": "feedback linearization", "composite": "composite control"}
+TITLES = {"fl": "feedback linearization", "composite": "composite control"}
 
 
 def _controllers(control_dt, max_torque, params):
@@ -121,7 +121,7 @@ def write_outputs(out: pathlib.Path, runs, rows):
             ax.plot(r.t, scale * y, color=color, ls=ls, lw=1.4, label=label)
         ax.set_xlabel("t [s]")
         ax.set_ylabel(ylabel)
-        ax.set_title(f"Figure {fig_no}: {title} ({CONTROLLER_NAMES[name]})")
+        ax.set_title(f"Figure {fig_no}: {title} ({TITLES[name]})")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
         fig.tight_layout()

@@ -29,10 +29,11 @@ import math
 
 import numpy as np
 
-__all__ = ["ANGLE_BAND", "METRIC_UNITS", "TIP_BAND", "step_metrics"]
+# The settling band is the task's, defined once: the env's reward charges the time outside it.
+from flexarm_env.envs.task import ANGLE_BAND_FRACTION as ANGLE_BAND  # fraction of the step
+from flexarm_env.envs.task import TIP_BAND, angle_band  # [m]; band [rad] of a step
 
-ANGLE_BAND = 0.02  # fraction of the step
-TIP_BAND = 1e-3  # [m]
+__all__ = ["ANGLE_BAND", "METRIC_UNITS", "TIP_BAND", "step_metrics"]
 
 METRIC_UNITS = {
     "rise_time": "s",
@@ -73,7 +74,7 @@ def step_metrics(t, theta, tip_deflection, torque, target, initial_angle=0.0, ma
         raise ValueError("t, theta, tip_deflection and torque must be 1-D arrays of one length (>= 2)")
     step = float(target) - float(initial_angle)
     error = theta - target
-    band = max(ANGLE_BAND * abs(step), 1e-3)
+    band = angle_band(float(target), float(initial_angle))
     inside = (np.abs(error) <= band) & (np.abs(tip) <= TIP_BAND)
     if inside[-1]:
         outside = np.flatnonzero(~inside)
