@@ -70,6 +70,9 @@ class RunEvaluation(BaseCallback):
         self.run, self.eval_env, self.eval_freq, self.meta, self.printer = run, eval_env, int(eval_freq), meta, printer
         self.history = load_history(run)
         results = [r for r in self.history["results"] if math.isfinite(r)]
+        for aside in run.abandoned.glob("*/evaluations.npz"):  # set-aside evaluations made best_model.zip too
+            with np.load(aside, allow_pickle=False) as data:
+                results += [float(r) for r in np.ravel(data["results"]) if math.isfinite(r)]
         self.best = max(results) if results else -math.inf
         self.next_eval = None
 

@@ -180,6 +180,51 @@ class RunFolder:
         steps += [s for kind in ("rl_model", "resume") for s, _ in self.listed(kind)]
         return max(steps)
 
+    # -- a session that went on past its newest resume point ---------------------------------------
+    @property
+    def abandoned(self) -> pathlib.Path:
+        return self.path / "abandoned"
+
+    def set_aside(self, after_step: int, stamp: str) -> list[pathlib.Path]:
+        """Move what the run wrote after ``after_step`` (checkpoints, evaluations) into ``abandoned/``.
+
+        For a resume from the newest resume point of a session that was killed without a clean
+        stop: nothing is deleted; ``abandoned/evaluations.npz`` keeps the set-aside evaluations
+        (they still count for the best model, which is kept).
+        """
+        import numpy as np
+
+        target = self.abandoned / stamp.replace(":", "-")
+        target.mkdir(parents=True, exist_ok=True)
+        moved = []
+        for kind in ("rl_model", "resume"):
+            for steps, path in self.listed(kind):
+                if steps > after_step:
+                    path.replace(target / path.name)
+                    moved.append(target / path.name)
+        for path in self.checkpoints.glob("resume_replay_buffer_*_steps.pkl"):
+            m = re.match(r"^resume_replay_buffer_(\d+)_steps\.pkl$", path.name)
+            if m and int(m.group(1)) > after_step:
+                path.replace(target / path.name)
+                self.forget(path)
+                moved.append(target / path.name)
+        history = self.path / "evaluations.npz"
+        if history.is_file():
+            with np.load(history, allow_pickle=False) as data:
+                arrays = {k: data[k] for k in data}
+            later = arrays["timesteps"] > after_step
+            if later.any():
+                for name, keep in ((target / "evaluations.npz", later), (history, ~later)):
+                    tmp = name.with_name(f".{name.name}.tmp")
+                    with open(tmp, "wb") as fh:
+                        np.savez(fh, **{k: v[keep] for k, v in arrays.items()})
+                    tmp.replace(name)
+                moved.append(target / "evaluations.npz")
+        config = self.read_config()
+        config["timesteps"] = int(after_step)
+        self.write_config(config)
+        return moved
+
     # -- replay buffer signatures -------------------------------------------------------------
     def _signatures(self) -> dict:
         path = self.path / "signatures.json"

@@ -76,6 +76,7 @@ class _Plan:
     checkpoint: pathlib.Path | None = None
     buffer: pathlib.Path | None = None
     config: dict | None = None
+    set_aside: bool = False  # files after ``start`` (a session killed past its resume point) to move aside
 
 
 def _steps_of(path: pathlib.Path) -> int:
@@ -114,11 +115,14 @@ def _plan_resume(resume, algo, env_id, seed, env_kwargs, hyperparams_file, times
     from .model_files import model_summary
 
     model_summary(checkpoint)  # a readable SB3 zip, before anything else is checked or loaded
-    latest = run.latest_step()
-    if start < latest:
-        raise ConfigError(f"{str(checkpoint)!r} is at step {start}, but the run went on to step {latest}: resuming "
-                          "from it would rewrite the run's history. Resume the run folder (its newest point), or "
-                          "start a new run")
+    newest = max([s for s, _ in run.listed("resume") if not off_policy or run.buffer_path(s).is_file()], default=0)
+    if start < newest:
+        raise ConfigError(f"{str(checkpoint)!r} is at step {start}, but the run has a newer resume point at step "
+                          f"{newest}: resuming from an older one would rewrite the run's history. Resume the run "
+                          "folder (its newest point), or start a new run")
+    # A session killed hard (no clean stop) went on past its newest resume point: what it wrote after
+    # that point is set aside (moved, not deleted) when the run resumes from it.
+    set_aside = run.latest_step() > start
     buffer = None
     if off_policy:
         buffer = run.buffer_path(start)
@@ -136,7 +140,7 @@ def _plan_resume(resume, algo, env_id, seed, env_kwargs, hyperparams_file, times
     if not isinstance(hyper, dict):
         raise ConfigError(f"run config {str(run.path / 'config.yml')!r} has no hyperparams mapping")
     return _Plan(algo, config["env_id"], dict(config.get("env_kwargs") or {}), int(config.get("seed") or 0), hyper,
-                 total, run.path, False, start, checkpoint, buffer, config)
+                 total, run.path, False, start, checkpoint, buffer, config, set_aside)
 
 
 def _disk_cost(model, algo_off_policy: bool, start: int, total: int, eval_freq: int, keep_buffers: int) -> int:
@@ -294,6 +298,11 @@ def train(algo=None, env_id=None, timesteps=None, seed=None, env_kwargs=None, ou
     session = {"command": command or "", "started": started, "from_step": plan.start, "to_step": None,
                "wall_time_s": None, "status": "running", "eval_freq": eval_freq, "threads": threads,
                "versions": versions}
+    if plan.set_aside:
+        moved = run.set_aside(plan.start, started)
+        session["set_aside"] = {"after_step": plan.start, "files": [str(p.relative_to(run.path)) for p in moved]}
+        printer(f"flexarm train: the last session went on past its resume point at {plan.start} steps (killed?): "
+                f"moved what it wrote after it to {run.abandoned.relative_to(run.path)}/")
     config["sessions"].append(session)
     config.update({"status": "running", "total_timesteps": plan.total, "timesteps": plan.start})
     config["train_wall_time_s"] = round(sum(s["wall_time_s"] or 0 for s in config["sessions"]), 1)

@@ -235,3 +235,29 @@ def test_cli_errors_name_the_problem(tmp_path, args, message):
     assert message in result.stderr and "Traceback" not in result.stderr, result.stderr
     assert sorted(os.listdir(tmp_path)) == before or set(os.listdir(tmp_path)) - set(before) <= {"out"}
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())  # no empty run folder
+
+
+def test_a_run_killed_past_its_resume_point_resumes_and_keeps_what_it_wrote(tmp_path, hyper):
+    """A session killed hard (SIGKILL, power loss) leaves evaluations and policy checkpoints after its
+    newest resume point: resuming from that point moves them aside (nothing deleted) and goes on."""
+    run, _ = train("sac", timesteps=200, out=tmp_path, eval_freq=40, progress=False, hyperparams_file=hyper)
+    train(resume=run, timesteps=400, eval_freq=40, progress=False)
+    # what a kill at step ~400 before the final resume point would leave
+    (run / "checkpoints" / "resume_400_steps.zip").unlink()
+    (run / "checkpoints" / "resume_replay_buffer_400_steps.pkl").unlink()
+    best = hashlib.sha256((run / "best_model.zip").read_bytes()).hexdigest()
+    with np.load(run / "evaluations.npz") as d:
+        best_return = d["results"].max()
+    with pytest.raises(ConfigError, match="newer resume point"):
+        train(resume=run / "checkpoints" / "rl_model_80_steps.zip", timesteps=500, progress=False)
+    _, config = train(resume=run, timesteps=320, eval_freq=40, progress=False)
+    aside = next((run / "abandoned").iterdir())
+    assert sorted(p.name for p in aside.glob("rl_model_*")) == [f"rl_model_{s}_steps.zip" for s in (240, 280, 320,
+                                                                                                     360, 400)]
+    with np.load(aside / "evaluations.npz") as d:
+        assert d["timesteps"].tolist() == [240, 280, 320, 360, 400]
+    with np.load(run / "evaluations.npz") as d:
+        assert d["timesteps"].tolist() == [40, 80, 120, 160, 200, 240, 280, 320]
+        replaced = d["results"][5:].max() > best_return
+    assert (hashlib.sha256((run / "best_model.zip").read_bytes()).hexdigest() == best) != replaced
+    assert config["timesteps"] == 320 and config["sessions"][-1]["set_aside"]["after_step"] == 200
