@@ -11,6 +11,8 @@ Layout of ``<out>/<name>/``::
     checkpoints/      rl_model_<steps>_steps.zip (the policy at every evaluation), and resume points
                       resume_<steps>_steps.zip with, for SAC/TD3, resume_replay_buffer_<steps>_steps.pkl
     signatures.json   HMAC-SHA256 of every replay buffer this tool wrote, under a key of this user
+    abandoned/<time>/ what a session killed past its newest resume point wrote after it (moved
+                      there when the run resumes from that point; never deleted)
 
 A replay buffer is a pickle: loading one runs whatever code it holds. ``--resume`` loads a
 buffer only when its signature, made with this user's key (``~/.config/flexarm/run-key``)
