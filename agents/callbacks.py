@@ -29,7 +29,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from .model_files import write_metadata
 from .run_folder import RunFolder
 
-__all__ = ["RunEvaluation", "ResumePoints", "Interrupts", "load_history", "HISTORY_KEYS"]
+__all__ = ["HISTORY_KEYS", "Interrupts", "ResumePoints", "RunEvaluation", "load_history", "save_model"]
 
 HISTORY_KEYS = ("timesteps", "results", "ep_lengths", "settling_time", "peak_tip_deflection", "torque_chatter",
                 "torque_chatter_episode")
@@ -53,9 +53,10 @@ def load_history(run: RunFolder) -> dict[str, list]:
     return history
 
 
-def _save_model(model, path: pathlib.Path, meta: dict) -> bool:
-    """Save to ``path`` atomically with metadata; False (and nothing written) if it exists."""
-    if path.exists():
+def save_model(model, path: pathlib.Path, meta: dict, replace: bool = False) -> bool:
+    """Save ``model`` to ``path`` atomically, with its ``flexarm.json``; unless ``replace``, an
+    existing file is kept and False returned (nothing written)."""
+    if path.exists() and not replace:
         return False
     tmp = path.with_name(f".{path.name}.tmp")
     model.save(tmp)
@@ -103,14 +104,11 @@ class RunEvaluation(BaseCallback):
         for k in HISTORY_KEYS:
             self.history[k].append(row[k])
         self._write_history()
-        _save_model(self.model, self.run.checkpoint_path("rl_model", steps), self.meta)
+        save_model(self.model, self.run.checkpoint_path("rl_model", steps), self.meta)
         better = ret > self.best
         if better:
             self.best = ret
-            tmp = self.run.path / ".best_model.zip.tmp"
-            self.model.save(tmp)
-            write_metadata(tmp, **self.meta, timesteps=steps)
-            os.replace(tmp, self.run.path / "best_model.zip")
+            save_model(self.model, self.run.path / "best_model.zip", {**self.meta, "timesteps": steps}, replace=True)
         settle = f"settles in {m['settling_time']:.3f} s" if math.isfinite(m["settling_time"]) else "does not settle"
         self.printer(f"eval at {steps:>9,d} steps: return {ret:9.2f}, {settle:>19s}, "
                      f"peak tip {1e3 * m['peak_tip_deflection']:6.1f} mm{'  (new best)' if better else ''}")
@@ -198,7 +196,7 @@ class ResumePoints(BaseCallback):
         path = self.run.checkpoint_path("resume", steps)
         if self.saved_at == steps:
             return path
-        _save_model(self.model, path, self.meta)
+        save_model(self.model, path, self.meta)
         if self.off_policy:
             buffer = self.run.buffer_path(steps)
             if not buffer.exists():

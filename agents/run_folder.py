@@ -176,6 +176,15 @@ class RunFolder:
                 out.append((int(m.group(2)), p))
         return sorted(out)
 
+    def buffers(self) -> list[tuple[int, pathlib.Path]]:
+        """(steps, path) of the replay buffers saved with resume points, by steps."""
+        out = []
+        for p in self.checkpoints.glob("resume_replay_buffer_*_steps.pkl"):
+            m = re.match(r"^resume_replay_buffer_(\d+)_steps\.pkl$", p.name)
+            if m:
+                out.append((int(m.group(1)), p))
+        return sorted(out)
+
     def latest_step(self) -> int:
         """The furthest step this run has recorded (config, checkpoints, evaluations)."""
         steps = [int(self.read_config().get("timesteps") or 0)]
@@ -204,9 +213,8 @@ class RunFolder:
                 if steps > after_step:
                     path.replace(target / path.name)
                     moved.append(target / path.name)
-        for path in self.checkpoints.glob("resume_replay_buffer_*_steps.pkl"):
-            m = re.match(r"^resume_replay_buffer_(\d+)_steps\.pkl$", path.name)
-            if m and int(m.group(1)) > after_step:
+        for steps, path in self.buffers():
+            if steps > after_step:
                 path.replace(target / path.name)
                 self.forget(path)
                 moved.append(target / path.name)
@@ -260,12 +268,7 @@ class RunFolder:
         """Delete all but the newest ``keep`` replay buffers (0: keep all); the policy zips stay."""
         if keep <= 0:
             return []
-        buffers = []
-        for p in self.checkpoints.glob("resume_replay_buffer_*_steps.pkl"):
-            m = re.match(r"^resume_replay_buffer_(\d+)_steps\.pkl$", p.name)
-            if m:
-                buffers.append((int(m.group(1)), p))
-        removed = [p for _, p in sorted(buffers)[:-keep]]
+        removed = [p for _, p in self.buffers()[:-keep]]
         for p in removed:
             p.unlink()
             self.forget(p)

@@ -180,7 +180,7 @@ def train(algo=None, env_id=None, timesteps=None, seed=None, env_kwargs=None, ou
     import agents  # noqa: F401  (registers FlexArmResidual-v0)
     import flexarm_env  # noqa: F401
 
-    from .callbacks import Interrupts, ResumePoints, RunEvaluation
+    from .callbacks import Interrupts, ResumePoints, RunEvaluation, save_model
     from .model_files import load_agent
 
     eval_freq = _positive_int("--eval-freq", eval_freq)
@@ -278,9 +278,7 @@ def train(algo=None, env_id=None, timesteps=None, seed=None, env_kwargs=None, ou
         if model.num_timesteps != plan.start:
             raise ConfigError(f"{str(plan.checkpoint)!r} holds {model.num_timesteps} steps, its name says {plan.start}")
     cost = _disk_cost(model, off_policy, plan.start, plan.total, eval_freq, keep_buffers)
-    probe = plan.run_path if plan.run_path.exists() else check_writable(out)
-    while not probe.exists():
-        probe = probe.parent
+    probe = plan.run_path if plan.run_path.exists() else plan.run_path.parent  # --out, made by check_writable
     free = shutil.disk_usage(probe).free
     if cost > 0.9 * free:
         raise ConfigError(f"this session may write {cost / 1e9:.2f} GB of checkpoints (every {eval_freq} steps, "
@@ -345,13 +343,8 @@ def train(algo=None, env_id=None, timesteps=None, seed=None, env_kwargs=None, ou
         raise TrainingInterrupted(run.path, steps, run.checkpoint_path("resume", steps), signum)
     steps = int(model.num_timesteps)
     points.save()  # the final state is resumable
-    final = run.path / "model.zip"
-    tmp = run.path / ".model.zip.tmp"
-    model.save(tmp)
-    from .model_files import write_metadata
-
-    write_metadata(tmp, **meta, timesteps=steps)
-    tmp.replace(final)  # model.zip is the latest finished session's model (its earlier one is a resume point)
+    # model.zip is the latest finished session's model (the earlier one stays as its resume point)
+    save_model(model, run.path / "model.zip", {**meta, "timesteps": steps}, replace=True)
     finish("finished", steps)
     venv.close()
     eval_env.close()
