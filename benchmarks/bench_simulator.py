@@ -36,8 +36,7 @@ def main(argv=None):
 
     import gymnasium as gym
 
-    from flexarm_env.physics import MBDArm
-    from flexarm_env.simulate import simulate
+    from flexarm_env.simulation import MBDArm, simulate
 
     arm = MBDArm(dt=1e-3)
     arm.reset()

@@ -3,7 +3,7 @@
 Every controller has two forms:
 
 * ``torque(t, state) -> float`` [N m], with ``state`` an
-  :class:`~flexarm_env.physics.ArmState`, for :func:`flexarm_env.simulate.simulate` on either
+  :class:`~flexarm_env.simulation.arm.ArmState`, for :func:`flexarm_env.simulation.simulate` on either
   formulation;
 * ``predict(obs, state=None, episode_start=None, deterministic=True) -> (action, state)``,
   Stable-Baselines3's policy interface, acting on FlexArm-v0 observations (full state,

@@ -25,7 +25,7 @@ import time
 import numpy as np
 
 from flexarm_env.model import ArmParameters
-from flexarm_env.simulate import simulate
+from flexarm_env.simulation import simulate
 
 from . import CompositeControl, FeedbackLinearization, PDController, ShapedSlew, time_optimal_slew
 from .metrics import step_metrics

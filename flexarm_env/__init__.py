@@ -1,7 +1,7 @@
 """flexarm: validated flexible-manipulator dynamics, a Gymnasium environment and baselines.
 
 ``import flexarm_env`` registers ``FlexArm-v0`` with Gymnasium. The physics
-(``flexarm_env.model``, ``flexarm_env.simulate``) does not need Gymnasium: without it
+(``flexarm_env.model``, ``flexarm_env.simulation``) does not need Gymnasium: without it
 installed, the registration is skipped and the rest imports as usual.
 """
 

@@ -15,7 +15,7 @@ target      what runs
 env         ``FlexArm-v0``: make, reset, two steps, with each MBD integrator (default)
 vector      the batched env, ``gym.make_vec(..., vectorization_mode="vector_entry_point")``
             (a ``parallel=True`` kernel; default)
-simulate    :func:`flexarm_env.simulate.simulate` of the MBD arm (default)
+simulate    :func:`flexarm_env.simulation.simulate` of the MBD arm (default)
 sensors     ``FlexArm-v0`` with ``observation="sensors"`` (``--all``)
 model       the model's read-outs the controllers use: mass matrix, generalized force,
             tip position, energy, linearization (``--all``)
@@ -56,7 +56,7 @@ def _vector() -> str:
 
 
 def _simulate() -> str:
-    from .simulate import simulate
+    from .simulation import simulate
 
     simulate(lambda t, state: 1.0 if t < 0.005 else -1.0, 0.01)
     return "MBD, 10 steps"
@@ -94,7 +94,7 @@ def _model() -> str:
 TARGETS = {
     "env": (_env, "FlexArm-v0 with each MBD integrator"),
     "vector": (_vector, "the batched FlexArm-v0"),
-    "simulate": (_simulate, "flexarm_env.simulate.simulate"),
+    "simulate": (_simulate, "flexarm_env.simulation.simulate"),
     "sensors": (_sensors, "FlexArm-v0 with sensor observations"),
     "model": (_model, "model read-outs and linearization (controllers)"),
 }

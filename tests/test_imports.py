@@ -13,7 +13,7 @@ sys.meta_path.insert(0, Block())
 
 def test_the_physics_needs_neither_gymnasium_nor_torch():
     """Dependencies point one way: the model and simulator import with gymnasium and torch absent."""
-    code = BLOCK + "import flexarm_env.model, flexarm_env.simulate, flexarm_env.physics; print('ok')"
+    code = BLOCK + "import flexarm_env.model, flexarm_env.simulation; print('ok')"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "ok"

@@ -23,7 +23,7 @@ import warnings
 warnings.simplefilter("always")
 import numpy as np
 import flexarm_env
-from flexarm_env.integrators.generalized_alpha import lu_solve_inplace
+from flexarm_env.simulation.integrators.generalized_alpha import lu_solve_inplace
 
 b = np.array([1.0, 2.0])
 assert lu_solve_inplace(np.array([[4.0, 1.0], [2.0, 3.0]]), b, np.zeros(2, dtype=np.int64))

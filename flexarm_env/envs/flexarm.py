@@ -13,9 +13,9 @@ import numpy as np
 from gymnasium import spaces
 
 from ..errors import SimulationError
-from ..integrators import make_integrator
 from ..model.parameters import PARAMETER_RANGES, ArmParameters
-from ..physics import ODE_METHODS, LagrangeArm, MBDArm
+from ..simulation.arm import ODE_METHODS, LagrangeArm, MBDArm
+from ..simulation.integrators import make_integrator
 from ..validation import MAX_DURATION, MAX_STEP, MAX_SUBSTEPS, MIN_STEP, duration, real, steps_in, time_step
 from .rendering import ArmRenderer
 from .task import (

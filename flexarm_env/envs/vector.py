@@ -5,7 +5,7 @@
 has its own parameters (the payload, drawn per sub-environment when randomised), its own
 random generator (seeded ``seed + i`` as :class:`gymnasium.vector.SyncVectorEnv` does), and
 the same numbers as a single FlexArm-v0: the substeps run the single simulator's compiled
-step (:func:`flexarm_env.simulator.advance_model`) and the task the single env's compiled
+step (:func:`flexarm_env.simulation.simulator.advance_model`) and the task the single env's compiled
 observation and reward (:mod:`flexarm_env.envs.task`). Payloads change by the affine
 :class:`~flexarm_env.model.payload.PayloadFamily`, without re-assembling.
 
@@ -35,12 +35,12 @@ from numba import prange
 
 from .._jit import cached_njit
 from ..errors import SimulationError
-from ..integrators import STATUS_MESSAGES
-from ..integrators.generalized_alpha import OK
 from ..model.kernel import constraint_residual
 from ..model.packing import unpack_model
 from ..model.payload import PayloadFamily
-from ..simulator import advance_model, state_size, workspace_size, workspace_views
+from ..simulation.integrators import STATUS_MESSAGES
+from ..simulation.integrators.generalized_alpha import OK
+from ..simulation.simulator import advance_model, state_size, workspace_size, workspace_views
 from ..validation import integer
 from .flexarm import FlexArmEnv
 from .task import BOUND_NAMES, REWARD_TERMS, angle_band, evaluate_task, sensor_readings

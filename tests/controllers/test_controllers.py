@@ -12,7 +12,7 @@ from controllers.input_shaping import first_mode, time_optimal_slew
 from controllers.lqr import dlqr, lqr, sampled_lqr
 from controllers.metrics import step_metrics
 from flexarm_env.model import GROUND, ArmParameters, Assembly, Revolute, RigidBody
-from flexarm_env.simulate import simulate
+from flexarm_env.simulation import simulate
 
 TARGET = math.pi / 2
 

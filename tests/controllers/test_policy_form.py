@@ -9,7 +9,7 @@ import pytest
 import flexarm_env  # noqa: F401
 from controllers import make_controller
 from controllers.metrics import step_metrics
-from flexarm_env.simulate import simulate
+from flexarm_env.simulation import simulate
 
 
 def run_episode(env, policy):

@@ -1,4 +1,4 @@
-"""Open-loop comparison of the formulations on the bang-bang slew: ``python -m flexarm_env.demo``.
+"""Open-loop comparison of the formulations on the bang-bang slew: ``python benchmarks/bench_accuracy.py``.
 
 +4.66 N m on [0, 0.5) s, -4.66 N m on [0.5, 1.0) s, then zero to 2 s: a slew of about 90
 degrees. Every run is compared with the Lagrange model integrated by DOP853 at rtol 1e-12.
@@ -12,7 +12,7 @@ import time
 
 import numpy as np
 
-from .simulate import simulate
+from flexarm_env.simulation import simulate
 
 RUNS = [
     ("mbd", "newmark", {}),

@@ -15,12 +15,12 @@ from typing import NamedTuple
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .errors import SimulationError
-from .model.arm import BEAM, JOINT, one_link_arm
-from .model.lagrange import LagrangeModel
-from .model.parameters import ArmParameters
+from ..errors import SimulationError
+from ..model.arm import BEAM, JOINT, one_link_arm
+from ..model.lagrange import LagrangeModel
+from ..model.parameters import ArmParameters
+from ..validation import flag, integer, real, time_step
 from .simulator import MBDSimulator
-from .validation import flag, integer, real, time_step
 
 __all__ = ["ArmState", "MBDArm", "LagrangeArm", "make_arm", "ODE_METHODS"]
 

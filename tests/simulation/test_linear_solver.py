@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from flexarm_env.integrators.generalized_alpha import lu_factor_inplace, lu_solve_factored, lu_solve_inplace
+from flexarm_env.simulation.integrators.generalized_alpha import lu_factor_inplace, lu_solve_factored, lu_solve_inplace
 
 
 @pytest.mark.parametrize("n", [1, 2, 5, 7, 12])

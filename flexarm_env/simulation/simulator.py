@@ -7,21 +7,21 @@ restarts the integrator from accelerations and multipliers consistent with the n
 The whole substep loop runs compiled, on arrays allocated once.
 
 A torque change adds to the stored accelerations and multipliers exactly the jump the new
-torque causes at t_n (see :mod:`flexarm_env.integrators.generalized_alpha`).
+torque causes at t_n (see :mod:`flexarm_env.simulation.integrators.generalized_alpha`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ._jit import cached_njit
-from .errors import SimulationError
+from .._jit import cached_njit
+from ..errors import SimulationError
+from ..model import kernel
+from ..model.packing import pack_model, unpack_model
+from ..model.system import MultibodySystem
+from ..validation import integer, real, time_step
 from .integrators import STATUS_MESSAGES, GeneralizedAlpha, make_integrator
 from .integrators.generalized_alpha import OK, consistent_state, input_jump, newton_step
-from .model import kernel
-from .model.packing import pack_model, unpack_model
-from .model.system import MultibodySystem
-from .validation import integer, real, time_step
 
 __all__ = ["MBDSimulator", "advance_core", "advance_model", "workspace_views", "MAX_NEWTON_TOL", "MAX_ITERATIONS"]
 
@@ -149,7 +149,7 @@ class MBDSimulator:
     ----------
     system : the assembled system.
     integrator : ``"hht"`` (default, alpha = -0.05), ``"newmark"``, ``"generalized-alpha"``
-        or a :class:`~flexarm_env.integrators.GeneralizedAlpha`.
+        or a :class:`~flexarm_env.simulation.integrators.GeneralizedAlpha`.
     dt : step [s], in [MIN_STEP, MAX_STEP] of :mod:`flexarm_env.validation`.
     newton_tol : Newton stops when the position correction beta h^2 |delta qdd|_inf is at
         most this [m or rad], in (0, MAX_NEWTON_TOL].

@@ -14,7 +14,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from flexarm_env.model import GROUND, Assembly, Revolute, RigidBody
-from flexarm_env.simulator import MBDSimulator
+from flexarm_env.simulation import MBDSimulator
 
 m1, l1, lc1, I1 = 1.3, 0.9, 0.4, 0.09
 m2, l2, lc2, I2 = 0.7, 0.6, 0.35, 0.03

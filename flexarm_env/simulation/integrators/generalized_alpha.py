@@ -81,7 +81,7 @@ import math
 
 import numpy as np
 
-from .._jit import cached_njit
+from ..._jit import cached_njit
 
 __all__ = [
     "GeneralizedAlpha",

@@ -7,11 +7,11 @@ import math
 
 import numpy as np
 
-from .model.parameters import ArmParameters
-from .physics import ArmState, make_arm
-from .validation import MAX_SUBSTEPS, duration, real, steps_in, time_step
+from ..model.parameters import ArmParameters
+from ..validation import MAX_SUBSTEPS, duration, real, steps_in, time_step
+from .arm import ArmState, make_arm
 
-__all__ = ["simulate", "SimulationResult", "steps_in", "MAX_SAMPLES"]
+__all__ = ["simulate", "SimulationResult", "MAX_SAMPLES"]
 
 #: Most steps one call records: every array holds a sample per step, 10 million samples
 #: are about 1 GB of results with 8 modes (run an arm object directly for longer runs).
@@ -68,7 +68,7 @@ def simulate(
     Parameters
     ----------
     torque : float or callable ``torque(t, state) -> float`` [N m], ``state`` an
-        :class:`~flexarm_env.physics.ArmState`; sampled every ``control_dt`` (default
+        :class:`~flexarm_env.simulation.arm.ArmState`; sampled every ``control_dt`` (default
         ``dt``) and held in between (zero-order hold).
     model : ``"mbd"`` (multibody DAE) or ``"lagrange"`` (reduced ODE).
     integrator : MBD: ``"hht"`` (default), ``"newmark"``, ``"generalized-alpha"``;

@@ -9,11 +9,9 @@ import scipy.linalg
 from flexarm_env import SimulationError
 from flexarm_env.model import ArmParameters, one_link_arm
 from flexarm_env.model.lagrange import LagrangeModel
-from flexarm_env.physics import MBDArm
-from flexarm_env.simulate import simulate
-from flexarm_env.simulator import MBDSimulator
+from flexarm_env.simulation import MBDArm, MBDSimulator, simulate
 
-from .conftest import bang_bang
+from ..conftest import bang_bang
 
 
 @pytest.fixture(scope="module")
@@ -184,7 +182,7 @@ def test_bad_input():
     with pytest.raises(ValueError, match="ODE method"):
         simulate(0.0, 0.1, model="lagrange", integrator="hht")
     with pytest.raises(ValueError, match="alpha"):
-        MBDArm(integrator=__import__("flexarm_env.integrators", fromlist=["hht"]).hht(-0.5))
+        MBDArm(integrator=__import__("flexarm_env.simulation.integrators", fromlist=["hht"]).hht(-0.5))
     sim = MBDSimulator(one_link_arm())
     with pytest.raises(ValueError, match="joint torque"):
         sim.step([float("inf")])
@@ -282,7 +280,7 @@ def test_a_failure_after_good_steps_leaves_the_state_of_the_last_good_one():
 
 
 def test_lagrange_failure_keeps_the_accelerations_and_an_over_stiff_solution_fails_instead_of_hanging(monkeypatch):
-    from flexarm_env import physics
+    from flexarm_env.simulation import arm as physics
 
     arm = physics.LagrangeArm()
     arm.step(1.0, 10)

@@ -10,7 +10,7 @@ import pytest
 
 from flexarm_env import SimulationError
 from flexarm_env.model import ArmParameters, one_link_arm
-from flexarm_env.simulator import MBDSimulator
+from flexarm_env.simulation import MBDSimulator
 
 OMEGA, T_SPIN = 30.0, 5.0
 
