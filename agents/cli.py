@@ -28,7 +28,7 @@ def main(argv=None) -> int:
         return 0 if argv else 2
     command, rest = argv[0], argv[1:]
     if command == "compare":
-        from controllers.compare import main as run
+        from agents.compare import main as run
     elif command == "train":
         from agents.train import main as run
     elif command == "evaluate":

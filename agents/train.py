@@ -157,32 +157,26 @@ def _disk_cost(model, algo_off_policy: bool, start: int, total: int, eval_freq: 
     return zip_bytes * (n_evals + n_points + 2) + buffer_bytes * kept
 
 
-def train(algo=None, env_id=None, timesteps=None, seed=None, env_kwargs=None, out="runs", eval_freq=10000,
-          tensorboard=False, resume=None, threads=1, progress=True, hyperparams_file=None, command=None,
-          run_name=None, keep_buffers=KEEP_BUFFERS, trust_model_file=False, printer=print):
-    """Train (or, with ``resume``, continue) a run; returns (run folder, config).
-
-    With ``resume`` (a run folder or a resume checkpoint in one) the algorithm, env, seed,
-    kwargs and hyperparameters come from the run's config.yml (``algo``, ``env_id``,
-    ``seed``, ``env_kwargs`` given as None mean "the run's"; a different value is refused) and
-    ``timesteps`` is the total over all sessions. Raises :class:`ConfigError` for anything
-    that cannot be used, before any file is written, and :class:`TrainingInterrupted` after
-    SIGINT/SIGTERM, once a resume point is saved.
-    """
-    import gymnasium as gym
-    import numpy as np
-    import stable_baselines3
-    import torch
-    from stable_baselines3.common.callbacks import CallbackList
-    from stable_baselines3.common.env_util import make_vec_env
-    from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+def _import_dependencies() -> None:
+    """Import the training stack up front, before any argument is checked, and register the envs."""
+    import gymnasium  # noqa: F401
+    import stable_baselines3  # noqa: F401
+    import torch  # noqa: F401
 
     import agents  # noqa: F401  (registers FlexArmResidual-v0)
     import flexarm_env  # noqa: F401
 
-    from .callbacks import Interrupts, ResumePoints, RunEvaluation, save_model
-    from .model_files import load_agent
+    from . import callbacks, model_files  # noqa: F401
 
+
+def _off_policy(algo: str) -> bool:
+    from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
+
+    return issubclass(algo_class(algo), OffPolicyAlgorithm)
+
+
+def _checked_arguments(eval_freq, threads, timesteps, keep_buffers, seed, env_kwargs):
+    """The numeric arguments validated: (eval_freq, threads, timesteps, seed)."""
     eval_freq = _positive_int("--eval-freq", eval_freq)
     threads = _positive_int("--threads", threads, upper=MAX_THREADS)
     timesteps = _positive_int("--timesteps", timesteps, allow_none=True)
@@ -196,43 +190,53 @@ def train(algo=None, env_id=None, timesteps=None, seed=None, env_kwargs=None, ou
     seed = None if seed is None else int(seed)
     if env_kwargs is not None and not isinstance(env_kwargs, dict):
         raise ConfigError(f"env_kwargs must be a mapping, got {env_kwargs!r}")
+    return eval_freq, threads, timesteps, seed
 
-    def off_policy_of(a):
-        return issubclass(algo_class(a), OffPolicyAlgorithm)
 
+def _plan_run(algo, env_id, timesteps, seed, env_kwargs, out, resume, hyperparams_file, run_name, trust) -> _Plan:
+    """The run folder and settings: the resumed run's (see :func:`_plan_resume`) or a new one's."""
     if resume is not None:
         if run_name is not None:
             raise ConfigError("--name cannot be given with --resume: a resumed run continues in its own folder")
-        plan = _plan_resume(resume, algo, env_id, seed, env_kwargs, hyperparams_file, timesteps, off_policy_of,
-                            trust_model_file)
-    else:
-        if algo not in ALGOS:
-            raise ConfigError(f"unknown algorithm {algo!r}; choose from {', '.join(ALGOS)}")
-        env_kwargs = dict(env_kwargs or {})
-        seed = 0 if seed is None else seed
-        env_id = ENV_ID if env_id is None else env_id
-        hyper = load_hyperparams(algo, env_id, hyperparams_file)
-        name = validate_run_name(run_name if run_name is not None else f"{algo}_{env_id}_{seed}")
-        run_path = check_writable(out) / name
-        if run_path.exists():
-            raise ConfigError(f"run folder {str(run_path)!r} exists: continue it with --resume {str(run_path)!r}, "
-                              "or give another --name (a run folder is never overwritten)")
-        plan = _Plan(algo, env_id, env_kwargs, seed, hyper, 0, run_path, True)
+        return _plan_resume(resume, algo, env_id, seed, env_kwargs, hyperparams_file, timesteps, _off_policy, trust)
+    if algo not in ALGOS:
+        raise ConfigError(f"unknown algorithm {algo!r}; choose from {', '.join(ALGOS)}")
+    env_kwargs = dict(env_kwargs or {})
+    seed = 0 if seed is None else seed
+    env_id = ENV_ID if env_id is None else env_id
+    hyper = load_hyperparams(algo, env_id, hyperparams_file)
+    name = validate_run_name(run_name if run_name is not None else f"{algo}_{env_id}_{seed}")
+    run_path = check_writable(out) / name
+    if run_path.exists():
+        raise ConfigError(f"run folder {str(run_path)!r} exists: continue it with --resume {str(run_path)!r}, "
+                          "or give another --name (a run folder is never overwritten)")
+    return _Plan(algo, env_id, env_kwargs, seed, hyper, 0, run_path, True)
+
+
+def _resolve_config(plan: _Plan, timesteps, eval_freq: int):
+    """SB3's arguments of the plan's hyperparameters: (trainer, kwargs, off_policy); sets a new run's total."""
     trainer, kwargs = sb3_arguments(plan.algo, plan.hyper)
     if plan.new_run:
         plan.total = timesteps if timesteps is not None else _positive_int("n_timesteps", trainer["n_timesteps"])
-    off_policy = off_policy_of(plan.algo)
+    off_policy = _off_policy(plan.algo)
+    # stacklevel 3: the warnings point at train()'s caller
     if off_policy:
         starts = int(plan.hyper.get("learning_starts", 100))
         if plan.total <= starts:
             warnings.warn(f"the run ends at {plan.total} steps, before learning starts ({starts} steps: "
-                          "learning_starts): the saved model is untrained", UserWarning, stacklevel=2)
+                          "learning_starts): the saved model is untrained", UserWarning, stacklevel=3)
     n_evals = (plan.total - plan.start) // eval_freq
     if n_evals > 2000:
         warnings.warn(f"--eval-freq {eval_freq} means {n_evals} evaluations and policy checkpoints in this session",
-                      UserWarning, stacklevel=2)
+                      UserWarning, stacklevel=3)
+    return trainer, kwargs, off_policy
 
-    torch.set_num_threads(threads)
+
+def _make_envs(plan: _Plan, trainer: dict):
+    """The evaluation env, the training vec env and its seed: (eval_env, venv, venv_seed)."""
+    import gymnasium as gym
+    from stable_baselines3.common.env_util import make_vec_env
+
     gym_id, _ = make_env_fn(plan.env_id, plan.env_kwargs)
     try:
         eval_env = gym.make(gym_id, **plan.env_kwargs)
@@ -251,32 +255,43 @@ def train(algo=None, env_id=None, timesteps=None, seed=None, env_kwargs=None, ou
         venv.seed(venv_seed)
     else:
         venv = make_vec_env(gym_id, n_envs=n_envs, seed=venv_seed, env_kwargs=plan.env_kwargs)
-    cls = algo_class(plan.algo)
+    return eval_env, venv, venv_seed
+
+
+def _check_tensorboard(tensorboard: bool) -> None:
     if tensorboard:
         try:
             import tensorboard as _tb  # noqa: F401
         except ImportError:
             raise ConfigError('--tensorboard needs the tensorboard package: '
                               'pip install "flexarm[tensorboard]"') from None
+
+
+def _make_model(plan: _Plan, trainer, kwargs, venv, eval_env, venv_seed: int, off_policy: bool, trust: bool):
+    """A new run's model, or the resumed one from its checkpoint and replay buffer, checked against the plan."""
+    from .model_files import load_agent
+
     if plan.new_run:
         try:
-            model = cls(trainer["policy"], venv, seed=plan.seed, device="cpu", verbose=0, **kwargs)
+            return algo_class(plan.algo)(trainer["policy"], venv, seed=plan.seed, device="cpu", verbose=0, **kwargs)
         except (TypeError, ValueError, AssertionError, KeyError) as e:
             venv.close()
             raise ConfigError(f"{plan.algo.upper()} does not accept these hyperparameters: {e}") from None
-    else:
-        model = load_agent(plan.checkpoint, eval_env, plan.algo, plan.env_id, trust_model_file, plan.hyper,
-                           venv=venv).model
-        if off_policy:
-            model.load_replay_buffer(plan.buffer)
-            held = model.replay_buffer.size() * model.replay_buffer.n_envs
-            expected = min(plan.start, model.replay_buffer.buffer_size * model.replay_buffer.n_envs)
-            if held != expected:
-                raise ConfigError(f"replay buffer {str(plan.buffer)!r} holds {held} transitions, the checkpoint is at "
-                                  f"{plan.start} steps (expected {expected})")
-        model.set_random_seed(venv_seed)
-        if model.num_timesteps != plan.start:
-            raise ConfigError(f"{str(plan.checkpoint)!r} holds {model.num_timesteps} steps, its name says {plan.start}")
+    model = load_agent(plan.checkpoint, eval_env, plan.algo, plan.env_id, trust, plan.hyper, venv=venv).model
+    if off_policy:
+        model.load_replay_buffer(plan.buffer)
+        held = model.replay_buffer.size() * model.replay_buffer.n_envs
+        expected = min(plan.start, model.replay_buffer.buffer_size * model.replay_buffer.n_envs)
+        if held != expected:
+            raise ConfigError(f"replay buffer {str(plan.buffer)!r} holds {held} transitions, the checkpoint is at "
+                              f"{plan.start} steps (expected {expected})")
+    model.set_random_seed(venv_seed)
+    if model.num_timesteps != plan.start:
+        raise ConfigError(f"{str(plan.checkpoint)!r} holds {model.num_timesteps} steps, its name says {plan.start}")
+    return model
+
+
+def _check_disk(model, off_policy: bool, plan: _Plan, eval_freq: int, keep_buffers: int) -> None:
     cost = _disk_cost(model, off_policy, plan.start, plan.total, eval_freq, keep_buffers)
     probe = plan.run_path if plan.run_path.exists() else plan.run_path.parent  # --out, made by check_writable
     free = shutil.disk_usage(probe).free
@@ -285,7 +300,37 @@ def train(algo=None, env_id=None, timesteps=None, seed=None, env_kwargs=None, ou
                           f"keeping {keep_buffers or 'all'} replay buffers) but {free / 1e9:.2f} GB are free on "
                           f"{str(probe)!r}: raise --eval-freq or lower --keep-buffers")
 
-    # -- from here on, files are written ------------------------------------------------------
+
+@dataclasses.dataclass
+class _Session:
+    """This session's run folder, the run's config and the session's entry in its ``sessions``."""
+
+    run: RunFolder
+    config: dict
+    entry: dict
+    t0: float = 0.0  # time.perf_counter() when learning started
+
+    def finish(self, status: str, steps) -> None:
+        self.entry.update({"status": status, "to_step": int(steps), "ended": utc_now(),
+                           "wall_time_s": round(time.perf_counter() - self.t0, 1)})
+        self.config.update({"status": status, "timesteps": int(steps),
+                            "train_wall_time_s": _total_wall_time(self.config)})
+        self.run.write_config(self.config)
+
+
+def _total_wall_time(config: dict) -> float:
+    return round(sum(s["wall_time_s"] or 0 for s in config["sessions"]), 1)
+
+
+def _open_session(plan: _Plan, command, eval_freq: int, threads: int, printer) -> _Session:
+    """Create (or reopen) the run folder, set aside a killed session's leftovers, write config and command."""
+    import gymnasium as gym
+    import numpy as np
+    import stable_baselines3
+    import torch
+
+    import flexarm_env
+
     run = RunFolder.create(plan.run_path.parent, plan.run_path.name) if plan.new_run else RunFolder(plan.run_path)
     started = utc_now()
     versions = {"stable_baselines3": str(stable_baselines3.__version__), "torch": str(torch.__version__),
@@ -303,52 +348,101 @@ def train(algo=None, env_id=None, timesteps=None, seed=None, env_kwargs=None, ou
                 f"moved what it wrote after it to {run.abandoned.relative_to(run.path)}/")
     config["sessions"].append(session)
     config.update({"status": "running", "total_timesteps": plan.total, "timesteps": plan.start})
-    config["train_wall_time_s"] = round(sum(s["wall_time_s"] or 0 for s in config["sessions"]), 1)
+    config["train_wall_time_s"] = _total_wall_time(config)
     run.write_config(config)
     run.append_command(command or "(Python API)", started)
+    return _Session(run, config, session)
 
+
+def _set_logger(model, session: _Session, tensorboard: bool) -> None:
     # SB3's default logger makes a folder in /tmp for every run; ours writes only what was asked for
     from stable_baselines3.common.logger import Logger, configure
 
     if tensorboard:
-        model.set_logger(configure(str(run.path / "tensorboard" / f"session_{len(config['sessions'])}"),
+        model.set_logger(configure(str(session.run.path / "tensorboard" / f"session_{len(session.config['sessions'])}"),
                                    ["tensorboard"]))
     else:
         model.set_logger(Logger(folder=None, output_formats=[]))
+
+
+def _callbacks(plan: _Plan, run: RunFolder, eval_env, eval_freq: int, keep_buffers: int, off_policy: bool, printer):
+    """(meta, evaluation, interrupts, resume points): the model files' metadata and the session's callbacks."""
+    from .callbacks import Interrupts, ResumePoints, RunEvaluation
+
     meta = {"algo": plan.algo, "env_id": plan.env_id, "env_kwargs": plan.env_kwargs, "seed": plan.seed}
     evaluation = RunEvaluation(run, eval_env, eval_freq, meta, printer)
     interrupts = Interrupts()
     points = ResumePoints(run, RESUME_EVERY * eval_freq, keep_buffers, off_policy, meta, interrupts)
-    t0 = time.perf_counter()
+    return meta, evaluation, interrupts, points
 
-    def finish(status, steps):
-        session.update({"status": status, "to_step": int(steps), "ended": utc_now(),
-                        "wall_time_s": round(time.perf_counter() - t0, 1)})
-        config.update({"status": status, "timesteps": int(steps),
-                       "train_wall_time_s": round(sum(s["wall_time_s"] or 0 for s in config["sessions"]), 1)})
-        run.write_config(config)
 
+def _learn(model, plan: _Plan, session: _Session, evaluation, interrupts, points, progress, venv) -> None:
+    """Run model.learn to the plan's total; a failure or SIGINT/SIGTERM ends the session in the config."""
+    from stable_baselines3.common.callbacks import CallbackList
+
+    session.t0 = time.perf_counter()
     try:
         with interrupts:
             model.learn(plan.total - plan.start, callback=CallbackList([evaluation, points]), progress_bar=progress,
                         reset_num_timesteps=plan.new_run)
     except BaseException:
-        finish("failed", points.saved_at if points.saved_at is not None else plan.start)
+        session.finish("failed", points.saved_at if points.saved_at is not None else plan.start)
         venv.close()
         raise
     if points.interrupted is not None:
         signum, steps = points.interrupted
-        finish("interrupted", steps)
+        session.finish("interrupted", steps)
         venv.close()
-        raise TrainingInterrupted(run.path, steps, run.checkpoint_path("resume", steps), signum)
+        raise TrainingInterrupted(session.run.path, steps, session.run.checkpoint_path("resume", steps), signum)
+
+
+def _save_final(model, session: _Session, points, meta: dict, venv, eval_env) -> None:
+    """The final resume point and model.zip, the session finished in the config, the envs closed."""
+    from .callbacks import save_model
+
     steps = int(model.num_timesteps)
     points.save()  # the final state is resumable
     # model.zip is the latest finished session's model (the earlier one stays as its resume point)
-    save_model(model, run.path / "model.zip", {**meta, "timesteps": steps}, replace=True)
-    finish("finished", steps)
+    save_model(model, session.run.path / "model.zip", {**meta, "timesteps": steps}, replace=True)
+    session.finish("finished", steps)
     venv.close()
     eval_env.close()
-    return run.path, config
+
+
+def train(algo=None, env_id=None, timesteps=None, seed=None, env_kwargs=None, out="runs", eval_freq=10000,
+          tensorboard=False, resume=None, threads=1, progress=True, hyperparams_file=None, command=None,
+          run_name=None, keep_buffers=KEEP_BUFFERS, trust_model_file=False, printer=print):
+    """Train (or, with ``resume``, continue) a run; returns (run folder, config).
+
+    With ``resume`` (a run folder or a resume checkpoint in one) the algorithm, env, seed,
+    kwargs and hyperparameters come from the run's config.yml (``algo``, ``env_id``,
+    ``seed``, ``env_kwargs`` given as None mean "the run's"; a different value is refused) and
+    ``timesteps`` is the total over all sessions. Raises :class:`ConfigError` for anything
+    that cannot be used, before any file is written, and :class:`TrainingInterrupted` after
+    SIGINT/SIGTERM, once a resume point is saved.
+    """
+    import torch
+
+    _import_dependencies()
+    eval_freq, threads, timesteps, seed = _checked_arguments(eval_freq, threads, timesteps, keep_buffers, seed,
+                                                             env_kwargs)
+    plan = _plan_run(algo, env_id, timesteps, seed, env_kwargs, out, resume, hyperparams_file, run_name,
+                     trust_model_file)
+    trainer, kwargs, off_policy = _resolve_config(plan, timesteps, eval_freq)
+    torch.set_num_threads(threads)
+    eval_env, venv, venv_seed = _make_envs(plan, trainer)
+    _check_tensorboard(tensorboard)
+    model = _make_model(plan, trainer, kwargs, venv, eval_env, venv_seed, off_policy, trust_model_file)
+    _check_disk(model, off_policy, plan, eval_freq, keep_buffers)
+
+    # -- from here on, files are written ------------------------------------------------------
+    session = _open_session(plan, command, eval_freq, threads, printer)
+    _set_logger(model, session, tensorboard)
+    meta, evaluation, interrupts, points = _callbacks(plan, session.run, eval_env, eval_freq, keep_buffers,
+                                                      off_policy, printer)
+    _learn(model, plan, session, evaluation, interrupts, points, progress, venv)
+    _save_final(model, session, points, meta, venv, eval_env)
+    return session.run.path, session.config
 
 
 HELP_EPILOG = """\

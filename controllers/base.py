@@ -56,7 +56,42 @@ NEW_EPISODE_JUMP = 0.2
 
 
 class Controller:
-    """Base class: subclasses implement :meth:`control` in physical units."""
+    """Base class of the classical controllers: subclasses implement :meth:`control` in SI units.
+
+    Parameters
+    ----------
+    target : float, optional
+        Joint angle to reach [rad] (default pi/2); ``predict`` reads it from the
+        observation instead.
+    initial_angle : float, optional
+        Joint angle the slew starts from [rad] (default 0), for :meth:`torque`.
+    max_torque : float, optional
+        Torque limit [N m], positive and finite (default 20): the output is saturated at
+        it, and ``predict``'s actions are the torque divided by it.
+    params : ArmParameters, optional
+        The controller's own (nominal) arm model (default: the paper's arm); never the
+        environment's true parameters.
+    observation_spec : ObservationSpec, optional
+        The env's observation scales, which ``predict`` needs to decode observations
+        (:meth:`for_env` supplies it).
+    control_dt : float, optional
+        Control period [s] (default 0.005, the env's): the time step of ``predict``'s
+        policy state and of the shaped slews' feedforward.
+    model : ArmModel, optional
+        A ready model of the arm, used instead of one built from ``params``.
+
+    Attributes
+    ----------
+    name : str
+        Display name.
+    time_invariant : bool
+        True when :meth:`control` reads neither ``t`` nor ``initial_angle``.
+
+    Raises
+    ------
+    ValueError
+        If ``max_torque`` is not a positive finite number.
+    """
 
     name = "controller"
     #: True when :meth:`control` reads neither ``t`` nor ``initial_angle`` (the policy state).
@@ -88,6 +123,27 @@ class Controller:
 
         Only the interface is read from the env (target, torque scale, observation scales,
         control period); the model is ``params`` (default: the paper's nominal arm).
+
+        Parameters
+        ----------
+        env : gymnasium.Env
+            A FlexArm-v0 env (wrapped or not) with ``observation="state"``: its target
+            [rad], initial angle [rad], ``max_torque`` [N m], observation spec and
+            ``control_dt`` [s] are used.
+        params : ArmParameters, optional
+            The controller's model (default: the paper's nominal arm).
+        **kwargs
+            The subclass's own options (gains, shaper, ...).
+
+        Returns
+        -------
+        Controller
+            An instance of ``cls``.
+
+        Raises
+        ------
+        ValueError
+            If the env's observation is not the full state.
         """
         e = env.unwrapped
         if getattr(e, "observation", "state") != "state":
@@ -110,13 +166,53 @@ class Controller:
 
     # -- the control law, physical units -------------------------------------------------
     def control(self, t, theta, theta_dot, q, q_dot, target, initial_angle) -> float:
+        """The control law: the joint torque before saturation.
+
+        Parameters
+        ----------
+        t : float
+            Time since the slew (episode) started [s].
+        theta : float
+            Joint angle [rad].
+        theta_dot : float
+            Joint rate [rad/s].
+        q : (n_modes,) ndarray
+            Modal coordinates [m].
+        q_dot : (n_modes,) ndarray
+            Modal rates [m/s].
+        target : float
+            Joint angle to reach [rad].
+        initial_angle : float
+            Joint angle the slew started from [rad].
+
+        Returns
+        -------
+        float
+            Joint torque [N m], not yet saturated (see :meth:`saturate`).
+        """
         raise NotImplementedError
 
     def saturate(self, torque: float) -> float:
+        """``torque`` [N m] clipped to [-max_torque, max_torque]."""
         return min(max(torque, -self.max_torque), self.max_torque)
 
     # -- simulate() form ---------------------------------------------------------------------
     def torque(self, t, state) -> float:
+        """The saturated joint torque [N m] at time ``t`` [s], the form :func:`~flexarm_env.simulation.simulate` calls.
+
+        Parameters
+        ----------
+        t : float
+            Time since the start of the slew [s].
+        state : ArmState
+            The measured state: joint angle [rad] and rate [rad/s], modal coordinates [m]
+            and rates [m/s]; the target and initial angle are the controller's own.
+
+        Returns
+        -------
+        float
+            Joint torque [N m] in [-max_torque, max_torque].
+        """
         T = self.control(t, state.theta, state.theta_dot, np.asarray(state.q), np.asarray(state.q_dot),
                          self.target, self.initial_angle)
         return self.saturate(T)
@@ -130,6 +226,31 @@ class Controller:
 
         Without ``state``, time-dependent controllers use (and update) their own, starting
         new episodes as the module docstring says.
+
+        Parameters
+        ----------
+        observation : (obs_dim,) or (n_env, obs_dim) array_like
+            FlexArm-v0 full-state observations (scaled, decoded with ``observation_spec``).
+        state : (n_env, 2) array_like, optional
+            The policy state returned by the previous call: per env, the time since the
+            episode started [s] and the joint angle it started from [rad].
+        episode_start : (n_env,) array_like of bool, optional
+            Which envs start an episode with this observation.
+        deterministic : bool, optional
+            Ignored: the control laws are deterministic.
+
+        Returns
+        -------
+        actions : (1,) or (n_env, 1) ndarray of float32
+            Saturated torque / ``max_torque`` [-], in [-1, 1]; (1,) for a single observation.
+        state : (n_env, 2) ndarray
+            The policy state for the next call, its time advanced by ``control_dt``.
+
+        Raises
+        ------
+        ValueError
+            Without an observation spec, or (without a state) for a batch of another size
+            than the previous call's unless every env in it starts an episode.
         """
         if self.observation_spec is None:
             raise ValueError("predict() needs the env's observation spec: build the controller with for_env(env)")

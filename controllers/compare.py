@@ -1,25 +1,16 @@
-"""``flexarm compare``: the paper's numerical example, both controllers on both formulations.
+"""The paper's numerical example as a library: run both controllers on both formulations.
 
 The step from 0 to 90 degrees under feedback linearization and composite control, on the
 multibody model (Newmark and HHT) and the Lagrange model (RK45), at the environment's
 control period; the other baselines (PD, ZV- and ZVD-shaped slews) on MBD-HHT for scale.
-Writes into the output folder:
-
-* ``metrics.csv``: one row per run (controller, model, integrator, the metrics of
-  :mod:`controllers.metrics`, and the gap to Lagrange-RK45);
-* ``timeseries.csv``: every run's samples;
-* ``fig2.png`` .. ``fig9.png``: the paper's figures 2-9, first and second modal variable,
-  control torque and joint angle under feedback linearization (2-5) and composite control
-  (6-9), the MBD and Lagrange curves on one plot.
+:func:`run_comparison` simulates the runs, :func:`metrics_rows` gives one row of
+:mod:`controllers.metrics` per run with the gap to Lagrange-RK45. The ``flexarm compare``
+command (:mod:`agents.compare`) writes them out with the paper's figures.
 """
 
 from __future__ import annotations
 
-import argparse
-import csv
 import math
-import pathlib
-import tempfile
 import time
 
 import numpy as np
@@ -27,26 +18,16 @@ import numpy as np
 from flexarm_env.model import ArmParameters
 from flexarm_env.simulation import simulate
 
-from . import CompositeControl, FeedbackLinearization, PDController, ShapedSlew, time_optimal_slew
+from . import CompositeControl, FeedbackLinearization, PDController, ShapedSlew
 from .metrics import step_metrics
 
-__all__ = ["run_comparison", "main"]
+__all__ = ["run_comparison", "metrics_rows"]
 
-FORMULATIONS = [("mbd", "newmark"), ("mbd", "hht"), ("lagrange", "RK45")]
-PAPER_FIGURES = {  # figure: (controller, quantity)
-    2: ("fl", "q1"), 3: ("fl", "q2"), 4: ("fl", "torque"), 5: ("fl", "theta"),
-    6: ("composite", "q1"), 7: ("composite", "q2"), 8: ("composite", "torque"), 9: ("composite", "theta"),
-}
-LABELS = {
-    "q1": ("first modal variable", "q1 [mm]", 1e3),
-    "q2": ("second modal variable", "q2 [mm]", 1e3),
-    "torque": ("control torque", "T [N m]", 1.0),
-    "theta": ("joint angle", "theta [deg]", 180 / math.pi),
-}
-TITLES = {"fl": "feedback linearization", "composite": "composite control"}
+FORMULATIONS = [("mbd", "newmark"), ("mbd", "hht"), ("lagrange", "RK45")]  # (model, integrator)
 
 
 def _controllers(control_dt, max_torque, params):
+    """The five baselines by short name, for the step to 90 degrees."""
     kw = dict(target=math.pi / 2, max_torque=max_torque, params=params, control_dt=control_dt)
     return {
         "fl": FeedbackLinearization(**kw),
@@ -58,7 +39,39 @@ def _controllers(control_dt, max_torque, params):
 
 
 def run_comparison(t_final=3.0, dt=1e-3, control_dt=5e-3, max_torque=20.0, params=ArmParameters()):
-    """All runs: {(controller, model, integrator): SimulationResult}, and the wall times."""
+    """Simulate every run of the comparison.
+
+    Feedback linearization (``"fl"``) and composite control (``"composite"``) on each of
+    :data:`FORMULATIONS` (MBD with Newmark and HHT, Lagrange with RK45), then PD, ZV and ZVD
+    (``"pd"``, ``"zv"``, ``"zvd"``) on MBD-HHT; every slew from 0 to 90 degrees.
+
+    Parameters
+    ----------
+    t_final : float, optional
+        Simulated time [s] (default 3).
+    dt : float, optional
+        Simulator step [s] (default 0.001).
+    control_dt : float, optional
+        Control period [s]: the torque is held over it (default 0.005, the env's).
+    max_torque : float, optional
+        Torque limit of the controllers [N m] (default 20).
+    params : ArmParameters, optional
+        The arm, simulated and modelled by the controllers (default: the paper's).
+
+    Returns
+    -------
+    runs : dict
+        ``{(controller, model, integrator): SimulationResult}``, in the order above.
+    walls : dict
+        The same keys: wall-clock time of each simulation [s].
+    controllers : dict
+        ``{name: Controller}`` for the five short names.
+
+    Raises
+    ------
+    ValueError
+        For an input :func:`~flexarm_env.simulation.simulate` or a controller rejects.
+    """
     controllers = _controllers(control_dt, max_torque, params)
     runs, walls = {}, {}
     plan = [(c, m, i) for c in ("fl", "composite") for m, i in FORMULATIONS]
@@ -73,6 +86,26 @@ def run_comparison(t_final=3.0, dt=1e-3, control_dt=5e-3, max_torque=20.0, param
 
 
 def metrics_rows(runs, max_torque):
+    """One row of step metrics per run, with the gap to the Lagrange-RK45 run.
+
+    Parameters
+    ----------
+    runs : dict
+        ``{(controller, model, integrator): SimulationResult}``, as :func:`run_comparison`
+        returns; each a slew from 0 to 90 degrees.
+    max_torque : float
+        Torque limit [N m], for the saturation metrics.
+
+    Returns
+    -------
+    list of dict
+        Per run, in the order of ``runs``: ``controller``, ``model``, ``integrator``, the
+        metrics of :func:`~controllers.metrics.step_metrics` (units in
+        :data:`~controllers.metrics.METRIC_UNITS`), ``max_dtheta_vs_lagrange`` [rad] (the
+        largest joint-angle difference) and ``max_dq1_vs_lagrange_pct`` [%] (the largest
+        first-modal-coordinate difference, in percent of the Lagrange run's peak); both NaN
+        for a run without a Lagrange-RK45 run of its controller, or that run itself.
+    """
     rows = []
     for (name, model, integrator), r in runs.items():
         m = step_metrics(r.t, r.theta, r.tip_deflection, r.torque, math.pi / 2, 0.0, max_torque)
@@ -86,119 +119,3 @@ def metrics_rows(runs, max_torque):
             m["max_dtheta_vs_lagrange"] = m["max_dq1_vs_lagrange_pct"] = float("nan")
         rows.append({"controller": name, "model": model, "integrator": integrator, **m})
     return rows
-
-
-def write_outputs(out: pathlib.Path, runs, rows):
-    out.mkdir(parents=True, exist_ok=True)
-    with open(out / "metrics.csv", "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
-    with open(out / "timeseries.csv", "w", newline="") as fh:
-        w = csv.writer(fh)
-        n = next(iter(runs.values())).q.shape[1]
-        w.writerow(["controller", "model", "integrator", "t", "theta", "theta_dot", "tip_deflection", "torque"]
-                   + [f"q{i + 1}" for i in range(n)])
-        for (name, model, integrator), r in runs.items():
-            for k in range(len(r.t)):
-                w.writerow([name, model, integrator, f"{r.t[k]:.4f}", f"{r.theta[k]:.9g}", f"{r.theta_dot[k]:.9g}",
-                            f"{r.tip_deflection[k]:.9g}", f"{r.torque[k]:.9g}"] + [f"{v:.9g}" for v in r.q[k]])
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    styles = {("mbd", "newmark"): ("C0", "-", "MBD, Newmark"), ("mbd", "hht"): ("C2", "--", "MBD, HHT"),
-              ("lagrange", "RK45"): ("C3", ":", "Lagrange, RK45")}
-    files = []
-    for fig_no, (name, quantity) in PAPER_FIGURES.items():
-        title, ylabel, scale = LABELS[quantity]
-        fig, ax = plt.subplots(figsize=(6, 3.6), dpi=110)
-        for (model, integrator), (color, ls, label) in styles.items():
-            r = runs[(name, model, integrator)]
-            y = {"q1": r.q[:, 0], "q2": r.q[:, 1] if r.q.shape[1] > 1 else 0 * r.t, "torque": r.torque,
-                 "theta": r.theta}[quantity]
-            ax.plot(r.t, scale * y, color=color, ls=ls, lw=1.4, label=label)
-        ax.set_xlabel("t [s]")
-        ax.set_ylabel(ylabel)
-        ax.set_title(f"Figure {fig_no}: {title} ({TITLES[name]})")
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-        fig.tight_layout()
-        path = out / f"fig{fig_no}.png"
-        fig.savefig(path)
-        plt.close(fig)
-        files.append(path)
-    return files
-
-
-def format_rows(rows) -> str:
-    cols = [("controller", "controller", "{}"), ("model", "model", "{}"), ("integrator", "integrator", "{}"),
-            ("settling_time", "settle [s]", "{:.3f}"), ("rise_time", "rise [s]", "{:.3f}"),
-            ("overshoot", "overshoot [%]", "{:.2f}"), ("steady_state_error", "ss error [deg]", "deg"),
-            ("peak_tip_deflection", "peak tip [mm]", "mm"), ("residual_vibration", "residual [mm]", "mm"),
-            ("peak_torque", "peak T [N m]", "{:.2f}"), ("saturation_time", "saturated [s]", "{:.3f}"),
-            ("control_energy", "int T^2", "{:.1f}"), ("itae", "ITAE", "{:.4f}"),
-            ("max_dtheta_vs_lagrange", "dtheta vs Lag [rad]", "{:.1e}"),
-            ("max_dq1_vs_lagrange_pct", "dq1 vs Lag [%]", "{:.2f}")]
-
-    def cell(v, fmt):
-        if fmt == "deg":
-            return f"{math.degrees(v):.4f}"
-        if fmt == "mm":
-            return f"{1e3 * v:.3f}"
-        if isinstance(v, float) and not math.isfinite(v):
-            return "-" if math.isnan(v) else "inf"
-        return fmt.format(v)
-
-    table = [[h for _, h, _ in cols]] + [[cell(r[k], f) for k, _, f in cols] for r in rows]
-    widths = [max(len(row[i]) for row in table) for i in range(len(cols))]
-    lines = ["| " + " | ".join(c.rjust(w) for c, w in zip(table[0], widths)) + " |",
-             "|" + "|".join("-" * (w + 1) + ":" for w in widths) + "|"]
-    lines += ["| " + " | ".join(c.rjust(w) for c, w in zip(row, widths)) + " |" for row in table[1:]]
-    return "\n".join(lines)
-
-
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="flexarm compare", description=__doc__.splitlines()[0].replace("``", ""))
-    parser.add_argument("--out", default="out/compare", help="output folder (default: out/compare)")
-    parser.add_argument("--t-final", type=float, default=3.0, help="simulated time [s] (default: 3.0)")
-    parser.add_argument("--control-dt", type=float, default=5e-3,
-                        help="control period [s] (default: 0.005, the env's)")
-    parser.add_argument("--dt", type=float, default=1e-3, help="simulator step [s] (default: 0.001)")
-    parser.add_argument("--max-torque", type=float, default=20.0, help="torque limit [N m] (default: 20.0)")
-    args = parser.parse_args(argv)
-    t0 = time.perf_counter()
-    out = pathlib.Path(args.out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        with tempfile.TemporaryFile(dir=out):  # a folder we cannot write is found before the work
-            pass
-    except OSError as e:
-        parser.exit(2, f"flexarm compare: error: --out {str(out)!r} is not a writable folder: {e.strerror or e}\n")
-    try:
-        runs, walls, controllers = run_comparison(args.t_final, args.dt, args.control_dt, args.max_torque)
-    except ValueError as e:
-        parser.exit(2, f"flexarm compare: error: {e}\n")
-    rows = metrics_rows(runs, args.max_torque)
-    files = write_outputs(out, runs, rows)
-    fl, cc = controllers["fl"], controllers["composite"]
-    K, _, E = cc.fast_gain(0.0)
-    t_opt, _ = time_optimal_slew(math.pi / 2, args.max_torque)
-    print("Step from 0 to 90 degrees, paper's arm, 2 modes, control period "
-          f"{1e3 * args.control_dt:g} ms, |T| <= {args.max_torque:g} N m\n")
-    print(f"gains (omega_1 / 5, critically damped): kp = {fl.kp:.2f} 1/s^2, kv = {fl.kv:.2f} 1/s; "
-          f"fast LQR (Q = 35 I, R = 8): K = {np.array2string(K.ravel(), precision=3)}")
-    zv, zvd = controllers["zv"], controllers["zvd"]
-    rigid_time = 2 * math.sqrt(math.pi / 2 * ArmParameters().rigid_inertia / args.max_torque)
-    print(f"reference slews: rigid minimum time {rigid_time:.3f} s, "
-          f"time-optimal with mode 1 at rest {t_opt:.3f} s, ZV {zv.slew_time(math.pi / 2):.3f} s, "
-          f"ZVD {zvd.slew_time(math.pi / 2):.3f} s\n")
-    print(format_rows(rows))
-    print(f"\nwrote {len(files)} figure{'' if len(files) == 1 else 's'}, metrics.csv and timeseries.csv to {args.out} "
-          f"in {time.perf_counter() - t0:.1f} s")
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -45,6 +45,56 @@ __all__ = ["CompositeControl"]
 
 
 class CompositeControl(Controller):
+    r"""Composite control: slow feedback linearization plus a fast LQR on the elastic forces.
+
+    .. math::
+
+        T = \bar T + T_f, \qquad T_f = -K \begin{bmatrix} \eta_1 \\ \eta_2 \end{bmatrix}
+
+    (eq. 20; see the module docstring for the slow torque :math:`\bar T` and the fast
+    variables :math:`\eta_1, \eta_2`). Below, m is the number of modal coordinates and n
+    the number of all the model's coordinates.
+
+    Parameters
+    ----------
+    *args, **kwargs
+        Those of :class:`~controllers.base.Controller` (target [rad], initial angle [rad],
+        ``max_torque`` [N m], ``params``, ``observation_spec``, ``control_dt`` [s], ``model``).
+    kp : float, optional
+        Joint-loop proportional gain of the slow control [1/s^2] (default: the rule of
+        :func:`~controllers.gains.gains_from_first_mode`).
+    kv : float, optional
+        Joint-loop rate gain [1/s] (default: the same rule).
+    separation : float, optional
+        :math:`\omega_1 / \omega_c` of the gain rule [-] (default 5), when kp or kv is not given.
+    Q : float, optional
+        Weight of the fast state, :math:`Q I` with I the (2 m, 2 m) identity (default 35).
+    R : float, optional
+        Weight of the fast torque, :math:`R` as a 1 x 1 matrix (default 8).
+    discretization : {"zoh", "continuous"}, optional
+        ``"zoh"`` (default): the sampled-data gain of :func:`~controllers.lqr.sampled_lqr`
+        for the hold period ``control_dt`` (``control_dt / epsilon`` in the fast time);
+        ``"continuous"``: the gain of :func:`~controllers.lqr.lqr`.
+
+    Attributes
+    ----------
+    k : float
+        Smallest diagonal term of the modal stiffness matrix :math:`K_{ff}` [N/m] (eq. 12).
+    K_tilde : (m, m) ndarray
+        :math:`\tilde K = K_{ff} / k` [-].
+    mu : float
+        :math:`\mu = 1/k` [m/N].
+    epsilon : float
+        :math:`\varepsilon = \sqrt\mu` [(m/N)^(1/2)]: the fast time is :math:`\tau = t/\varepsilon`.
+    last_split : tuple of float
+        ``(T_slow, T_fast)`` [N m] of the last :meth:`control` call (set by it).
+
+    Raises
+    ------
+    ValueError
+        If ``discretization`` is neither "zoh" nor "continuous".
+    """
+
     name = "composite control"
     time_invariant = True  # a law of the observation: predict() needs no state
 
@@ -77,7 +127,31 @@ class CompositeControl(Controller):
 
     # -- the singularly perturbed model at the slow state --------------------------------
     def fast_subsystem(self, theta: float):
-        """(A_f, B_f, P21, P22) of eq. 19 at the slow configuration theta (q_f = 0)."""
+        r"""The fast subsystem (eq. 19) at the slow configuration ``theta`` (:math:`q_f = 0`).
+
+        .. math::
+
+            \frac{d}{d\tau}\begin{bmatrix} \eta_1 \\ \eta_2 \end{bmatrix} =
+            \begin{bmatrix} 0 & I \\ -\tilde K P_{22} & 0 \end{bmatrix}
+            \begin{bmatrix} \eta_1 \\ \eta_2 \end{bmatrix} +
+            \begin{bmatrix} 0 \\ \tilde K P_{21} \end{bmatrix} T_f
+
+        Parameters
+        ----------
+        theta : float
+            Joint angle of the slow configuration [rad].
+
+        Returns
+        -------
+        A_f : (2 m, 2 m) ndarray
+            State matrix, per unit of the fast time :math:`\tau`.
+        B_f : (2 m, 1) ndarray
+            Input matrix of the fast torque :math:`T_f`.
+        P21 : (m, 1) ndarray
+            Block of the constrained compliance :math:`P_c`: modal rows, joint column.
+        P22 : (m, m) ndarray
+            Block of :math:`P_c`: modal rows and columns.
+        """
         q, _ = self.model.configuration(theta, self._zeros, 0.0, self._zeros)
         P = self.model.constrained_compliance(q)
         i, f = self.model.i_theta, self.model.flex
@@ -89,7 +163,26 @@ class CompositeControl(Controller):
         return A, B, P21, P22
 
     def fast_gain(self, theta: float, P=None):
-        """K, S, E of the fast LQR at the slow configuration (recomputed when P22 changes)."""
+        r"""K, S, E of the fast LQR at the slow configuration (recomputed when P22 changes).
+
+        Parameters
+        ----------
+        theta : float
+            Joint angle of the slow configuration [rad].
+        P : (n, n) ndarray, optional
+            The constrained compliance at that configuration, if already evaluated.
+
+        Returns
+        -------
+        K : (1, 2 m) ndarray
+            Fast gain, :math:`T_f = -K [\eta_1; \eta_2]`.
+        S : (2 m, 2 m) ndarray
+            Solution of the Riccati equation (:func:`~controllers.lqr.sampled_lqr` or
+            :func:`~controllers.lqr.lqr`, as ``discretization`` says).
+        E : (2 m,) ndarray
+            Closed-loop eigenvalues: over one hold period (z-plane) for ``"zoh"``, per unit
+            of the fast time for ``"continuous"``.
+        """
         if P is None:
             q, _ = self.model.configuration(theta, self._zeros, 0.0, self._zeros)
             P = self.model.constrained_compliance(q)
@@ -105,12 +198,52 @@ class CompositeControl(Controller):
         return self._lqr
 
     def slow_state(self, theta, theta_dot):
-        """The slow configuration (q_f = 0), its model terms and constrained compliance."""
+        """The slow configuration (q_f = 0), its model terms and constrained compliance.
+
+        Parameters
+        ----------
+        theta : float
+            Joint angle [rad].
+        theta_dot : float
+            Joint rate [rad/s].
+
+        Returns
+        -------
+        q, qd : (n,) ndarray
+            Generalized coordinates and velocities of the model, the modal ones zero.
+        terms : tuple
+            ``(M, Q_v, phi_q, gamma)`` at ``(q, qd)`` (:meth:`~controllers.arm_model.ArmModel.terms`).
+        P : (n, n) ndarray
+            Constrained compliance :math:`P_c` at ``q``.
+        """
         q, qd = self.model.configuration(theta, self._zeros, theta_dot, self._zeros)
         terms = self.model.terms(q, qd)
         return q, qd, terms, self.model.constrained_compliance(q, terms)
 
     def slow_torque(self, theta, theta_dot, target, slow=None) -> float:
+        r"""The slow control (eq. 16): feedback linearization of the rigid model.
+
+        .. math::
+
+            \bar T = [M_{rr} a_r + \varphi_{qr}^T\lambda - Q_{vr}]_\theta, \qquad
+            a_\theta = k_p(\theta_d - \theta) - k_v\dot\theta
+
+        Parameters
+        ----------
+        theta : float
+            Joint angle [rad].
+        theta_dot : float
+            Joint rate [rad/s].
+        target : float
+            Joint angle to reach [rad].
+        slow : tuple, optional
+            :meth:`slow_state` of ``(theta, theta_dot)``, if already evaluated.
+
+        Returns
+        -------
+        float
+            Slow torque :math:`\bar T` [N m].
+        """
         q, qd, terms, _ = self.slow_state(theta, theta_dot) if slow is None else slow
         a_theta = self.kp * (target - theta) - self.kv * theta_dot
         T, _, _ = self.model.inverse_dynamics(q, qd, np.concatenate([[a_theta], self._zeros]), rigid_only=True,
@@ -118,13 +251,40 @@ class CompositeControl(Controller):
         return T
 
     def quasi_steady_forces(self, theta, theta_dot, T_slow, slow=None) -> np.ndarray:
-        """zeta-bar: eq. 14.b with mu = 0 at the slow state."""
+        r"""The quasi-steady elastic forces :math:`\bar\zeta`: eq. 14.b with :math:`\mu = 0` at the slow state.
+
+        .. math::
+
+            \bar\zeta = P_{22}^{-1}[P_{21}(\bar F_r + Q_{vr}) + P_{22} Q_{vf}]
+
+        Parameters
+        ----------
+        theta : float
+            Joint angle [rad].
+        theta_dot : float
+            Joint rate [rad/s].
+        T_slow : float
+            Slow torque :math:`\bar T` [N m].
+        slow : tuple, optional
+            :meth:`slow_state` of ``(theta, theta_dot)``, if already evaluated.
+
+        Returns
+        -------
+        (m,) ndarray
+            :math:`\bar\zeta` [N], one per modal coordinate.
+        """
         _, _, (_, Qv, _, _), P = self.slow_state(theta, theta_dot) if slow is None else slow
         g = self.model.B_u * T_slow + Qv
         f = self.model.flex
         return np.linalg.solve(P[np.ix_(f, f)], (P @ g)[f])
 
     def control(self, t, theta, theta_dot, q, q_dot, target, initial_angle) -> float:
+        r"""Composite torque :math:`T = \bar T - K [\eta_1; \eta_2]` [N m], before saturation.
+
+        :math:`\eta_1 = K_{ff} q - \bar\zeta`, :math:`\eta_2 = \varepsilon K_{ff} \dot q`;
+        the parameters are those of :meth:`Controller.control` (``t`` and
+        ``initial_angle`` are not read). Sets :attr:`last_split`.
+        """
         slow = self.slow_state(theta, theta_dot)
         K, _, _ = self.fast_gain(theta, slow[3])
         T_slow = self.slow_torque(theta, theta_dot, target, slow)

@@ -43,6 +43,29 @@ __all__ = ["FeedbackLinearization"]
 
 
 class FeedbackLinearization(Controller):
+    r"""The paper's feedback linearization in multibody form (eqs. 5-8), for a step to the target.
+
+    .. math::
+
+        T = [M(q)\,a_q + K q + \varphi_q^T\lambda - Q_v(q, \dot q)]_\theta, \qquad
+        a_\theta = k_p(\theta_d - \theta) - k_v\dot\theta,
+
+    the modal accelerations of :math:`a_q` zero (see the module docstring).
+
+    Parameters
+    ----------
+    *args, **kwargs
+        Those of :class:`~controllers.base.Controller` (target [rad], initial angle [rad],
+        ``max_torque`` [N m], ``params``, ``observation_spec``, ``control_dt`` [s], ``model``).
+    kp : float, optional
+        Joint-loop proportional gain [1/s^2] (default: the rule of
+        :func:`~controllers.gains.gains_from_first_mode`).
+    kv : float, optional
+        Joint-loop rate gain [1/s] (default: the same rule).
+    separation : float, optional
+        :math:`\omega_1 / \omega_c` of the gain rule [-] (default 5), when kp or kv is not given.
+    """
+
     name = "feedback linearization"
     time_invariant = True  # a law of the observation: predict() needs no state
 
@@ -52,10 +75,30 @@ class FeedbackLinearization(Controller):
         self._zeros = np.zeros(len(self.model.flex))
 
     def commanded_acceleration(self, theta, theta_dot, target) -> float:
-        """Eq. 8 for a step to ``target``."""
+        r"""Eq. 8 for a step to ``target``: :math:`a_\theta = k_p(\theta_d - \theta) - k_v\dot\theta`.
+
+        Parameters
+        ----------
+        theta : float
+            Joint angle [rad].
+        theta_dot : float
+            Joint rate [rad/s].
+        target : float
+            Joint angle to reach, :math:`\theta_d` [rad].
+
+        Returns
+        -------
+        float
+            Commanded joint acceleration [rad/s^2].
+        """
         return self.kp * (target - theta) - self.kv * theta_dot
 
     def control(self, t, theta, theta_dot, q, q_dot, target, initial_angle) -> float:
+        """Joint torque [N m] of the eq. 8 accelerations by inverse dynamics, before saturation.
+
+        The parameters are those of :meth:`Controller.control` (``t`` and ``initial_angle``
+        are not read).
+        """
         a_theta = self.commanded_acceleration(theta, theta_dot, target)
         qq, qqd = self.model.configuration(theta, q, theta_dot, q_dot)
         T, _, _ = self.model.inverse_dynamics(qq, qqd, np.concatenate([[a_theta], self._zeros]))

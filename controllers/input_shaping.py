@@ -30,22 +30,76 @@ __all__ = ["Shaper", "zv", "zvd", "ShapedSlew", "first_mode", "time_optimal_slew
 
 @dataclasses.dataclass(frozen=True)
 class Shaper:
+    """An input shaper: impulses of ``amplitudes`` (summing to 1) at ``times``.
+
+    Attributes
+    ----------
+    name : str
+        "ZV" or "ZVD".
+    amplitudes : (k,) ndarray
+        Impulse amplitudes [-], summing to 1.
+    times : (k,) ndarray
+        Impulse times [s], the first 0.
+    """
+
     name: str
     amplitudes: np.ndarray
     times: np.ndarray
 
     @property
     def duration(self) -> float:
+        """Time of the last impulse [s]: how much the shaper lengthens a move."""
         return float(self.times[-1])
 
 
 def zv(frequency_hz: float, zeta: float = 0.0) -> Shaper:
+    r"""Zero-vibration (ZV) shaper of a mode: two impulses half a damped period apart.
+
+    .. math::
+
+        A = \frac{[1,\ K]}{1 + K}, \qquad t = [0,\ T_d/2], \qquad
+        K = e^{-\zeta\pi/\sqrt{1-\zeta^2}}, \qquad T_d = \frac{1}{f\sqrt{1-\zeta^2}}
+
+    Parameters
+    ----------
+    frequency_hz : float
+        Undamped natural frequency :math:`f` of the mode [Hz].
+    zeta : float, optional
+        Damping ratio of the mode [-], in [0, 1) (default 0).
+
+    Returns
+    -------
+    Shaper
+        Two amplitudes [-] and times [s].
+    """
     K = math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2))
     Td = 1.0 / (frequency_hz * math.sqrt(1 - zeta**2))
     return Shaper("ZV", np.array([1, K]) / (1 + K), np.array([0.0, Td / 2]))
 
 
 def zvd(frequency_hz: float, zeta: float = 0.0) -> Shaper:
+    r"""Zero-vibration-and-derivative (ZVD) shaper: three impulses over one damped period.
+
+    More robust than :func:`zv` to an error in the frequency, half a period longer.
+
+    .. math::
+
+        A = \frac{[1,\ 2K,\ K^2]}{(1 + K)^2}, \qquad t = [0,\ T_d/2,\ T_d]
+
+    with :math:`K` and :math:`T_d` as in :func:`zv`.
+
+    Parameters
+    ----------
+    frequency_hz : float
+        Undamped natural frequency of the mode [Hz].
+    zeta : float, optional
+        Damping ratio of the mode [-], in [0, 1) (default 0).
+
+    Returns
+    -------
+    Shaper
+        Three amplitudes [-] and times [s].
+    """
     K = math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2))
     Td = 1.0 / (frequency_hz * math.sqrt(1 - zeta**2))
     a = np.array([1, 2 * K, K**2]) / (1 + K) ** 2
@@ -53,7 +107,18 @@ def zvd(frequency_hz: float, zeta: float = 0.0) -> Shaper:
 
 
 def first_mode(params: ArmParameters = ArmParameters()) -> float:
-    """First flexible frequency of the arm with the hub free [Hz] (5.097 for the paper's)."""
+    """First flexible frequency of the arm with the hub free [Hz] (5.097 for the paper's).
+
+    Parameters
+    ----------
+    params : ArmParameters, optional
+        The arm (default: the paper's), on its Lagrange model linearized at rest.
+
+    Returns
+    -------
+    float
+        The lowest nonzero natural frequency [Hz] of the free-hub arm.
+    """
     lag = LagrangeModel(params)
     n = params.n_modes
     w2 = scipy.linalg.eigh(scipy.linalg.block_diag(0.0, lag.K), lag.mass_matrix(np.zeros(n)), eigvals_only=True)
@@ -75,7 +140,43 @@ def _bang_bang(t, step, torque, inertia):
 
 
 class ShapedSlew(Controller):
-    """Shaped rigid minimum-time reference, tracked by a PD loop with torque feedforward."""
+    r"""Shaped rigid minimum-time reference, tracked by a PD loop with torque feedforward.
+
+    .. math::
+
+        T = J[\ddot\theta_r + k_p(\theta_r - \theta) + k_v(\dot\theta_r - \dot\theta)]
+
+    with :math:`\theta_r` the rigid bang-bang slew at :math:`\pm T_{max}` convolved with the
+    shaper of the arm's first mode (:func:`first_mode`, hub free) and :math:`J` the rigid
+    arm's inertia about the joint [kg m^2].
+
+    Parameters
+    ----------
+    *args, **kwargs
+        Those of :class:`~controllers.base.Controller` (target [rad], initial angle [rad],
+        ``max_torque`` [N m], ``params``, ``observation_spec``, ``control_dt`` [s], ``model``).
+    shaper : {"ZVD", "ZV"}, optional
+        The shaper (case-insensitive; default "ZVD").
+    kp : float, optional
+        Proportional gain of the tracking loop [1/s^2] (default: the rule of
+        :func:`~controllers.gains.gains_from_first_mode`).
+    kv : float, optional
+        Rate gain [1/s] (default: the same rule).
+    separation : float, optional
+        :math:`\omega_1 / \omega_c` of the gain rule [-] (default 5), when kp or kv is not given.
+
+    Attributes
+    ----------
+    shaper : Shaper
+        The shaper, tuned to the first mode of the controller's model.
+    inertia : float
+        :math:`J` [kg m^2].
+
+    Raises
+    ------
+    ValueError
+        If ``shaper`` is neither ZV nor ZVD.
+    """
 
     def __init__(self, *args, shaper: str = "ZVD", kp: float | None = None, kv: float | None = None,
                  separation: float = 5.0, **kwargs):
@@ -89,6 +190,24 @@ class ShapedSlew(Controller):
         self.inertia = self.model.params.rigid_inertia
 
     def reference(self, t, step):
+        """The shaped reference at time ``t`` of a slew by ``step``.
+
+        Parameters
+        ----------
+        t : float
+            Time since the slew started [s].
+        step : float
+            Angle of the slew, target minus initial angle [rad].
+
+        Returns
+        -------
+        acc : float
+            Reference acceleration [rad/s^2].
+        rate : float
+            Reference rate [rad/s].
+        angle : float
+            Reference angle relative to the initial angle [rad].
+        """
         acc = rate = angle = 0.0
         for a, ti in zip(self.shaper.amplitudes, self.shaper.times):
             ac, r, an = _bang_bang(t - ti, step, self.max_torque, self.inertia)
@@ -96,9 +215,20 @@ class ShapedSlew(Controller):
         return float(acc), float(rate), float(angle)
 
     def slew_time(self, step: float) -> float:
+        r"""Duration of the shaped slew by ``step`` [rad], in seconds.
+
+        .. math::
+
+            2\sqrt{|\Delta\theta|\, J / T_{max}} + \text{the shaper's duration}
+        """
         return 2 * math.sqrt(abs(step) * self.inertia / self.max_torque) + self.shaper.duration
 
     def control(self, t, theta, theta_dot, q, q_dot, target, initial_angle) -> float:
+        """Joint torque [N m] before saturation: the feedforward plus the PD on the reference.
+
+        The parameters are those of :meth:`Controller.control`; ``t`` and ``initial_angle``
+        place the reference.
+        """
         step = target - initial_angle
         _, rate, offset = self.reference(t, step)
         # Feedforward held over the control period: the period's average of the shaped
@@ -115,7 +245,24 @@ def time_optimal_slew(step: float = math.pi / 2, max_torque: float = 20.0, param
     """Minimum time of a rest-to-rest bang-bang slew that leaves the first mode at rest.
 
     Three switches, antisymmetric about the midpoint (Singh, Kabamba and McClamroch 1989),
-    on the linear model at rest with one flexible mode. Returns (final time, switch times).
+    on the linear model at rest with one flexible mode.
+
+    Parameters
+    ----------
+    step : float, optional
+        Angle of the slew [rad] (default pi/2).
+    max_torque : float, optional
+        Torque of the bang-bang [N m] (default 20).
+    params : ArmParameters, optional
+        The arm (default: the paper's); only its first mode is kept, without geometric
+        stiffening.
+
+    Returns
+    -------
+    t_final : float
+        Duration of the slew [s] (0.490 s for the paper's example).
+    switches : tuple of float
+        The three switch times [s], ``(t1, t_final / 2, t_final - t1)``.
     """
     lag = LagrangeModel(dataclasses.replace(params, n_modes=1, geometric_stiffening=False))
     A, B = lag.linearize(np.zeros(4), 0.0)

@@ -65,6 +65,37 @@ def step_metrics(t, theta, tip_deflection, torque, target, initial_angle=0.0, ma
     closes the series): ``torque_chatter`` is the mean of |T[k+1] - T[k]| [N m] over the
     steps in the last second, the one ``flexarm select`` gates on; ``torque_chatter_episode``
     the mean over every step of the run.
+
+    Parameters
+    ----------
+    t : (N,) array_like
+        Sample times [s], N >= 2.
+    theta : (N,) array_like
+        Joint angle [rad] at ``t``.
+    tip_deflection : (N,) array_like
+        Tip deflection [m] at ``t``.
+    torque : (N,) array_like
+        Joint torque [N m], ``torque[k]`` held from ``t[k]`` to ``t[k+1]``.
+    target : float
+        Joint angle to reach [rad].
+    initial_angle : float, optional
+        Joint angle the slew starts from [rad] (default 0).
+    max_torque : float, optional
+        Torque limit [N m]; without it ``saturated`` is False and ``saturation_time`` 0.
+    rewards : array_like, optional
+        The env's rewards; with them the result has ``episode_return``.
+
+    Returns
+    -------
+    dict
+        Metric name to value, the names and units of :data:`METRIC_UNITS` (floats, and
+        the bool ``saturated``; ``episode_return`` only with ``rewards``).
+
+    Raises
+    ------
+    ValueError
+        If ``t``, ``theta``, ``tip_deflection`` and ``torque`` are not 1-D arrays of one
+        length of at least 2.
     """
     t = np.asarray(t, dtype=float)
     theta = np.asarray(theta, dtype=float)

@@ -1,0 +1,162 @@
+"""``flexarm compare``: the paper's numerical example, both controllers on both formulations.
+
+The step from 0 to 90 degrees under feedback linearization and composite control, on the
+multibody model (Newmark and HHT) and the Lagrange model (RK45), at the environment's
+control period; the other baselines (PD, ZV- and ZVD-shaped slews) on MBD-HHT for scale
+(the runs and metrics: :mod:`controllers.compare`). Writes into the output folder:
+
+* ``metrics.csv``: one row per run (controller, model, integrator, the metrics of
+  :mod:`controllers.metrics`, and the gap to Lagrange-RK45);
+* ``timeseries.csv``: every run's samples;
+* ``fig2.png`` .. ``fig9.png``: the paper's figures 2-9, first and second modal variable,
+  control torque and joint angle under feedback linearization (2-5) and composite control
+  (6-9), the MBD and Lagrange curves on one plot.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import pathlib
+import tempfile
+import time
+
+import numpy as np
+
+from controllers import time_optimal_slew
+from controllers.compare import metrics_rows, run_comparison
+from flexarm_env.model import ArmParameters
+
+__all__ = ["write_outputs", "format_rows", "main"]
+
+PAPER_FIGURES = {  # figure: (controller, quantity)
+    2: ("fl", "q1"), 3: ("fl", "q2"), 4: ("fl", "torque"), 5: ("fl", "theta"),
+    6: ("composite", "q1"), 7: ("composite", "q2"), 8: ("composite", "torque"), 9: ("composite", "theta"),
+}
+LABELS = {
+    "q1": ("first modal variable", "q1 [mm]", 1e3),
+    "q2": ("second modal variable", "q2 [mm]", 1e3),
+    "torque": ("control torque", "T [N m]", 1.0),
+    "theta": ("joint angle", "theta [deg]", 180 / math.pi),
+}
+TITLES = {"fl": "feedback linearization", "composite": "composite control"}
+
+
+def write_outputs(out: pathlib.Path, runs, rows):
+    """Write metrics.csv, timeseries.csv and fig2.png .. fig9.png into ``out``; returns the figures' paths."""
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "metrics.csv", "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+    with open(out / "timeseries.csv", "w", newline="") as fh:
+        w = csv.writer(fh)
+        n = next(iter(runs.values())).q.shape[1]
+        w.writerow(["controller", "model", "integrator", "t", "theta", "theta_dot", "tip_deflection", "torque"]
+                   + [f"q{i + 1}" for i in range(n)])
+        for (name, model, integrator), r in runs.items():
+            for k in range(len(r.t)):
+                w.writerow([name, model, integrator, f"{r.t[k]:.4f}", f"{r.theta[k]:.9g}", f"{r.theta_dot[k]:.9g}",
+                            f"{r.tip_deflection[k]:.9g}", f"{r.torque[k]:.9g}"] + [f"{v:.9g}" for v in r.q[k]])
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    styles = {("mbd", "newmark"): ("C0", "-", "MBD, Newmark"), ("mbd", "hht"): ("C2", "--", "MBD, HHT"),
+              ("lagrange", "RK45"): ("C3", ":", "Lagrange, RK45")}
+    files = []
+    for fig_no, (name, quantity) in PAPER_FIGURES.items():
+        title, ylabel, scale = LABELS[quantity]
+        fig, ax = plt.subplots(figsize=(6, 3.6), dpi=110)
+        for (model, integrator), (color, ls, label) in styles.items():
+            r = runs[(name, model, integrator)]
+            y = {"q1": r.q[:, 0], "q2": r.q[:, 1] if r.q.shape[1] > 1 else 0 * r.t, "torque": r.torque,
+                 "theta": r.theta}[quantity]
+            ax.plot(r.t, scale * y, color=color, ls=ls, lw=1.4, label=label)
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel(ylabel)
+        ax.set_title(f"Figure {fig_no}: {title} ({TITLES[name]})")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        fig.tight_layout()
+        path = out / f"fig{fig_no}.png"
+        fig.savefig(path)
+        plt.close(fig)
+        files.append(path)
+    return files
+
+
+def format_rows(rows) -> str:
+    """The metric rows as a Markdown table (angles in degrees, deflections in mm)."""
+    cols = [("controller", "controller", "{}"), ("model", "model", "{}"), ("integrator", "integrator", "{}"),
+            ("settling_time", "settle [s]", "{:.3f}"), ("rise_time", "rise [s]", "{:.3f}"),
+            ("overshoot", "overshoot [%]", "{:.2f}"), ("steady_state_error", "ss error [deg]", "deg"),
+            ("peak_tip_deflection", "peak tip [mm]", "mm"), ("residual_vibration", "residual [mm]", "mm"),
+            ("peak_torque", "peak T [N m]", "{:.2f}"), ("saturation_time", "saturated [s]", "{:.3f}"),
+            ("control_energy", "int T^2", "{:.1f}"), ("itae", "ITAE", "{:.4f}"),
+            ("max_dtheta_vs_lagrange", "dtheta vs Lag [rad]", "{:.1e}"),
+            ("max_dq1_vs_lagrange_pct", "dq1 vs Lag [%]", "{:.2f}")]
+
+    def cell(v, fmt):
+        if fmt == "deg":
+            return f"{math.degrees(v):.4f}"
+        if fmt == "mm":
+            return f"{1e3 * v:.3f}"
+        if isinstance(v, float) and not math.isfinite(v):
+            return "-" if math.isnan(v) else "inf"
+        return fmt.format(v)
+
+    table = [[h for _, h, _ in cols]] + [[cell(r[k], f) for k, _, f in cols] for r in rows]
+    widths = [max(len(row[i]) for row in table) for i in range(len(cols))]
+    lines = ["| " + " | ".join(c.rjust(w) for c, w in zip(table[0], widths)) + " |",
+             "|" + "|".join("-" * (w + 1) + ":" for w in widths) + "|"]
+    lines += ["| " + " | ".join(c.rjust(w) for c, w in zip(row, widths)) + " |" for row in table[1:]]
+    return "\n".join(lines)
+
+
+def main(argv=None) -> int:
+    """``flexarm compare [--out DIR] ...``: run the comparison, write its files, print the table."""
+    parser = argparse.ArgumentParser(prog="flexarm compare", description=__doc__.splitlines()[0].replace("``", ""))
+    parser.add_argument("--out", default="out/compare", help="output folder (default: out/compare)")
+    parser.add_argument("--t-final", type=float, default=3.0, help="simulated time [s] (default: 3.0)")
+    parser.add_argument("--control-dt", type=float, default=5e-3,
+                        help="control period [s] (default: 0.005, the env's)")
+    parser.add_argument("--dt", type=float, default=1e-3, help="simulator step [s] (default: 0.001)")
+    parser.add_argument("--max-torque", type=float, default=20.0, help="torque limit [N m] (default: 20.0)")
+    args = parser.parse_args(argv)
+    t0 = time.perf_counter()
+    out = pathlib.Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=out):  # a folder we cannot write is found before the work
+            pass
+    except OSError as e:
+        parser.exit(2, f"flexarm compare: error: --out {str(out)!r} is not a writable folder: {e.strerror or e}\n")
+    try:
+        runs, walls, controllers = run_comparison(args.t_final, args.dt, args.control_dt, args.max_torque)
+    except ValueError as e:
+        parser.exit(2, f"flexarm compare: error: {e}\n")
+    rows = metrics_rows(runs, args.max_torque)
+    files = write_outputs(out, runs, rows)
+    fl, cc = controllers["fl"], controllers["composite"]
+    K, _, E = cc.fast_gain(0.0)
+    t_opt, _ = time_optimal_slew(math.pi / 2, args.max_torque)
+    print("Step from 0 to 90 degrees, paper's arm, 2 modes, control period "
+          f"{1e3 * args.control_dt:g} ms, |T| <= {args.max_torque:g} N m\n")
+    print(f"gains (omega_1 / 5, critically damped): kp = {fl.kp:.2f} 1/s^2, kv = {fl.kv:.2f} 1/s; "
+          f"fast LQR (Q = 35 I, R = 8): K = {np.array2string(K.ravel(), precision=3)}")
+    zv, zvd = controllers["zv"], controllers["zvd"]
+    rigid_time = 2 * math.sqrt(math.pi / 2 * ArmParameters().rigid_inertia / args.max_torque)
+    print(f"reference slews: rigid minimum time {rigid_time:.3f} s, "
+          f"time-optimal with mode 1 at rest {t_opt:.3f} s, ZV {zv.slew_time(math.pi / 2):.3f} s, "
+          f"ZVD {zvd.slew_time(math.pi / 2):.3f} s\n")
+    print(format_rows(rows))
+    print(f"\nwrote {len(files)} figure{'' if len(files) == 1 else 's'}, metrics.csv and timeseries.csv to {args.out} "
+          f"in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
