@@ -28,9 +28,8 @@ class ArmModel:
         s = self.system
         self.n = s.n_coordinates
         child = int(s.model.jt_body[s.joint_index(joint), 1])
-        self.i_theta = 3 * child + 2
-        self.flex = np.array([i for i, c in enumerate(s.coordinate_names) if c.split(".")[-1].startswith("q")],
-                             dtype=int)
+        self.i_theta = s.rotation_index(s.body_names[child])
+        self.flex = s.modal_indices()
         self.rigid = np.setdiff1d(np.arange(self.n), self.flex)
         self.independent = [self.i_theta, *self.flex]
         self.dependent = [i for i in range(self.n) if i not in self.independent]

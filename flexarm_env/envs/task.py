@@ -1,46 +1,10 @@
-r"""The slew task: observations, reward and state bounds of FlexArm-v0.
+"""The slew task's numbers: observation scales and bounds, reward terms, state bounds.
 
-Everything the environment computes per step from the physical state lives here, as
-compiled functions on arrays, so that the single environment and a batched one share the
-same numbers.
-
-Observation (``observation="state"``), every entry a physical value divided by a fixed
-scale; ``n`` is the number of modes:
-
-==========  =====================================  =======  ==========================
-index       value                                  unit     scale
-==========  =====================================  =======  ==========================
-0           angle error theta - theta*             rad      pi/2
-1           joint rate dtheta/dt                   rad/s    10
-2..1+n      modal coordinate q_i                   m        q_s,i
-2+n..1+2n   modal rate dq_i/dt                     m/s      omega_i q_s,i
-2+2n        tip deflection (hub frame, CCW +)      m        0.01
-3+2n        target angle theta*                    rad      pi/2
-==========  =====================================  =======  ==========================
-
-``q_s,i = |K^-1 s|_i tau_max / J`` is the quasi-static deflection of mode ``i`` under the
-full torque's rigid-body acceleration (4.9 cm and 0.12 mm for the paper's arm at 20 N m),
-``omega_i`` its clamped natural frequency: in normal operation every entry is of order one.
-
-State bounds (leaving them terminates the episode; the observation space is the bounds
-divided by the scales): ``|theta - theta*| <= 2 pi``, ``|dtheta/dt| <= 20 rad/s``,
-``|tip| <= 0.25 m``, and per mode the strain energy below that of mode 1 at 0.25 m:
-``|q_i| <= 0.25 m sqrt(K_11 / K_ii)``, ``|dq_i/dt| <= omega_i`` times that.
-
-Reward per control step (:math:`\Delta t` the control period, :math:`e = \theta - \theta^*`,
-:math:`\delta` the tip deflection, bands as in the settling metric):
-
-.. math::
-
-    r = -\Delta t\,\big[w_\theta\,|e|/e_b + w_\delta\,|\delta|/\delta_b + w_\omega(\dot\theta/10)^2
-        + w_\tau(\tau/\tau_{max})^2 + w_s\,\mathbf 1(|e| > e_b \lor |\delta| > \delta_b)\big]
-
-with :math:`e_b` = 2 % of the commanded step (at least 1e-3 rad) and :math:`\delta_b` = 1 mm.
-The last term is a cost per second spent outside the settling band (weight 10 by
-default), so the return counts settling time directly; the L1 terms give it a gradient. The return approximates
-:math:`-\int` cost :math:`dt`, independent of the control period. On termination the step
-also pays :math:`-T_{rem} c_{max}`, the cost of spending the remaining time
-:math:`T_{rem}` at the state bounds, so that ending an episode early never pays.
+What they are is written once, in :class:`~flexarm_env.envs.flexarm.FlexArmEnv`'s docstring
+(sections Observation Space, Rewards, Episode End); here are their constants and the
+compiled functions that compute them per step from the physical state, on arrays, so that
+the single environment and the batched one share the same numbers. The task object that
+uses them is :class:`~flexarm_env.envs.slew_task.SlewTask`.
 """
 
 from __future__ import annotations
@@ -55,13 +19,16 @@ from ..model.lagrange import LagrangeModel
 from ..model.parameters import ArmParameters
 
 __all__ = [
-    "ObservationSpec", "SlewTask", "evaluate_task", "sensor_readings", "check_bounds", "REWARD_TERMS", "BOUND_NAMES",
+    "ObservationSpec", "RewardWeights", "evaluate_task", "scale_and_clip", "check_bounds", "DEFAULT_MAX_TORQUE",
+    "REWARD_TERMS", "BOUND_NAMES",
 ]
 
 REWARD_TERMS = ("angle", "tip", "rate", "torque", "settle")
 #: Reason codes returned by :func:`evaluate_task` (0: inside all bounds).
 BOUND_NAMES = ("", "angle error", "joint rate", "modal coordinate", "modal rate", "tip deflection")
 
+#: Torque at action 1 [N m]: the time-optimal 90 degree slew takes 0.49 s, 2.5 periods of mode 1.
+DEFAULT_MAX_TORQUE = 20.0
 ANGLE_SCALE = math.pi / 2  # [rad]
 RATE_SCALE = 10.0  # [rad/s]
 TIP_SCALE = 0.01  # [m]
@@ -141,7 +108,7 @@ class ObservationSpec:
 
 
 @dataclasses.dataclass(frozen=True)
-class SlewTask:
+class RewardWeights:
     """Reward weights and the constants of :func:`evaluate_task`."""
 
     angle_weight: float = 1.0
@@ -173,7 +140,7 @@ def angle_band(target: float, initial_angle: float) -> float:
 
 
 @cached_njit
-def _scale_and_clip(values, scales, bounds):
+def scale_and_clip(values, scales, bounds):
     """values / scales, clipped to [-bounds, bounds], in place."""
     for k in range(values.shape[0]):
         v = values[k] / scales[k]
@@ -185,13 +152,19 @@ def _scale_and_clip(values, scales, bounds):
 
 
 @cached_njit
-def evaluate_task(q, qd, i_theta, i_mode, n, tip_shape, torque, target, band, task, obs, terms, readout):
+def evaluate_task(q, qd, arm, torque, target, band, task, obs, terms, readout):
     """Observation (clipped to the bounds), reward terms, read-outs and bound check.
 
-    ``q``, ``qd`` hold the joint angle at ``i_theta`` and the ``n`` modal coordinates from
-    ``i_mode``. ``readout`` receives (theta, dtheta/dt, tip deflection). Returns 0 if the
-    state is inside its bounds, else the code of the first bound left (see BOUND_NAMES).
+    ``q``, ``qd`` hold the joint angle and the modal coordinates where ``arm`` (an
+    :class:`~flexarm_env.simulation.ArmCoordinates`) says; ``task`` is
+    :meth:`RewardWeights.vector`. ``readout`` receives (theta, dtheta/dt, tip deflection).
+    Returns 0 if the state is inside its bounds, else the code of the first bound left
+    (see BOUND_NAMES).
     """
+    i_theta = arm.theta
+    i_mode = arm.modes
+    n = arm.n_modes
+    tip_shape = arm.tip_shape
     dim = 4 + 2 * n
     scales = task[7:7 + dim]
     bounds = task[7 + dim:7 + 2 * dim]
@@ -225,7 +198,7 @@ def evaluate_task(q, qd, i_theta, i_mode, n, tip_shape, torque, target, band, ta
         obs[2 + n + i] = qd[i_mode + i]
     obs[2 + 2 * n] = tip
     obs[3 + 2 * n] = target
-    _scale_and_clip(obs, scales, bounds)
+    scale_and_clip(obs, scales, bounds)
     dt = task[6]
     outside = 1.0 if (abs(err) > band or abs(tip) > TIP_BAND) else 0.0
     terms[0] = -dt * task[0] * abs(err) / band
@@ -234,51 +207,3 @@ def evaluate_task(q, qd, i_theta, i_mode, n, tip_shape, torque, target, band, ta
     terms[3] = -dt * task[3] * (torque / task[5]) ** 2
     terms[4] = -dt * task[4] * outside
     return code
-
-
-@cached_njit
-def sensor_readings(q, qd, qdd, i_theta, i_mode, n, tip_shape, tip_H, strain_shape, length, target,
-                    noise_std, noise, scales, bounds, out):
-    """The ``observation="sensors"`` channels (see the env docstring), clipped to bounds.
-
-    Tip acceleration in the hub frame, from r = R + A(theta) u(q_f), u = [L - q^T H q / 2,
-    phi(L)^T q]: A^T r'' = J u theta'' - u theta'^2 + 2 theta' J u' + u''.
-    """
-    th = q[i_theta]
-    w = qd[i_theta]
-    al = qdd[i_theta]
-    uy = 0.0
-    vy = 0.0
-    ay_f = 0.0
-    qHq = 0.0
-    qHv = 0.0
-    vHv = 0.0
-    qHa = 0.0
-    strain = 0.0
-    for i in range(n):
-        qi = q[i_mode + i]
-        uy += tip_shape[i] * qi
-        vy += tip_shape[i] * qd[i_mode + i]
-        ay_f += tip_shape[i] * qdd[i_mode + i]
-        strain += strain_shape[i] * qi
-        for j in range(n):
-            h = tip_H[i, j]
-            qHq += qi * h * q[i_mode + j]
-            qHv += qi * h * qd[i_mode + j]
-            vHv += qd[i_mode + i] * h * qd[i_mode + j]
-            qHa += qi * h * qdd[i_mode + j]
-    ux = length - 0.5 * qHq
-    ax = -uy * al - ux * w * w - 2.0 * w * vy - vHv - qHa
-    ay = ux * al - uy * w * w - 2.0 * w * qHv + ay_f
-    raw0 = th + noise_std[0] * noise[0] - target
-    raw1 = w + noise_std[1] * noise[1]
-    raw2 = strain + noise_std[2] * noise[2]
-    raw3 = ax + noise_std[3] * noise[3]
-    raw4 = ay + noise_std[4] * noise[4]
-    out[0] = raw0
-    out[1] = raw1
-    out[2] = raw2
-    out[3] = raw3
-    out[4] = raw4
-    out[5] = target
-    _scale_and_clip(out, scales, bounds)

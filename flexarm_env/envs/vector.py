@@ -5,7 +5,7 @@
 has its own parameters (the payload, drawn per sub-environment when randomised), its own
 random generator (seeded ``seed + i`` as :class:`gymnasium.vector.SyncVectorEnv` does), and
 the same numbers as a single FlexArm-v0: the substeps run the single simulator's compiled
-step (:func:`flexarm_env.simulation.simulator.advance_model`) and the task the single env's compiled
+step (:mod:`flexarm_env.simulation.batch`) and the task the single env's compiled
 observation and reward (:mod:`flexarm_env.envs.task`). Payloads change by the affine
 :class:`~flexarm_env.model.payload.PayloadFamily`, without re-assembling.
 
@@ -26,6 +26,7 @@ only (``model="lagrange"`` has no batched kernel: use ``vectorization_mode="sync
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import NamedTuple
 
 import numpy as np
 from gymnasium.utils import seeding
@@ -35,22 +36,38 @@ from numba import prange
 
 from .._jit import cached_njit
 from ..errors import SimulationError
-from ..model.kernel import constraint_residual
-from ..model.packing import unpack_model
 from ..model.payload import PayloadFamily
-from ..simulation.integrators import STATUS_MESSAGES
-from ..simulation.integrators.generalized_alpha import OK
-from ..simulation.simulator import advance_model, state_size, workspace_size, workspace_views
+from ..simulation import STATUS_MESSAGES, StateLayout
+from ..simulation.batch import BatchArrays, advance_member, allocate, member_model, member_residual
+from ..simulation.layout import OK, state_views
 from ..validation import integer
 from .flexarm import FlexArmEnv
-from .task import BOUND_NAMES, REWARD_TERMS, angle_band, evaluate_task, sensor_readings
+from .sensors import SensorModel, sensor_readings
+from .slew_task import SlewTask
+from .task import BOUND_NAMES, REWARD_TERMS, evaluate_task
 
-__all__ = ["MAX_NUM_ENVS", "FlexArmVectorEnv", "batch_actions", "batch_step"]
+__all__ = ["MAX_NUM_ENVS", "FlexArmVectorEnv", "batch_actions", "batch_step", "TaskArrays"]
 
 _BOUND_NAMES = np.array(BOUND_NAMES, dtype=object)
 #: Most sub-environments: each holds 3 kB (2 modes) to 12 kB (8 modes) of model, state and
 #: workspace, so the largest batch takes at most 0.8 GB, and one step of it some seconds.
 MAX_NUM_ENVS = 65_536
+
+
+class TaskArrays(NamedTuple):
+    """Per sub-environment task inputs and outputs of :func:`batch_step` (row k: sub-environment k)."""
+
+    torque: np.ndarray  # (N,) held joint torque [N m]
+    target: np.ndarray  # (N,) target angle [rad]
+    band: np.ndarray  # (N,) settling band of the angle [rad]
+    obs: np.ndarray  # (N, dim) full-state observation
+    terms: np.ndarray  # (N, 5) reward terms
+    readout: np.ndarray  # (N, 3) theta, dtheta/dt, tip deflection
+    codes: np.ndarray  # (N,) int64 bound codes (0: inside)
+    status: np.ndarray  # (N,) int64 simulator status (0: ok)
+    residual: np.ndarray  # (N,) constraint residual
+    noise: np.ndarray  # (N, 5) standard normal draws for the sensors
+    sensor_obs: np.ndarray  # (N, 6) sensor observation
 
 
 def batch_actions(actions, num_envs: int, dtype) -> np.ndarray:
@@ -67,32 +84,31 @@ def batch_actions(actions, num_envs: int, dtype) -> np.ndarray:
 
 
 @cached_njit(parallel=True)
-def batch_step(fb, ib, settings, n_steps, torque, restart, active, drives, x, wf, piv, info, nq, i_theta, i_mode,
-               n_modes, tip_shape, target, band, task, obs, terms, readout, codes, status, residual,
-               sensors, tip_H, strain_shape, length, noise_std, noise, sensor_scales, sensor_bounds, sensor_obs):
-    """Step the active arms ``n_steps`` with their torques held, then evaluate every arm's task.
+def batch_step(sim, settings, n_steps, restart, active, drives, arm, task_vector, sensors, use_sensors, out):
+    """Step the ``active`` arms ``n_steps`` with their torques held, then evaluate every arm's task.
 
-    ``info[k]`` receives Newton's (iterations, correction, residual) and the steps done.
+    ``sim`` is the simulator's :class:`~flexarm_env.simulation.batch.BatchArrays`,
+    ``settings`` its :class:`~flexarm_env.simulation.layout.StepSettings`, ``arm`` the
+    :class:`~flexarm_env.simulation.ArmCoordinates`, ``sensors`` the
+    :class:`~flexarm_env.envs.sensors.SensorModel`, ``out`` the :class:`TaskArrays`.
+    ``sim.info[k]`` receives Newton's (iterations, correction, residual) and the steps done.
     """
+    # Numba's prange loses writes made through a tuple's attributes: unpack into names first.
+    fb, ib, x, wf, piv, info = sim
+    torque, target, band, obs, terms, readout, codes, status, residual, noise, sensor_obs = out
     for k in prange(x.shape[0]):
-        model = unpack_model(fb[k], ib)  # once per arm and step
+        model = member_model(fb[k], ib)  # once per arm and step
         if active[k]:
-            if not np.isfinite(torque[k]):
-                status[k] = -1
-            else:
-                ws = workspace_views(wf[k], piv[k], model.n, model.m, model.phibar.shape[1])
-                st, done = advance_model(model, ws, settings, n_steps, torque[k:k + 1], restart[k], drives, x[k],
-                                         info[k])
-                status[k] = st
-                info[k, 3] = done
-        q = x[k, 0:nq]
-        qd = x[k, nq:2 * nq]
-        codes[k] = evaluate_task(q, qd, i_theta, i_mode, n_modes, tip_shape, torque[k], target[k], band[k], task,
-                                 obs[k], terms[k], readout[k])
-        residual[k] = constraint_residual(model, q, drives[0])
-        if sensors:
-            sensor_readings(q, qd, x[k, 2 * nq:3 * nq], i_theta, i_mode, n_modes, tip_shape, tip_H, strain_shape,
-                            length, target[k], noise_std, noise[k], sensor_scales, sensor_bounds, sensor_obs[k])
+            status[k] = advance_member(model, settings, n_steps, torque[k:k + 1], restart[k], drives, x[k], wf[k],
+                                       piv[k], info[k])
+        state = state_views(x[k], model.n, model.m)
+        q = state.q
+        qd = state.qd
+        codes[k] = evaluate_task(q, qd, arm, torque[k], target[k], band[k], task_vector, obs[k], terms[k],
+                                 readout[k])
+        residual[k] = member_residual(model, x[k], drives[0])
+        if use_sensors:
+            sensor_readings(q, qd, state.qdd, arm, sensors, target[k], noise[k], sensor_obs[k])
 
 
 class FlexArmVectorEnv(VectorEnv):
@@ -109,57 +125,48 @@ class FlexArmVectorEnv(VectorEnv):
             raise ValueError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {autoreset_mode!r}") from None
         if self.autoreset_mode == AutoresetMode.DISABLED:
             raise ValueError("autoreset_mode must be NEXT_STEP or SAME_STEP")
-        self.template = t = FlexArmEnv(**kwargs)
-        if t.model != "mbd":
+        self.template = t = FlexArmEnv(**kwargs)  # for the attributes SB3's get_attr reads
+        self.config = c = t.config
+        if c.model != "mbd":
             raise ValueError("the batched env runs the MBD model; for model='lagrange' use vectorization_mode='sync'")
+        self.task: SlewTask = t.task
         self.num_envs = N = int(num_envs)
         if max_episode_steps is not None:
             max_episode_steps = integer("max_episode_steps", max_episode_steps, 1)
         # truncation like gym.make's TimeLimit on top of the env's own horizon
-        self.max_steps = t.horizon_steps if max_episode_steps is None else min(int(max_episode_steps), t.horizon_steps)
+        self.max_steps = c.horizon_steps if max_episode_steps is None else min(int(max_episode_steps), c.horizon_steps)
         self.render_mode = None
         self.metadata = dict(t.metadata, autoreset_mode=self.autoreset_mode)
         self.single_observation_space = t.observation_space
         self.single_action_space = t.action_space
         self.observation_space = batch_space(t.observation_space, N)
         self.action_space = batch_space(t.action_space, N)
-        self.family = PayloadFamily(t.params)
-        sim = t.physics.sim
-        system = t.physics.system
-        self._nq = system.n_coordinates
-        n, m, na = system.n_coordinates, system.n_constraints, system.n_inputs
-        self._ib = self.family.int_buffer
+        self.family = PayloadFamily(c.params)
+        physics = t.physics
+        self._arm = physics.coordinates
+        self._settings = physics.sim.settings
+        self._layout = StateLayout.of(physics.system)
         self._buffers = {}
-        self._fb = np.zeros((N, self.family.buffer(0.0, 0.0).size))
-        self._x = np.zeros((N, state_size(n, m, na)))
-        self._x_saved = np.zeros_like(self._x)  # the states before a step, put back where it fails
-        self._wf = np.zeros((N, workspace_size(n, m, system.model.phibar.shape[1])))
-        self._piv = np.zeros((N, n + m), dtype=np.int64)
-        self._info = np.zeros((N, 4))  # Newton's (iterations, correction, residual), steps done
-        self._settings = sim._settings
-        self._drives = np.zeros((t.substeps + 1, 0, 3))
+        self._sim: BatchArrays = allocate(physics.system, N, self.family.buffer(0.0, 0.0).size, self.family.int_buffer)
+        self._x_saved = np.zeros_like(self._sim.x)  # the states before a step, put back where it fails
+        self._drives = np.zeros((c.substeps + 1, 0, 3))
         self._restart = np.ones(N, dtype=bool)
         self._active = np.ones(N, dtype=bool)
-        self._torque = np.zeros(N)
-        self._target = np.full(N, t.target)
-        self._band = np.ones(N)
         self._payload = np.zeros((N, 2))
         self._steps = np.zeros(N, dtype=np.int64)
-        dim = t._obs.size
-        self._obs = np.zeros((N, dim))
-        self._terms = np.zeros((N, len(REWARD_TERMS)))
-        self._readout = np.zeros((N, 3))
-        self._codes = np.zeros(N, dtype=np.int64)
-        self._status = np.zeros(N, dtype=np.int64)
-        self._residual = np.zeros(N)
-        self._sensors = t.observation == "sensors"
-        self._sensor_obs = np.zeros((N, 6))
-        self._noise = np.zeros((N, 5))
-        self._no_sensor_noise = np.zeros((0, 5))
+        self._out = TaskArrays(
+            torque=np.zeros(N), target=np.full(N, c.target), band=np.ones(N),
+            obs=np.zeros((N, self.task.observation_size)), terms=np.zeros((N, len(REWARD_TERMS))),
+            readout=np.zeros((N, 3)), codes=np.zeros(N, dtype=np.int64), status=np.zeros(N, dtype=np.int64),
+            residual=np.zeros(N), noise=np.zeros((N, 5)), sensor_obs=np.zeros((N, 6)),
+        )
+        self._use_sensors = self.task.sensors is not None
+        # batch_step's argument when there are no sensors: a model of the right types
+        self._sensors = self.task.sensors or SensorModel(np.zeros(c.params.n_modes), 1.0, np.zeros(5), np.ones(6),
+                                                          np.ones(6))
         self._autoreset = np.zeros(N, dtype=bool)
         self._last_obs = np.zeros((N, t.observation_space.shape[0]), dtype=np.float32)
         self._rngs = [seeding.np_random()[0] for _ in range(N)]
-        self._phys = t.physics  # for the layout: theta index, mode index, tip shape
 
     # -- per sub-environment ------------------------------------------------------------
     def _buffer(self, mass: float, inertia: float) -> np.ndarray:
@@ -174,68 +181,47 @@ class FlexArmVectorEnv(VectorEnv):
     def _reset_one(self, i: int, seed, options) -> None:
         if seed is not None:
             self._rngs[i], _ = seeding.np_random(seed)
-        t = self.template
-        target, initial, mass, inertia = t.episode_settings(options, self._rngs[i])
-        self._fb[i] = self._buffer(mass, inertia)
+        target, initial, mass, inertia = self.task.episode_settings(options, self._rngs[i])
+        self._sim.fb[i] = self._buffer(mass, inertia)
         self._payload[i] = (mass, inertia)
-        self._x[i] = 0.0
-        self._x[i, self._phys.index_theta] = initial
+        x = self._sim.x
+        x[i] = 0.0
+        x[i, self._layout.positions][self._arm.theta] = initial
         self._restart[i] = True
         self._steps[i] = 0
-        self._torque[i] = 0.0
-        self._target[i] = target
-        self._band[i] = angle_band(target, initial)
+        self._out.torque[i] = 0.0
+        self._out.target[i] = target
+        self._out.band[i] = self.task.angle_band(target, initial)
 
     def _evaluate(self, active: np.ndarray, n_steps: int, observed: np.ndarray) -> None:
         """Step the ``active`` arms, evaluate all; sensor noise for the ``observed`` ones."""
-        t, ph = self.template, self._phys
-        noise = self._noise
-        if self._sensors and t.sensor_noise > 0:
+        noise = self._out.noise
+        if self._use_sensors and self.config.sensor_noise > 0:
             for i in np.flatnonzero(observed):
                 noise[i] = self._rngs[i].normal(0.0, 1.0, 5)
-        batch_step(
-            self._fb, self._ib, self._settings, n_steps, self._torque, self._restart, active, self._drives, self._x,
-            self._wf, self._piv, self._info, self._nq, ph.index_theta, ph.index_modes, t.params.n_modes,
-            ph.tip_shape, self._target, self._band, t._task_vector, self._obs, self._terms, self._readout,
-            self._codes, self._status, self._residual, self._sensors, t._tip_H, t._strain_shape, t.params.length,
-            t._sensor_std, noise, t._sensor_scales, t._obs_bounds, self._sensor_obs,
-        )
+        batch_step(self._sim, self._settings, n_steps, self._restart, active, self._drives, self._arm,
+                   self.task.vector, self._sensors, self._use_sensors, self._out)
 
     def _observation(self, i: int) -> np.ndarray:
-        t = self.template
-        if self._sensors:
-            return self._sensor_obs[i].astype(np.float32)
-        obs = self._obs[i]
-        if t.observation_noise > 0:
+        if self._use_sensors:
+            return self._out.sensor_obs[i].astype(np.float32)
+        obs = self._out.obs[i]
+        sigma = self.config.observation_noise
+        if sigma > 0:
             obs = obs.copy()
-            obs[:-1] += self._rngs[i].normal(0.0, t.observation_noise, obs.size - 1)
-            np.clip(obs, -t._obs_bounds, t._obs_bounds, out=obs)
+            obs[:-1] += self._rngs[i].normal(0.0, sigma, obs.size - 1)
+            bounds = self.task.observation_bounds
+            np.clip(obs, -bounds, bounds, out=obs)
         return obs.astype(np.float32)
 
     def _infos(self, mask: np.ndarray, penalty: np.ndarray, errors) -> dict:
-        t = self._terms
-        theta = self._readout[:, 0].copy()
-        tip = self._readout[:, 2].copy()
-        out = {
-            "time": self._steps * self.template.control_dt,
-            "theta": theta,
-            "theta_dot": self._readout[:, 1].copy(),
-            "tip_deflection": tip,
-            "torque": self._torque.copy(),
-            "target": self._target.copy(),
-            "payload_mass": self._payload[:, 0].copy(),
-            "multipliers": self._x[:, 5 * self._nq:5 * self._nq + 2].copy(),
-            "constraint_residual": self._residual.copy(),
-            "settled": (np.abs(theta - self._target) <= self._band) & (np.abs(tip) <= 1e-3),
-            "reward_angle": t[:, 0].copy(),
-            "reward_tip": t[:, 1].copy(),
-            "reward_rate": t[:, 2].copy(),
-            "reward_torque": t[:, 3].copy(),
-            "reward_settle": t[:, 4].copy(),
-            "reward_termination": penalty,
-            "out_of_bounds": _BOUND_NAMES[self._codes],
-            "simulation_error": errors,
-        }
+        o = self._out
+        out = self.task.info(
+            time=self._steps * self.config.control_dt, readout=o.readout, torque=o.torque, target=o.target,
+            payload_mass=self._payload[:, 0], multipliers=self._sim.x[:, self._layout.multipliers],
+            constraint_residual=o.residual, band=o.band, terms=o.terms, penalty=penalty,
+            out_of_bounds=_BOUND_NAMES[o.codes], simulation_error=errors,
+        )
         for k in list(out):
             out["_" + k] = mask.copy()
         return out
@@ -274,7 +260,7 @@ class FlexArmVectorEnv(VectorEnv):
         for i in np.flatnonzero(mask):
             opts = {k: (v[i] if k in per_env else v) for k, v in options.items()}
             try:
-                checked[i] = self.template.episode_options(opts)
+                checked[i] = self.task.episode_options(opts)
             except ValueError as e:
                 raise ValueError(f"sub-environment {i}: {e}") from None
         for i in np.flatnonzero(mask):
@@ -292,49 +278,51 @@ class FlexArmVectorEnv(VectorEnv):
         if not np.all(np.isfinite(a)):
             bad = np.flatnonzero(~np.isfinite(a)).tolist()
             raise ValueError(f"actions must be finite; sub-environments {bad} are not")
-        t = self.template
+        c = self.config
+        o = self._out
+        sim = self._sim
         next_step = self.autoreset_mode == AutoresetMode.NEXT_STEP
         resetting = self._autoreset.copy() if next_step else np.zeros(N, dtype=bool)
         for i in np.flatnonzero(resetting):
             self._reset_one(i, None, None)
         active = ~resetting
-        torque = np.clip(a, -1.0, 1.0) * t.max_torque
-        self._torque[active] = torque[active]
-        np.copyto(self._x_saved, self._x)
-        self._evaluate(active, t.substeps, np.ones(N, dtype=bool))
-        ok = self._status == OK
+        torque = np.clip(a, -1.0, 1.0) * c.max_torque
+        o.torque[active] = torque[active]
+        np.copyto(self._x_saved, sim.x)
+        self._evaluate(active, c.substeps, np.ones(N, dtype=bool))
+        ok = o.status == OK
         failed = active & ~ok
         # As MBDSimulator.step: a sub-environment that failed in its first substep gets back
         # what the restart or the jump changed, and every one is evaluated at its last good step.
         sim_time = {}
         if failed.any():
             for i in np.flatnonzero(failed):
-                done = int(self._info[i, 3])
+                done = int(sim.info[i, 3])
                 if done == 0:
-                    self._x[i] = self._x_saved[i]
-                sim_time[i] = (int(self._steps[i]) * t.substeps + done) * t.dt
+                    sim.x[i] = self._x_saved[i]
+                sim_time[i] = (int(self._steps[i]) * c.substeps + done) * c.dt
             self._evaluate(np.zeros(N, dtype=bool), 0, np.zeros(N, dtype=bool))
         self._restart[active] = ~ok[active]
         self._steps[active] += 1
         errors = np.array([""] * N, dtype=object)
         for i, t_good in sim_time.items():
-            errors[i] = str(SimulationError(STATUS_MESSAGES[int(self._status[i])], t_good + t.dt,
-                                            int(self._info[i, 0]), float(self._info[i, 1])))
-        terminated = active & ((self._codes != 0) | failed)
+            errors[i] = str(SimulationError(STATUS_MESSAGES[int(o.status[i])], t_good + c.dt,
+                                            int(sim.info[i, 0]), float(sim.info[i, 1])))
+        terminated = active & ((o.codes != 0) | failed)
         truncated = active & ~terminated & (self._steps >= self.max_steps)
         penalty = np.zeros(N)
         for i in np.flatnonzero(terminated):
-            penalty[i] = t.termination_penalty(int(self._steps[i]), float(self._band[i]))
-        rewards = np.where(active, self._terms.sum(axis=1) + penalty, 0.0)
-        if self._sensors or t.observation_noise > 0:
+            penalty[i] = self.task.termination_penalty(int(self._steps[i]), float(o.band[i]))
+        rewards = np.where(active, o.terms.sum(axis=1) + penalty, 0.0)
+        if self._use_sensors or c.observation_noise > 0:
             obs = np.stack([self._observation(i) for i in range(N)])
         else:  # no per-env randomness: one cast for the batch
-            obs = self._obs.astype(np.float32)
+            obs = o.obs.astype(np.float32)
         infos = self._infos(np.ones(N, dtype=bool), penalty, errors)
         for i, t_good in sim_time.items():
             infos["time"][i] = t_good
         rewards[resetting] = 0.0
-        self._status[:] = OK
+        o.status[:] = OK
         done = terminated | truncated
         if next_step:
             self._autoreset = done

@@ -97,6 +97,16 @@ class MultibodySystem:
         except ValueError:
             raise KeyError(f"no joint {name!r}; joints are {self.joint_names}") from None
 
+    def rotation_index(self, body: str) -> int:
+        """Index of the body's rotation angle theta in q (its reference frame's angle) [rad]."""
+        return self.coordinate_index(f"{self.body_names[self.body_index(body)]}.theta")
+
+    def modal_indices(self) -> np.ndarray:
+        """Indices of every modal (flexible) coordinate in q, body by body."""
+        return np.concatenate(
+            [np.arange(self.modal_slice(b).start, self.modal_slice(b).stop) for b in self.body_names] or [[]]
+        ).astype(int)
+
     def modal_slice(self, body: str) -> slice:
         b = self.body_index(body)
         start = int(self.model.body_f[b])

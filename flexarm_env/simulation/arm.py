@@ -16,13 +16,13 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from ..errors import SimulationError
-from ..model.arm import BEAM, JOINT, one_link_arm
+from ..model.arm import BEAM, one_link_arm
 from ..model.lagrange import LagrangeModel
 from ..model.parameters import ArmParameters
 from ..validation import flag, integer, real, time_step
 from .simulator import MBDSimulator
 
-__all__ = ["ArmState", "MBDArm", "LagrangeArm", "make_arm", "ODE_METHODS"]
+__all__ = ["ArmCoordinates", "ArmState", "MBDArm", "LagrangeArm", "make_arm", "ODE_METHODS"]
 
 ODE_METHODS = ("RK45", "DOP853", "RK23", "Radau", "BDF", "LSODA")
 #: solve_ivp's tolerances: rtol from 100 machine epsilons (below, solve_ivp raises it with
@@ -70,6 +70,17 @@ class ArmState(NamedTuple):
     q_dot: np.ndarray
 
 
+class ArmCoordinates(NamedTuple):
+    """Where the arm's read-outs sit in its (q, qd) arrays (:meth:`MBDArm.state_arrays`), for
+    compiled code (the task's observation and reward, the sensors)."""
+
+    theta: int  # index of the joint angle [rad]
+    modes: int  # index of the first of the n_modes modal coordinates [m]
+    n_modes: int
+    tip_shape: np.ndarray  # (n_modes,) mode shapes at the tip: tip deflection = tip_shape . q_f [m]
+    tip_H: np.ndarray  # (n_modes, n_modes) foreshortening H(L) of the tip (zero without stiffening)
+
+
 class _OverBudget(Exception):
     """solve_ivp spent its evaluations (see MAX_RHS_CALLS)."""
 
@@ -92,35 +103,16 @@ class MBDArm:
         self.system = one_link_arm(params, merge_welds=flag("merge_welds", merge_welds), basis=basis)
         self.sim = MBDSimulator(self.system, integrator, dt, newton_tol)
         self.dt = self.sim.dt
-        b = self.system.body_index(BEAM)
-        self._theta = 3 * b + 2
+        self._theta = self.system.rotation_index(BEAM)
         self._modes = self.system.modal_slice(BEAM)
         self._tip = self.system.point_data(BEAM, params.length)
-        self._joint = self.system.joint_index(JOINT)
         self._independent = [self._theta] + list(range(self._modes.start, self._modes.stop))
         self._u = np.zeros(1)
+        self.coordinates = ArmCoordinates(self._theta, self._modes.start, params.n_modes, self._tip.S, self._tip.H)
 
     @property
     def integrator_name(self) -> str:
         return self.sim.integrator.name
-
-    # arrays for compiled task code: joint angle at index_theta, modes from index_modes
-    @property
-    def index_theta(self) -> int:
-        return self._theta
-
-    @property
-    def index_modes(self) -> int:
-        return self._modes.start
-
-    @property
-    def tip_shape(self) -> np.ndarray:
-        return self._tip.S
-
-    @property
-    def tip_H(self) -> np.ndarray:
-        """Foreshortening of the tip, H(L) (zero without stiffening)."""
-        return self._tip.H
 
     @property
     def modes(self):
@@ -220,22 +212,12 @@ class LagrangeArm:
         n = params.n_modes
         self._n = n
         self._tip_H = self.model.beam.slope_integral(params.length) if params.geometric_stiffening else np.zeros((n, n))
+        self.coordinates = ArmCoordinates(0, 1, n, self.model.tip_shape, self._tip_H)
         self.reset()
 
     @property
     def integrator_name(self) -> str:
         return self.method
-
-    index_theta = 0
-    index_modes = 1
-
-    @property
-    def tip_shape(self) -> np.ndarray:
-        return self.model.tip_shape
-
-    @property
-    def tip_H(self) -> np.ndarray:
-        return self._tip_H
 
     @property
     def modes(self):

@@ -1,17 +1,30 @@
-"""One function to run the arm in either formulation under open- or closed-loop torque."""
+"""One function for a whole run: the one-link arm in either formulation, or any assembled system.
+
+:func:`simulate` records every step. The input is a constant, a function of time
+``torque(t)`` (sampled at every integration step), or a feedback law
+``torque(t, state)`` (sampled every ``control_dt`` and held in between). On the multibody
+model the steps between samples run in one compiled call that also records them
+(:meth:`~flexarm_env.simulation.MBDSimulator.advance_recorded`), so a run costs little more
+than its compiled steps (``benchmarks/bench_simulator.py`` measures it side by side).
+"""
 
 from __future__ import annotations
 
+import collections
 import dataclasses
+import inspect
 import math
+from typing import NamedTuple
 
 import numpy as np
 
 from ..model.parameters import ArmParameters
+from ..model.system import MultibodySystem
 from ..validation import MAX_SUBSTEPS, duration, real, steps_in, time_step
 from .arm import ArmState, make_arm
+from .simulator import MBDSimulator, Recording
 
-__all__ = ["simulate", "SimulationResult", "MAX_SAMPLES"]
+__all__ = ["simulate", "SimulationResult", "SystemResult", "SystemState", "MAX_SAMPLES"]
 
 #: Most steps one call records: every array holds a sample per step, 10 million samples
 #: are about 1 GB of results with 8 modes (run an arm object directly for longer runs).
@@ -52,6 +65,142 @@ class SimulationResult:
     params: ArmParameters
 
 
+class SystemState(NamedTuple):
+    """What a feedback law on an assembled system sees: time [s], q and qd (views: copy to keep)."""
+
+    t: float
+    q: np.ndarray
+    qd: np.ndarray
+
+
+@dataclasses.dataclass
+class SystemResult:
+    """A run of an assembled system, every ``dt``; ``input[k]`` is held over [t[k], t[k+1]).
+
+    ``result["beam.theta"]`` is a coordinate's series by name (``system.coordinate_names``),
+    ``readouts`` the named read-outs asked for, ``point(body, point)`` a point's (x, y).
+    """
+
+    t: np.ndarray  # (N,) [s]
+    q: np.ndarray  # (N, n)
+    qd: np.ndarray  # (N, n)
+    qdd: np.ndarray  # (N, n)
+    lam: np.ndarray  # (N, m) Lagrange multipliers
+    input: np.ndarray  # (N, n_inputs) [N m]
+    constraint_residual: np.ndarray  # (N,)
+    readouts: dict
+    system: MultibodySystem
+    integrator: str
+    dt: float
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.q[:, self.system.coordinate_index(name)]
+
+    def point(self, body: str, point) -> np.ndarray:
+        """(N, 2) inertial position of a body's point [m] (a beam: its axial coordinate)."""
+        return np.array([self.system.point_position(body, point, q) for q in self.q])
+
+
+def _input_kind(torque) -> str:
+    """'constant', 'time' (torque(t)) or 'feedback' (torque(t, state))."""
+    if not callable(torque):
+        return "constant"
+    try:
+        inspect.signature(torque).bind(0.0, None)
+    except TypeError:
+        return "time"
+    except ValueError:  # no signature (a builtin): a feedback law, as before
+        return "feedback"
+    return "feedback"
+
+
+def _input_value(value, t: float, n_inputs: int, kind: str) -> np.ndarray:
+    """An input value, checked: ``n_inputs`` finite numbers [N m]."""
+    if not isinstance(value, (str, bytes, bool)):
+        try:
+            u = np.asarray(value, dtype=float).reshape(n_inputs)
+        except (TypeError, ValueError):
+            pass
+        else:
+            if not np.all(np.isfinite(u)):
+                raise ValueError(f"the torque {kind} returned {value!r} at t = {t:.6g} s; it must be finite")
+            return u
+    raise ValueError(f"the torque {kind} returned {value!r} at t = {t:.6g} s; it must be {n_inputs} number(s) [N m]")
+
+
+def _run_recorded(sim: MBDSimulator, torque, kind: str, n_steps: int, hold: int, state_of, recording: Recording):
+    """Drive ``sim`` ``n_steps`` steps, recording rows 0..n_steps; returns the (n_steps + 1, na) inputs."""
+    na = sim.system.n_inputs
+    dt = sim.dt
+    inputs = np.empty((n_steps + 1, na))
+    if kind == "constant":
+        inputs[:] = _input_value(torque, 0.0, na, "")
+        sim.advance_recorded(inputs[:n_steps], recording, 0)
+    elif kind == "time":
+        for k in range(n_steps + 1):
+            t = k * dt
+            inputs[k] = _input_value(torque(t), t, na, "function")
+        sim.advance_recorded(inputs[:n_steps], recording, 0)
+    else:
+        for k0 in range(0, n_steps, hold):
+            t = k0 * dt
+            k1 = min(k0 + hold, n_steps)
+            inputs[k0:k1] = _input_value(torque(t, state_of()), t, na, "callable")
+            sim.advance_recorded(inputs[k0:k1], recording, k0)
+        t = n_steps * dt
+        inputs[n_steps] = _input_value(torque(t, state_of()), t, na, "callable")
+    _record_last(sim, recording, n_steps)
+    return inputs
+
+
+def _record_last(sim: MBDSimulator, recording: Recording, row: int) -> None:
+    recording.q[row] = sim.q
+    recording.qd[row] = sim.qd
+    recording.qdd[row] = sim.qdd
+    recording.lam[row] = sim.lam
+    recording.residual[row] = sim.constraint_residual()
+
+
+#: Arms kept between calls: assembling one (modes, bodies, joints) costs about 25 ms, the
+#: compiled steps of a 2 s run about 4 ms. A run takes its arm out of the cache (a run in
+#: another thread builds its own) and puts it back when it ends; it resets the arm first.
+ARM_CACHE_SIZE = 8
+_ARMS: collections.OrderedDict = collections.OrderedDict()
+
+
+def _arm_key(model, integrator, dt, params, arm_options):
+    try:
+        key = (model, integrator, dt, params, tuple(sorted(arm_options.items())))
+        hash(key)
+    except TypeError:  # an unhashable option: not cached
+        return None
+    return key
+
+
+def _take_arm(key, model, integrator, dt, params, arm_options):
+    arm = _ARMS.pop(key, None) if key is not None else None
+    return make_arm(model, integrator, dt, params, **arm_options) if arm is None else arm
+
+
+def _return_arm(key, arm) -> None:
+    if key is not None:
+        _ARMS[key] = arm
+        while len(_ARMS) > ARM_CACHE_SIZE:
+            _ARMS.popitem(last=False)
+
+
+def _check_run(t_final, dt, control_dt, kind):
+    t_final = duration(t_final, "t_final")
+    dt = time_step(dt)
+    n_steps = steps_in(t_final, dt, max_steps=MAX_SAMPLES - 1)
+    if kind == "time" and control_dt is not None:
+        raise ValueError("a torque(t) function is sampled at every integration step: control_dt is for a feedback "
+                         "law torque(t, state)")
+    control_dt = dt if control_dt is None else time_step(control_dt, "control_dt")
+    hold = steps_in(control_dt, dt, "control_dt", max_steps=MAX_SUBSTEPS)
+    return t_final, dt, n_steps, hold
+
+
 def simulate(
     torque,
     t_final: float,
@@ -61,21 +210,35 @@ def simulate(
     params: ArmParameters = ArmParameters(),
     control_dt: float | None = None,
     initial_state: dict | None = None,
+    system: MultibodySystem | None = None,
+    readouts: dict | None = None,
     **arm_options,
-) -> SimulationResult:
-    """Simulate the one-link arm from rest (or ``initial_state``) to ``t_final``.
+):
+    """Simulate the one-link arm (or an assembled ``system``) from rest to ``t_final``.
 
     Parameters
     ----------
-    torque : float or callable ``torque(t, state) -> float`` [N m], ``state`` an
-        :class:`~flexarm_env.simulation.arm.ArmState`; sampled every ``control_dt`` (default
-        ``dt``) and held in between (zero-order hold).
-    model : ``"mbd"`` (multibody DAE) or ``"lagrange"`` (reduced ODE).
+    torque : the input [N m]: a number (or, for a ``system``, ``n_inputs`` numbers);
+        a function of time ``torque(t)``, sampled at every integration step; or a feedback
+        law ``torque(t, state)``, ``state`` an :class:`~flexarm_env.simulation.ArmState`
+        (a :class:`SystemState` for a ``system``), sampled every ``control_dt`` (default
+        ``dt``) and held in between (zero-order hold). A callable that accepts two
+        arguments is a feedback law.
+    model : ``"mbd"`` (multibody DAE) or ``"lagrange"`` (reduced ODE; the arm only).
     integrator : MBD: ``"hht"`` (default), ``"newmark"``, ``"generalized-alpha"``;
         Lagrange: a :func:`scipy.integrate.solve_ivp` method, ``"RK45"`` (default) or
         ``"DOP853"``; ``rtol``, ``atol`` go in ``arm_options``.
     dt : integration step (MBD) and sampling period [s]; must divide ``t_final``.
-    initial_state : optional dict with keys theta, theta_dot, q, q_dot.
+    initial_state : the arm: a dict with keys theta, theta_dot, q, q_dot; a ``system``:
+        a dict with keys q, qd (``n_coordinates`` numbers each, assembled to the constraints).
+    system : an assembled :class:`~flexarm_env.model.MultibodySystem` to run instead of
+        the arm of ``params`` (``arm_options``: those of :class:`MBDSimulator`).
+    readouts : for a ``system``: ``{name: f(t, q, qd)}``, evaluated at every recorded
+        step into ``result.readouts[name]``.
+
+    Returns
+    -------
+    :class:`SimulationResult` for the arm, :class:`SystemResult` for a ``system``.
 
     ``t_final`` is at most :data:`~flexarm_env.validation.MAX_DURATION` and
     :data:`MAX_SAMPLES` steps, ``dt`` and ``control_dt`` are in
@@ -84,30 +247,76 @@ def simulate(
     Raises ``ValueError`` for a bad input and
     :class:`~flexarm_env.errors.SimulationError` if the integrator fails.
     """
-    t_final = duration(t_final, "t_final")
-    dt = time_step(dt)
-    n_steps = steps_in(t_final, dt, max_steps=MAX_SAMPLES - 1)
-    control_dt = dt if control_dt is None else time_step(control_dt, "control_dt")
-    hold = steps_in(control_dt, dt, "control_dt", max_steps=MAX_SUBSTEPS)
-    law = torque if callable(torque) else (lambda t, s, _v=real("torque", torque, unit="N m"): _v)
+    kind = _input_kind(torque)
+    t_final, dt, n_steps, hold = _check_run(t_final, dt, control_dt, kind)
+    if system is not None:
+        return _simulate_system(system, torque, kind, n_steps, hold, dt, model, integrator, initial_state, readouts,
+                                arm_options)
+    if readouts is not None:
+        raise ValueError("readouts are for a system; the arm's result has its read-outs by name")
+    if kind == "constant":
+        torque = real("torque", torque, unit="N m")
     if initial_state is not None and not isinstance(initial_state, dict):
         raise ValueError(f"initial_state must be None or a dict with keys {INITIAL_STATE_KEYS}, got {initial_state!r}")
     unknown = set(initial_state or {}) - set(INITIAL_STATE_KEYS)
     if unknown:
         raise ValueError(f"unknown initial_state key(s) {sorted(unknown)}; use {INITIAL_STATE_KEYS}")
-    arm = make_arm(model, integrator, dt, params, **arm_options)
-    arm.reset(**(initial_state or {}))
+    key = _arm_key(model, integrator, dt, params, arm_options)
+    arm = _take_arm(key, model, integrator, dt, params, arm_options)
+    try:
+        arm.reset(**(initial_state or {}))
+        if arm.formulation == "mbd":
+            return _simulate_mbd_arm(arm, torque, kind, n_steps, hold, dt, model, params)
+        return _simulate_lagrange_arm(arm, torque, kind, n_steps, hold, dt, model, params)
+    finally:
+        _return_arm(key, arm)
 
+
+def _simulate_mbd_arm(arm, torque, kind, n_steps, hold, dt, model, params) -> SimulationResult:
+    sim = arm.sim
+    N = n_steps + 1
+    rec = Recording.allocate(N, sim.system.n_coordinates, sim.system.n_constraints)
+    law = torque if kind != "feedback" else (lambda t, state: torque(t, arm.state()))
+    inputs = _run_recorded(sim, law, kind, n_steps, hold, lambda: None, rec)
+    c = arm.coordinates
+    modes = slice(c.modes, c.modes + c.n_modes)
+    q_modes = rec.q[:, modes]
+    return SimulationResult(
+        t=np.arange(N) * dt,
+        theta=rec.q[:, c.theta].copy(),
+        theta_dot=rec.qd[:, c.theta].copy(),
+        q=q_modes.copy(),
+        q_dot=rec.qd[:, modes].copy(),
+        tip_deflection=q_modes @ c.tip_shape,
+        torque=inputs[:, 0].copy(),
+        lam=rec.lam,
+        constraint_residual=rec.residual,
+        model=model,
+        integrator=arm.integrator_name,
+        dt=dt,
+        params=params,
+    )
+
+
+def _simulate_lagrange_arm(arm, torque, kind, n_steps, hold, dt, model, params) -> SimulationResult:
     n = params.n_modes
     N = n_steps + 1
     out = {
         "theta": np.empty(N), "theta_dot": np.empty(N), "q": np.empty((N, n)), "q_dot": np.empty((N, n)),
         "tip": np.empty(N), "torque": np.empty(N),
     }
-    mbd = arm.formulation == "mbd"
-    m = arm.system.n_constraints if mbd else 0
-    lam = np.empty((N, m)) if mbd else None
-    residual = np.empty(N) if mbd else None
+    if kind == "constant":
+        value = torque
+
+        def law(t, state):
+            return value
+    elif kind == "time":
+        hold = 1
+
+        def law(t, state):
+            return torque(t)
+    else:
+        law = torque
 
     def record(k: int, tau: float) -> None:
         out["theta"][k] = arm.joint_angle()
@@ -116,34 +325,44 @@ def simulate(
         out["q_dot"][k] = arm.modal_rates()
         out["tip"][k] = arm.tip_deflection()
         out["torque"][k] = tau
-        if mbd:
-            lam[k] = arm.multipliers()
-            residual[k] = arm.constraint_residual()
 
     tau = 0.0
     for k in range(n_steps):
         if k % hold == 0:
             t = k * dt
             tau = _torque_value(law(t, arm.state()), t)
-            arm.step(tau, 0)  # MBD: accelerations and multipliers consistent with the new torque
+            arm.step(tau, 0)
         record(k, tau)
         arm.step(tau, 1)
     record(n_steps, _torque_value(law(n_steps * dt, arm.state()), n_steps * dt))
     return SimulationResult(
-        t=np.arange(N) * dt,
-        theta=out["theta"],
-        theta_dot=out["theta_dot"],
-        q=out["q"],
-        q_dot=out["q_dot"],
-        tip_deflection=out["tip"],
-        torque=out["torque"],
-        lam=lam,
-        constraint_residual=residual,
-        model=model,
-        integrator=arm.integrator_name,
-        dt=dt,
-        params=params,
+        t=np.arange(N) * dt, theta=out["theta"], theta_dot=out["theta_dot"], q=out["q"], q_dot=out["q_dot"],
+        tip_deflection=out["tip"], torque=out["torque"], lam=None, constraint_residual=None, model=model,
+        integrator=arm.integrator_name, dt=dt, params=params,
     )
+
+
+def _simulate_system(system, torque, kind, n_steps, hold, dt, model, integrator, initial_state, readouts,
+                     options) -> SystemResult:
+    if not isinstance(system, MultibodySystem):
+        raise ValueError(f"system must be an assembled MultibodySystem, got {system!r}")
+    if model != "mbd":
+        raise ValueError("an assembled system runs on the multibody model: model must be 'mbd'")
+    if readouts is not None and not (isinstance(readouts, dict) and all(callable(f) for f in readouts.values())):
+        raise ValueError("readouts must be a dict {name: f(t, q, qd)}")
+    if initial_state is not None and (not isinstance(initial_state, dict) or set(initial_state) - {"q", "qd"}):
+        raise ValueError(f"initial_state of a system must be None or a dict with keys q, qd, got {initial_state!r}")
+    sim = MBDSimulator(system, "hht" if integrator is None else integrator, dt, **options)
+    sim.reset(**(initial_state or {}))
+    N = n_steps + 1
+    rec = Recording.allocate(N, system.n_coordinates, system.n_constraints)
+    inputs = _run_recorded(sim, torque, kind, n_steps, hold, lambda: SystemState(sim.t, sim.q, sim.qd), rec)
+    t = np.arange(N) * dt
+    values = {}
+    for name, f in (readouts or {}).items():
+        values[name] = np.array([f(t[k], rec.q[k], rec.qd[k]) for k in range(N)])
+    return SystemResult(t, rec.q, rec.qd, rec.qdd, rec.lam, inputs, rec.residual, values, system,
+                        sim.integrator.name, dt)
 
 
 __all__ += ["ArmState"]

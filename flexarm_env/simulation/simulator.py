@@ -12,6 +12,8 @@ torque causes at t_n (see :mod:`flexarm_env.simulation.integrators.generalized_a
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from .._jit import cached_njit
@@ -20,65 +22,54 @@ from ..model import kernel
 from ..model.packing import pack_model, unpack_model
 from ..model.system import MultibodySystem
 from ..validation import integer, real, time_step
-from .integrators import STATUS_MESSAGES, GeneralizedAlpha, make_integrator
-from .integrators.generalized_alpha import OK, consistent_state, input_jump, newton_step
+from .integrators import GeneralizedAlpha, make_integrator
+from .integrators.arrays import workspace_size, workspace_views
+from .integrators.generalized_alpha import consistent_state, input_jump, newton_step
+from .layout import (
+    BAD_INPUT,
+    OK,
+    STATUS_MESSAGES,
+    StateLayout,
+    block_starts,
+    held_input_view,
+    next_state_views,
+    state_views,
+    step_settings,
+)
 
-__all__ = ["MBDSimulator", "advance_core", "advance_model", "workspace_views", "MAX_NEWTON_TOL", "MAX_ITERATIONS"]
+__all__ = ["MBDSimulator", "Recording", "advance_core", "advance_model", "MAX_NEWTON_TOL", "MAX_ITERATIONS"]
 
-BAD_INPUT = -1
+class Recording(NamedTuple):
+    """Time series of a run, one row per recorded step (see :meth:`MBDSimulator.advance_recorded`)."""
+
+    q: np.ndarray  # (rows, n) generalized coordinates
+    qd: np.ndarray  # (rows, n) velocities
+    qdd: np.ndarray  # (rows, n) accelerations
+    lam: np.ndarray  # (rows, m) Lagrange multipliers
+    residual: np.ndarray  # (rows,) max |phi(q, t)|
+
+    @staticmethod
+    def allocate(rows: int, n: int, m: int) -> Recording:
+        return Recording(np.empty((rows, n)), np.empty((rows, n)), np.empty((rows, n)), np.empty((rows, m)),
+                         np.empty(rows))
+
+
 #: Loosest Newton tolerance [m or rad]: a position correction of 1 mm is no solution.
 MAX_NEWTON_TOL = 1e-3
 #: Most Newton iterations per step: a converging step takes 2 or 3; more only burns time.
 MAX_ITERATIONS = 1000
 
 
-@cached_njit(no_cpython_wrapper=True)
-def workspace_views(wf, piv, n, m, nm):
-    """View the flat scratch buffer as the integrator's workspace tuple."""
-    N = n + m
-    o = 0
-    M = wf[o:o + n * n].reshape((n, n))
-    o += n * n
-    f = wf[o:o + n]
-    o += n
-    dMa = wf[o:o + n * n].reshape((n, n))
-    o += n * n
-    dfq = wf[o:o + n * n].reshape((n, n))
-    o += n * n
-    dfv = wf[o:o + n * n].reshape((n, n))
-    o += n * n
-    phi = wf[o:o + m]
-    o += m
-    phiq = wf[o:o + m * n].reshape((m, n))
-    o += m * n
-    gamma = wf[o:o + m]
-    o += m
-    work = wf[o:o + 6 * nm].reshape((6, nm))
-    o += 6 * nm
-    J = wf[o:o + N * N].reshape((N, N))
-    o += N * N
-    rhs = wf[o:o + N]
-    return (M, f, dMa, dfq, dfv, phi, phiq, gamma, work, J, rhs, piv)
-
-
-def workspace_size(n: int, m: int, nm: int) -> int:
-    return 4 * n * n + n + 2 * m + m * n + 6 * nm + (n + m) ** 2 + (n + m)
-
-
-def state_size(n: int, m: int, na: int) -> int:
-    """Per state: q, qd, qdd, M qdd, f (n each), lambda (m); then the held input (na)."""
-    return 2 * (5 * n + m) + na
-
-
 @cached_njit
 def advance_core(fb, ib, settings, n_steps, u, restart, drives, x, wf, piv, info):
     """Advance one system ``n_steps`` with ``u`` held; returns (status, steps done).
 
-    ``settings`` = (alpha_m, alpha_f, beta, gamma, h, tol, max_iter). ``x`` holds the
-    current state (q, qd, qdd, i = M qdd, f, lambda), the next state in the same layout,
-    and the input held over the last step. A non-finite ``u`` returns BAD_INPUT before
-    anything changes. Shared by the single simulator and the batched one, so that both
-    compute the same numbers.
+    ``fb``, ``ib`` are the packed model (:mod:`flexarm_env.model.packing`), ``settings`` a
+    :class:`~flexarm_env.simulation.layout.StepSettings`, ``x`` the state vector
+    (:class:`~flexarm_env.simulation.layout.StateLayout`), ``wf`` and ``piv`` the flat
+    workspace, ``drives[k]`` the driving constraints' values at step k. A non-finite ``u``
+    returns BAD_INPUT before anything changes. Shared by the single simulator and the
+    batched one (:mod:`flexarm_env.simulation.batch`), so that both compute the same numbers.
     """
     for k in range(u.shape[0]):
         if not np.isfinite(u[k]):
@@ -95,51 +86,84 @@ def advance_model(model, ws, settings, n_steps, u, restart, drives, x, info):
     Inlined into its two callers (numba IR): compiled on its own, its library would link the
     whole integrator and kernel, and each caller would optimize all of it once more.
     """
-    coeffs = settings[0:4]
-    h = settings[4]
-    tol = settings[5]
-    max_iter = int(settings[6])
     n = model.n
     m = model.m
-    size = 5 * n + m
-    q, v, a, i_n, f_n = x[0:n], x[n:2 * n], x[2 * n:3 * n], x[3 * n:4 * n], x[4 * n:5 * n]
-    lam = x[5 * n:size]
-    y = x[size:2 * size]
-    q1, v1, a1, i1, f1 = y[0:n], y[n:2 * n], y[2 * n:3 * n], y[3 * n:4 * n], y[4 * n:5 * n]
-    lam1 = y[5 * n:size]
-    held = x[2 * size:]
+    now = state_views(x, n, m)
+    nxt = next_state_views(x, n, m)
+    held = held_input_view(x, n, m)
     changed = False
     for k in range(u.shape[0]):
         if u[k] != held[k]:
             changed = True
     status = OK
     if restart:
-        status = consistent_state(kernel.evaluate, model, q, v, u, drives[0], a, lam, i_n, f_n, ws)
+        status = consistent_state(kernel.evaluate, model, now, u, drives[0], ws)
     elif changed:
-        status = input_jump(kernel.evaluate, kernel.input_force, model, q, v, held, u, drives[0], a, lam, i_n, f_n, ws)
+        status = input_jump(kernel.evaluate, kernel.input_force, model, now, held, u, drives[0], ws)
     if status != OK:
         return status, 0
     for k in range(u.shape[0]):
         held[k] = u[k]
+    size = block_starts(n, m)[5]  # the current state's length; the next state follows it
+    # Local names for the arrays written here: inlined into a parallel loop (the batched env),
+    # numba would drop a write made through a tuple's attribute (see simulation.batch).
+    lam_now = now.lam
+    lam_next = nxt.lam
     for step in range(n_steps):
         for r in range(m):
-            lam1[r] = lam[r]
-        status = newton_step(
-            kernel.evaluate, model, h, coeffs, tol, max_iter, u, drives[step + 1],
-            q, v, a, i_n, f_n, q1, v1, a1, lam1, i1, f1, ws, info,
-        )
+            lam_next[r] = lam_now[r]
+        status = newton_step(kernel.evaluate, model, settings, u, drives[step + 1], now, nxt, ws, info)
         if status != OK:
             return status, step
         for k in range(size):
-            x[k] = y[k]
+            x[k] = x[size + k]
     return OK, n_steps
+
+
+@cached_njit
+def advance_recorded(fb, ib, settings, inputs, restart, drives, x, wf, piv, info, recording, first_row):
+    """Advance ``len(inputs)`` steps, input row j held over step j, recording every step's start.
+
+    Row ``first_row + j`` of the :class:`Recording` receives the state at the start of step
+    j, after the input jump (so its multipliers are consistent with input j). Returns
+    (status, steps done); on a failure the state is left as by :func:`advance_core`.
+    """
+    model = unpack_model(fb, ib)
+    ws = workspace_views(wf, piv, model.n, model.m, model.phibar.shape[1])
+    n = model.n
+    now = state_views(x, n, model.m)
+    for j in range(inputs.shape[0]):
+        u = inputs[j]
+        for k in range(u.shape[0]):
+            if not np.isfinite(u[k]):
+                return BAD_INPUT, j
+        status, _ = advance_model(model, ws, settings, 0, u, restart and j == 0, drives[j:j + 1], x, info)
+        if status != OK:
+            return status, j
+        row = first_row + j
+        for i in range(n):
+            recording.q[row, i] = now.q[i]
+            recording.qd[row, i] = now.qd[i]
+            recording.qdd[row, i] = now.qdd[i]
+        for r in range(model.m):
+            recording.lam[row, r] = now.lam[r]
+        recording.residual[row] = kernel.constraint_residual(model, now.q, drives[j])
+        status, done = advance_model(model, ws, settings, 1, u, False, drives[j:j + 2], x, info)
+        if status != OK:
+            return status, j
+    return OK, inputs.shape[0]
+
+
+@cached_njit(inline="always")
+def residual_model(model, x, drive):
+    """max |phi(q, t)| at the state held in ``x`` (compiled callers)."""
+    return kernel.constraint_residual(model, x[0:model.n], drive)
 
 
 @cached_njit
 def residual_core(fb, ib, x, drive):
     """max |phi(q, t)| at the state held in ``x``."""
-    model = unpack_model(fb, ib)
-    return kernel.constraint_residual(model, x[0:model.n], drive)
+    return residual_model(unpack_model(fb, ib), x, drive)
 
 
 class MBDSimulator:
@@ -156,6 +180,11 @@ class MBDSimulator:
     max_iterations : Newton iterations before a :class:`SimulationError`, 1..MAX_ITERATIONS.
     drive : for systems with driving constraints, ``drive(t) -> (n_drivers, 3)`` array of
         (theta_d, dtheta_d/dt, d^2theta_d/dt^2).
+
+    Attributes
+    ----------
+    layout : the :class:`~flexarm_env.simulation.layout.StateLayout` of the state vector.
+    settings : the :class:`~flexarm_env.simulation.layout.StepSettings` of the compiled step.
     """
 
     def __init__(
@@ -177,12 +206,11 @@ class MBDSimulator:
         self.newton_tol = float(newton_tol)
         self.max_iterations = int(max_iterations)
         self.drive = drive
-        self._settings = np.concatenate(
-            [self.integrator.coefficients, [self.dt, self.newton_tol, self.max_iterations]]
-        )
-        n, m, na = system.n_coordinates, system.n_constraints, system.n_inputs
+        self.settings = step_settings(self.integrator, self.dt, self.newton_tol, self.max_iterations)
+        self.layout = StateLayout.of(system)
+        n, m = system.n_coordinates, system.n_constraints
         self._fb, self._ib = pack_model(system.model)
-        self._x = np.zeros(state_size(n, m, na))
+        self._x = np.zeros(self.layout.size)
         self._last_good = np.zeros_like(self._x)  # the state before a step, put back if it fails
         self._wf = np.zeros(workspace_size(n, m, system.model.phibar.shape[1]))
         self._piv = np.zeros(n + m, dtype=np.int64)
@@ -194,11 +222,11 @@ class MBDSimulator:
 
     def _bind_views(self) -> None:
         """Views of the state buffer (rebuilt after unpickling, which would copy them)."""
-        n, m = self.system.n_coordinates, self.system.n_constraints
-        size = 5 * n + m
-        self._q, self._qd, self._qdd = self._x[0:n], self._x[n : 2 * n], self._x[2 * n : 3 * n]
-        self._lam = self._x[5 * n : size]
-        self._held = self._x[2 * size :]
+        lay = self.layout
+        x = self._x
+        self._q, self._qd, self._qdd = x[lay.positions], x[lay.velocities], x[lay.accelerations]
+        self._lam = x[lay.multipliers]
+        self._held = x[lay.held_input]
 
     def __getstate__(self):
         state = self.__dict__.copy()
@@ -294,7 +322,7 @@ class MBDSimulator:
         drives = self._drives(n_steps)
         np.copyto(self._last_good, self._x)
         status, done = advance_core(
-            self._fb, self._ib, self._settings, n_steps, u, self._restart, drives,
+            self._fb, self._ib, self.settings, n_steps, u, self._restart, drives,
             self._x, self._wf, self._piv, self._info,
         )
         if status == BAD_INPUT:
@@ -304,6 +332,36 @@ class MBDSimulator:
         self.newton_iterations = int(self._info[0])
         if status != OK:
             if done == 0:  # a failed restart, jump or first step: put back what they changed
+                np.copyto(self._x, self._last_good)
+            self._restart = True
+            raise SimulationError(
+                STATUS_MESSAGES[status], self.t + self.dt, int(self._info[0]), float(self._info[1])
+            )
+
+    def advance_recorded(self, inputs, recording: Recording, first_row: int = 0) -> None:
+        """Advance ``len(inputs)`` steps, input row j [N m] held over step j, and record the
+        state at the start of each step (after the input jump) in row ``first_row + j`` of
+        ``recording``; errors as :meth:`step` (the rows before the failure are recorded)."""
+        inputs = np.asarray(inputs, dtype=float)
+        if inputs.ndim != 2 or inputs.shape[1] != self.system.n_inputs:
+            raise ValueError(f"inputs must have shape (steps, {self.system.n_inputs}), got {inputs.shape}")
+        if not np.all(np.isfinite(inputs)):
+            bad = int(np.flatnonzero(~np.all(np.isfinite(inputs), axis=1))[0])
+            raise ValueError(f"joint torque must be finite, got {inputs[bad].tolist()} at step {bad}")
+        n_steps = inputs.shape[0]
+        if first_row < 0 or first_row + n_steps > recording.q.shape[0]:
+            raise ValueError(f"rows {first_row}..{first_row + n_steps - 1} are outside the recording")
+        drives = self._drives(n_steps)
+        np.copyto(self._last_good, self._x)
+        status, done = advance_recorded(
+            self._fb, self._ib, self.settings, inputs, self._restart, drives, self._x, self._wf, self._piv,
+            self._info, recording, first_row,
+        )
+        self._steps += done
+        self._restart = False
+        self.newton_iterations = int(self._info[0])
+        if status != OK:
+            if done == 0:
                 np.copyto(self._x, self._last_good)
             self._restart = True
             raise SimulationError(

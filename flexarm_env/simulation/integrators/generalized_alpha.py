@@ -67,7 +67,7 @@ history away and make HHT first-order accurate when the input changes every step
 measured a 1.2e-3 rad error halving only to 5.6e-4 with dt on a two-link arm).
 
 :func:`consistent_state`, :func:`input_jump` and :func:`newton_step` are for compiled
-callers only (they take ``evaluate`` and the workspace tuple; no Python wrapper is built,
+callers only (they take ``evaluate`` and a :class:`~.workspace.Workspace`; no Python wrapper is built,
 which saves compile time). They pass ``tangents`` to ``evaluate`` as ``bool(...)``, never
 as a bare ``True``/``False``: numba would compile ``evaluate`` once more for each literal
 (``Literal[bool](False)``, and ``Literal[bool](True)`` while it types the Newton loop),
@@ -216,17 +216,19 @@ def lu_solve_inplace(A, b, piv):
 
 
 @cached_njit(no_cpython_wrapper=True)
-def consistent_state(evaluate, model, q, v, u, drive, a, lam, i_n, f_n, ws):
+def consistent_state(evaluate, model, state, u, drive, ws):
     """Accelerations and multipliers consistent with (q, v, u) at one time; history reset.
 
     Solves [M phi_q^T; phi_q 0] [a; lam] = [-f(q, v, 0); gamma] and sets the stored
     inertial and internal forces to i_n = M a, f_n = -M a. Returns a status code.
     """
-    M, f, dMa, dfq, dfv, phi, phiq, gamma, work, J, rhs, piv = ws
+    q, v, a, lam, i_n, f_n = state.q, state.qd, state.qdd, state.lam, state.inertial, state.internal
+    M, f, phi, phiq, gamma, J, rhs, piv = ws.M, ws.f, ws.phi, ws.phiq, ws.gamma, ws.J, ws.rhs, ws.piv
     n = q.shape[0]
     m = lam.shape[0]
     lam[:] = 0.0
     a[:] = 0.0
+    dMa, dfq, dfv, work = ws.dMa, ws.dfq, ws.dfv, ws.work
     evaluate(model, q, v, a, lam, u, drive, bool(False), M, f, dMa, dfq, dfv, phi, phiq, gamma, work)  # noqa: UP018 (not a literal)
     J[:, :] = 0.0
     for i in range(n):
@@ -256,14 +258,17 @@ def consistent_state(evaluate, model, q, v, u, drive, a, lam, i_n, f_n, ws):
 
 
 @cached_njit(no_cpython_wrapper=True)
-def input_jump(evaluate, input_force, model, q, v, u_old, u_new, drive, a, lam, i_n, f_n, ws):
-    """Add to (a, lam, i_n, f_n) the jump caused by changing the input from u_old to u_new.
+def input_jump(evaluate, input_force, model, state, u_old, u_new, drive, ws):
+    """Add to the state's (qdd, lam, inertial, internal) the jump caused by changing the
+    input from u_old to u_new.
 
     ``input_force(model, u, scale, out)`` adds scale * F(u) to out; F is linear in u.
     """
-    M, f, dMa, dfq, dfv, phi, phiq, gamma, work, J, rhs, piv = ws
+    q, v, a, lam, i_n, f_n = state.q, state.qd, state.qdd, state.lam, state.inertial, state.internal
+    M, f, phi, phiq, gamma, J, rhs, piv = ws.M, ws.f, ws.phi, ws.phiq, ws.gamma, ws.J, ws.rhs, ws.piv
     n = q.shape[0]
     m = lam.shape[0]
+    dMa, dfq, dfv, work = ws.dMa, ws.dfq, ws.dfv, ws.work
     evaluate(model, q, v, a, lam, u_new, drive, bool(False), M, f, dMa, dfq, dfv, phi, phiq, gamma, work)  # noqa: UP018 (not a literal)
     rhs[:] = 0.0
     input_force(model, u_new, 1.0, rhs)
@@ -299,15 +304,21 @@ def input_jump(evaluate, input_force, model, q, v, u_old, u_new, drive, a, lam, 
 
 
 @cached_njit(no_cpython_wrapper=True)
-def newton_step(evaluate, model, h, coeffs, tol, max_iter, u, drive, q0, v0, a0, i0, f0, q1, v1, a1, lam1, i1, f1, ws,
-                info):
-    """One generalized-alpha step; the new state goes to q1, v1, a1, lam1, i1, f1.
+def newton_step(evaluate, model, settings, u, drive, now, nxt, ws, info):
+    """One generalized-alpha step from the state ``now`` (:class:`~.arrays.StateViews`) to ``nxt``.
 
-    ``lam1`` holds the initial guess of the multipliers on entry. ``info`` receives
+    ``nxt.lam`` holds the initial guess of the multipliers on entry. ``info`` receives
     (iterations, last position correction, residual norm of the last evaluation).
     Returns a status code (0: converged).
     """
-    M, f, dMa, dfq, dfv, phi, phiq, gamma, work, J, rhs, piv = ws
+    q0, v0, a0, i0, f0 = now.q, now.qd, now.qdd, now.inertial, now.internal
+    q1, v1, a1, lam1, i1, f1 = nxt.q, nxt.qd, nxt.qdd, nxt.lam, nxt.inertial, nxt.internal
+    M, f, phi, phiq, gamma, J, rhs, piv = ws.M, ws.f, ws.phi, ws.phiq, ws.gamma, ws.J, ws.rhs, ws.piv
+    dMa, dfq, dfv = ws.dMa, ws.dfq, ws.dfv
+    coeffs = settings.coefficients
+    h = settings.h
+    tol = settings.tol
+    max_iter = settings.max_iterations
     am = coeffs[0]
     af = coeffs[1]
     beta = coeffs[2]
@@ -329,7 +340,7 @@ def newton_step(evaluate, model, h, coeffs, tol, max_iter, u, drive, q0, v0, a0,
         for i in range(n):
             q1[i] = q0[i] + h * v0[i] + h * h * (0.5 - beta) * a0[i] + bh2 * a1[i]
             v1[i] = v0[i] + h * (1.0 - gam) * a0[i] + gh * a1[i]
-        evaluate(model, q1, v1, a1, lam1, u, drive, fresh, M, f, dMa, dfq, dfv, phi, phiq, gamma, work)
+        evaluate(model, q1, v1, a1, lam1, u, drive, fresh, M, f, dMa, dfq, dfv, phi, phiq, gamma, ws.work)
         res = 0.0
         for i in range(n):
             acc = am * i0[i] + (1.0 - af) * f[i] + af * f0[i]

@@ -1,0 +1,168 @@
+"""The configuration of FlexArm-v0: one frozen, validated dataclass every variant is built from.
+
+:class:`FlexArmConfig` holds each argument of ``gym.make("FlexArm-v0", ...)`` with its
+default and its meaning (the ``doc`` of its field, from which the env's argument table is
+written); ``__post_init__`` checks every one (``ValueError`` naming it and its value) and
+resolves ``params`` (with ``n_modes`` and ``geometric_stiffening`` applied) and the
+integrator's name. The single env (:class:`~flexarm_env.envs.flexarm.FlexArmEnv`) and the
+batched one (:class:`~flexarm_env.envs.vector.FlexArmVectorEnv`) read nothing else.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from ..model.parameters import PARAMETER_RANGES, ArmParameters
+from ..simulation import ODE_METHODS, make_integrator
+from ..validation import MAX_DURATION, MAX_STEP, MAX_SUBSTEPS, MIN_STEP, duration, real, steps_in, time_step
+from .task import ANGLE_ERROR_BOUND, DEFAULT_MAX_TORQUE
+
+__all__ = ["FlexArmConfig", "RESET_OPTIONS", "TORQUE_RANGE", "MAX_WEIGHT", "MAX_NOISE", "MAX_EXAGGERATION"]
+
+#: max_torque [N m]: a micro-actuator to beyond the largest electric joint drives (1e5 N m).
+TORQUE_RANGE = (1e-6, 1e6)
+#: Reward weights: at most 1e6, so that a week at the state bounds costs below 1e16.
+MAX_WEIGHT = 1e6
+#: observation_noise [observation units] and sensor_noise [-]: observations are of order
+#: one, and a thousand times that is noise only.
+MAX_NOISE = 1e3
+#: render_exaggeration: 1e4 draws a 10 um vibration 10 cm tall.
+MAX_EXAGGERATION = 1e4
+RESET_OPTIONS = ("target", "initial_angle", "payload_mass", "payload_inertia")
+WEIGHTS = ("angle_weight", "tip_weight", "rate_weight", "torque_weight", "settle_weight")
+
+
+def angle(name, value) -> float:
+    """A target or initial angle [rad], within +-2 pi."""
+    return real(name, value, -ANGLE_ERROR_BOUND, ANGLE_ERROR_BOUND, unit="rad")
+
+
+def payload(name, value, field) -> float:
+    """A payload mass or inertia, in the range of ArmParameters' ``field``."""
+    low, high, unit = PARAMETER_RANGES[field]
+    return real(name, value, low, high, unit=unit)
+
+
+def payload_range(name, value, field):
+    """None or a checked (low, high) pair of payload values."""
+    if value is None:
+        return None
+    if isinstance(value, (str, bytes)) or np.ndim(value) != 1 or len(value) != 2:
+        raise ValueError(f"{name} must be None or a (low, high) pair, got {value!r}")
+    lo, hi = (payload(f"{name}[{i}]", v, field) for i, v in enumerate(value))
+    if hi < lo:
+        raise ValueError(f"{name} must be a (low, high) pair with low <= high, got {value!r}")
+    return lo, hi
+
+
+def check_step_size(target: float, initial: float) -> None:
+    if abs(target - initial) > ANGLE_ERROR_BOUND:
+        raise ValueError(f"the step from initial_angle {initial} to target {target} exceeds 2 pi")
+
+
+def _field(default, doc: str):
+    return dataclasses.field(default=default, metadata={"doc": doc})
+
+
+@dataclasses.dataclass(frozen=True)
+class FlexArmConfig:
+    """Every argument of FlexArm-v0 (but ``render_mode``), checked; derived values as properties."""
+
+    target: float = _field(math.pi / 2, "target angle theta* [rad]")
+    initial_angle: float = _field(0.0, "joint angle at reset [rad]")
+    horizon: float = _field(3.0, f"episode length [s], at most {MAX_DURATION:g} (a week)")
+    control_dt: float = _field(5e-3, f"control period [s], in [{MIN_STEP:g}, {MAX_STEP:g}], a whole multiple of dt "
+                                     f"(at most {MAX_SUBSTEPS} of them)")
+    dt: float = _field(1e-3, f"simulator step [s], in [{MIN_STEP:g}, {MAX_STEP:g}]")
+    max_torque: float = _field(DEFAULT_MAX_TORQUE,
+                               f"torque at action 1 [N m], in [{TORQUE_RANGE[0]:g}, {TORQUE_RANGE[1]:g}]")
+    model: str = _field("mbd", '"mbd" (multibody DAE) or "lagrange" (reduced ODE)')
+    integrator: str | None = _field(None, 'None ("hht" for mbd, "RK45" for lagrange), "newmark", '
+                                          '"generalized-alpha", or a solve_ivp method')
+    params: ArmParameters | None = _field(None, "ArmParameters of the arm; None: the paper's")
+    n_modes: int | None = _field(None, "number of clamped-mass modes (None: from params, 2)")
+    geometric_stiffening: bool | None = _field(None, "keep the foreshortening of the beam (None: from params, True)")
+    observation: str = _field("state", '"state" (full state) or "sensors" (encoder, strain gauge, accelerometer)')
+    observation_noise: float = _field(0.0, f"std of Gaussian noise on the state observation, in observation units "
+                                           f"(at most {MAX_NOISE:g})")
+    sensor_noise: float = _field(1.0, f"multiplier of the sensor noise standard deviations (at most {MAX_NOISE:g})")
+    payload_mass_range: tuple[float, float] | None = _field(
+        None, "None or (low, high) [kg]: payload mass drawn at every reset (bounds as ArmParameters')")
+    payload_inertia_range: tuple[float, float] | None = _field(
+        None, "None or (low, high) [kg m^2]: payload inertia drawn at every reset")
+    angle_weight: float = _field(1.0, f"w_angle (each weight in [0, {MAX_WEIGHT:g}])")
+    tip_weight: float = _field(0.5, "w_tip")
+    rate_weight: float = _field(0.1, "w_rate")
+    torque_weight: float = _field(0.01, "w_torque")
+    settle_weight: float = _field(10.0, "w_settle")
+    render_exaggeration: float = _field(5.0, f"factor on the drawn transverse deflection, in (0, "
+                                             f"{MAX_EXAGGERATION:g}]")
+
+    def __post_init__(self):
+        def put(name, value):
+            object.__setattr__(self, name, value)
+
+        params = ArmParameters() if self.params is None else self.params
+        if not isinstance(params, ArmParameters):
+            raise ValueError(f"params must be an ArmParameters, got {params!r}")
+        overrides = {}
+        if self.n_modes is not None:
+            overrides["n_modes"] = self.n_modes
+        if self.geometric_stiffening is not None:
+            overrides["geometric_stiffening"] = self.geometric_stiffening
+        try:
+            params = dataclasses.replace(params, **overrides)
+        except ValueError as e:
+            name = "n_modes" if "n_modes" in str(e) else "geometric_stiffening"
+            raise ValueError(f"{name}: {e}") from None
+        put("params", params)
+        put("target", angle("target", self.target))
+        put("initial_angle", angle("initial_angle", self.initial_angle))
+        check_step_size(self.target, self.initial_angle)
+        put("dt", time_step(self.dt, "dt"))
+        put("control_dt", time_step(self.control_dt, "control_dt"))
+        put("horizon", duration(self.horizon, "horizon"))
+        self.substeps, self.horizon_steps  # noqa: B018 - checks the whole multiples now
+        put("max_torque", real("max_torque", self.max_torque, *TORQUE_RANGE, unit="N m"))
+        if self.model not in ("mbd", "lagrange"):
+            raise ValueError(f"model must be 'mbd' or 'lagrange', got {self.model!r}")
+        if self.integrator is not None and not isinstance(self.integrator, str):
+            raise ValueError(f"integrator must be a name, got {self.integrator!r}")
+        put("integrator", self.integrator or ("hht" if self.model == "mbd" else "RK45"))
+        try:
+            if self.model == "mbd":
+                make_integrator(self.integrator)
+            elif self.integrator not in ODE_METHODS:
+                raise ValueError(f"unknown ODE method {self.integrator!r}; use one of {ODE_METHODS}")
+        except ValueError as e:
+            raise ValueError(f"integrator: {e}") from None
+        if self.observation not in ("state", "sensors"):
+            raise ValueError(f"observation must be 'state' or 'sensors', got {self.observation!r}")
+        put("observation_noise", real("observation_noise", self.observation_noise, 0.0, MAX_NOISE))
+        put("sensor_noise", real("sensor_noise", self.sensor_noise, 0.0, MAX_NOISE))
+        put("payload_mass_range", payload_range("payload_mass_range", self.payload_mass_range, "payload_mass"))
+        put("payload_inertia_range",
+            payload_range("payload_inertia_range", self.payload_inertia_range, "payload_inertia"))
+        for name in WEIGHTS:
+            put(name, real(name, getattr(self, name), 0.0, MAX_WEIGHT))
+        put("render_exaggeration",
+            real("render_exaggeration", self.render_exaggeration, 0.0, MAX_EXAGGERATION, low_open=True))
+
+    # -- derived ----------------------------------------------------------------------
+    @property
+    def substeps(self) -> int:
+        """Simulator steps per control period."""
+        return steps_in(self.control_dt, self.dt, "control_dt", "dt", max_steps=MAX_SUBSTEPS)
+
+    @property
+    def horizon_steps(self) -> int:
+        """Control steps per episode."""
+        return steps_in(self.horizon, self.control_dt, "horizon", "control_dt")
+
+    @property
+    def weights(self) -> dict:
+        """The reward weights by name."""
+        return {name: getattr(self, name) for name in WEIGHTS}

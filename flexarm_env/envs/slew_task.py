@@ -1,0 +1,158 @@
+"""The task of FlexArm-v0, as dm_control's ``Task``: episode start, observation, reward, info.
+
+:class:`SlewTask` is built from a :class:`~flexarm_env.envs.config.FlexArmConfig` and the
+arm's modes; the single env and the batched one ask it how an episode starts
+(:meth:`SlewTask.episode_settings`), what is observed (:attr:`SlewTask.observation_bounds`,
+the compiled :func:`~flexarm_env.envs.task.evaluate_task` with :attr:`SlewTask.vector`,
+the sensors of :attr:`SlewTask.sensors`), what the terminal step pays
+(:meth:`SlewTask.termination_penalty`) and what ``info`` holds (:func:`build_info`). Another
+task (another target distribution, a two-link reach) is another class with these members.
+"""
+
+from __future__ import annotations
+
+import collections.abc
+
+import numpy as np
+
+from .config import RESET_OPTIONS, FlexArmConfig, angle, check_step_size, payload
+from .sensors import SensorModel, sensor_model
+from .task import TIP_BAND, ObservationSpec, RewardWeights, angle_band, evaluate_task
+
+__all__ = ["SlewTask", "build_info", "INFO_KEYS"]
+
+#: The keys of every ``info`` (both envs; the batched one adds Gymnasium's ``_key`` masks).
+INFO_KEYS = (
+    "time", "theta", "theta_dot", "tip_deflection", "torque", "target", "payload_mass", "multipliers",
+    "constraint_residual", "settled", "reward_angle", "reward_tip", "reward_rate", "reward_torque", "reward_settle",
+    "reward_termination", "out_of_bounds", "simulation_error",
+)
+
+
+def build_info(*, time, readout, torque, target, payload_mass, multipliers, constraint_residual, band, terms,
+               penalty, out_of_bounds, simulation_error) -> dict:
+    """The ``info`` of one env (``readout`` of shape (3,): Python scalars) or of a batch
+    (``readout`` (N, 3): arrays, one entry per sub-environment).
+
+    ``readout`` is (theta [rad], dtheta/dt [rad/s], tip deflection [m]) and ``terms`` the
+    reward terms of :data:`~flexarm_env.envs.task.REWARD_TERMS`, both from
+    :func:`~flexarm_env.envs.task.evaluate_task`.
+    """
+    readout = np.asarray(readout)
+    terms = np.asarray(terms)
+    theta, theta_dot, tip = readout[..., 0], readout[..., 1], readout[..., 2]
+    settled = (np.abs(theta - target) <= band) & (np.abs(tip) <= TIP_BAND)
+    values = {
+        "time": time, "theta": theta, "theta_dot": theta_dot, "tip_deflection": tip, "torque": torque,
+        "target": target, "payload_mass": payload_mass, "multipliers": multipliers,
+        "constraint_residual": constraint_residual, "settled": settled,
+        "reward_angle": terms[..., 0], "reward_tip": terms[..., 1], "reward_rate": terms[..., 2],
+        "reward_torque": terms[..., 3], "reward_settle": terms[..., 4], "reward_termination": penalty,
+        "out_of_bounds": out_of_bounds, "simulation_error": simulation_error,
+    }
+    if readout.ndim == 1:
+        scalars = ("theta", "theta_dot", "tip_deflection", "reward_angle", "reward_tip", "reward_rate",
+                   "reward_torque", "reward_settle")
+        for key in scalars:
+            values[key] = float(values[key])
+        values["settled"] = bool(settled)
+        return values
+    return {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in values.items()}
+
+
+class SlewTask:
+    """Slew from rest at the initial angle to the target and stop there, the beam at rest.
+
+    Parameters
+    ----------
+    config : the env's configuration (targets, payload randomisation, weights, noise).
+    modes : the clamped-mass modes of the arm (for the sensors' strain gauge).
+
+    Attributes
+    ----------
+    weights : :class:`~flexarm_env.envs.task.RewardWeights`.
+    observation_spec : scales and bounds of the full-state observation.
+    vector : the packed constants :func:`~flexarm_env.envs.task.evaluate_task` takes.
+    sensors : the :class:`~flexarm_env.envs.sensors.SensorModel` (``observation="sensors"``) or None.
+    observation_bounds : (dim,) bounds of the observation space [observation units].
+    """
+
+    def __init__(self, config: FlexArmConfig, modes):
+        self.config = config
+        self.weights = RewardWeights(**config.weights)
+        self.observation_spec = ObservationSpec.for_arm(config.params, config.max_torque)
+        self.vector = self.weights.vector(self.observation_spec, config.max_torque, config.control_dt)
+        self.sensors: SensorModel | None = None
+        if config.observation == "sensors":
+            self.sensors = sensor_model(modes, config.params.length, self.observation_spec, config.sensor_noise,
+                                        f"{config.params!r}")
+            self.observation_bounds = self.sensors.bounds
+        else:
+            self.observation_bounds = self.observation_spec.bounds
+
+    @property
+    def observation_size(self) -> int:
+        """Entries of the full-state observation evaluate_task writes."""
+        return self.observation_spec.dim
+
+    def max_cost_rate(self, band: float) -> float:
+        """Cost per second at the state bounds [1/s] for the angle band ``band`` [rad]."""
+        return self.weights.max_cost_rate(band)
+
+    # -- episode start ----------------------------------------------------------------
+    def episode_options(self, options) -> dict:
+        """The reset ``options``, each checked (ValueError naming the option), as a dict of
+        floats with ``target`` and ``initial_angle`` always present; draws nothing."""
+        c = self.config
+        if options is None:
+            options = {}
+        elif not isinstance(options, collections.abc.Mapping):
+            raise ValueError(f"options must be None or a dict, got {options!r}")
+        unknown = set(options) - set(RESET_OPTIONS)
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {sorted(unknown, key=str)}; use {', '.join(RESET_OPTIONS)}")
+        out = {
+            "target": angle("options['target']", options.get("target", c.target)),
+            "initial_angle": angle("options['initial_angle']", options.get("initial_angle", c.initial_angle)),
+        }
+        check_step_size(out["target"], out["initial_angle"])
+        for name in ("payload_mass", "payload_inertia"):
+            if name in options:
+                out[name] = payload(f"options[{name!r}]", options[name], name)
+        return out
+
+    def episode_settings(self, options, rng) -> tuple[float, float, float, float]:
+        """(target, initial angle, payload mass, payload inertia) of a new episode.
+
+        Checks the options (:meth:`episode_options`, which its own result passes
+        unchanged), draws the randomised payload from ``rng`` (mass, then inertia), then
+        applies the options.
+        """
+        c = self.config
+        options = self.episode_options(options)
+        mass, inertia = c.params.payload_mass, c.params.payload_inertia
+        if c.payload_mass_range is not None:
+            mass = float(rng.uniform(*c.payload_mass_range))
+        if c.payload_inertia_range is not None:
+            inertia = float(rng.uniform(*c.payload_inertia_range))
+        mass = options.get("payload_mass", mass)
+        inertia = options.get("payload_inertia", inertia)
+        return options["target"], options["initial_angle"], mass, inertia
+
+    @staticmethod
+    def angle_band(target: float, initial_angle: float) -> float:
+        """The settling band of the episode's angle [rad]."""
+        return angle_band(target, initial_angle)
+
+    # -- per step ---------------------------------------------------------------------
+    def evaluate(self, q, qd, arm, torque, target, band, obs, terms, readout) -> int:
+        """Observation, reward terms and read-outs of the state (q, qd); the bound code (0: inside)."""
+        return evaluate_task(q, qd, arm, torque, target, band, self.vector, obs, terms, readout)
+
+    def termination_penalty(self, steps_done: int, band: float) -> float:
+        """reward_termination of a step ending the episode after ``steps_done`` steps."""
+        c = self.config
+        remaining = max(c.horizon_steps - steps_done, 1) * c.control_dt
+        return -remaining * self.max_cost_rate(band)
+
+    info = staticmethod(build_info)
