@@ -26,6 +26,8 @@ import signal
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
+from flexarm_env.envs.task import DEFAULT_MAX_TORQUE
+
 from .model_files import write_metadata
 from .run_folder import RunFolder
 
@@ -93,7 +95,7 @@ class RunEvaluation(BaseCallback):
 
         steps = int(self.num_timesteps)
         run = rollout(self.model, self.eval_env, seed=0)
-        max_torque = float(getattr(self.eval_env.unwrapped, "max_torque", 20.0))
+        max_torque = float(getattr(self.eval_env.unwrapped, "max_torque", DEFAULT_MAX_TORQUE))
         m = step_metrics(run["t"], run["theta"], run["tip_deflection"], run["torque"], run["target"], 0.0,
                          max_torque, run["rewards"])
         ret = float(np.sum(run["rewards"]))

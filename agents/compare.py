@@ -26,6 +26,7 @@ import numpy as np
 
 from controllers import time_optimal_slew
 from controllers.compare import metrics_rows, run_comparison
+from flexarm_env.envs.task import DEFAULT_MAX_TORQUE
 from flexarm_env.model import ArmParameters
 
 __all__ = ["write_outputs", "format_rows", "main"]
@@ -124,7 +125,8 @@ def main(argv=None) -> int:
     parser.add_argument("--control-dt", type=float, default=5e-3,
                         help="control period [s] (default: 0.005, the env's)")
     parser.add_argument("--dt", type=float, default=1e-3, help="simulator step [s] (default: 0.001)")
-    parser.add_argument("--max-torque", type=float, default=20.0, help="torque limit [N m] (default: 20.0)")
+    parser.add_argument("--max-torque", type=float, default=DEFAULT_MAX_TORQUE,
+                        help=f"torque limit [N m] (default: {DEFAULT_MAX_TORQUE})")
     args = parser.parse_args(argv)
     t0 = time.perf_counter()
     out = pathlib.Path(args.out)

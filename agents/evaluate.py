@@ -37,6 +37,8 @@ import time
 
 import numpy as np
 
+from flexarm_env.envs.task import DEFAULT_MAX_TORQUE
+
 from .config import ConfigError
 from .policies import CONTROLLER_NAMES, PolicySpec, parse_agent, pretrained_specs
 from .run_folder import check_writable
@@ -140,7 +142,7 @@ def rollout_batch(policy, env_kwargs: dict, options: list[dict], seeds: list[int
     return runs
 
 
-def evaluate(specs, cases, max_torque=20.0, batched=True):
+def evaluate(specs, cases, max_torque=DEFAULT_MAX_TORQUE, batched=True):
     """Every policy on every case: (rows of metrics, {case: {variant: {policy: series}}}).
 
     Policies on FlexArm-v0 run each group of variants sharing env kwargs as one batched

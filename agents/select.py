@@ -19,6 +19,8 @@ import math
 import pathlib
 import sys
 
+from flexarm_env.envs.task import DEFAULT_MAX_TORQUE
+
 from .config import ALGOS, ConfigError
 from .evaluate import make_env, rollout
 from .model_files import ENV_IDS
@@ -36,8 +38,8 @@ def _metrics(spec: PolicySpec):
     env = make_env(spec, {})
     run = rollout(spec.build(env), env, 0)
     env.close()
-    return step_metrics(run["t"], run["theta"], run["tip_deflection"], run["torque"], math.pi / 2, 0.0, 20.0,
-                        run["rewards"])
+    return step_metrics(run["t"], run["theta"], run["tip_deflection"], run["torque"], math.pi / 2, 0.0,
+                        DEFAULT_MAX_TORQUE, run["rewards"])
 
 
 def rank_checkpoints(run_dir, trust_model_file: bool = False) -> list[dict]:

@@ -41,6 +41,7 @@ import math
 
 import numpy as np
 
+from flexarm_env.envs.task import DEFAULT_MAX_TORQUE
 from flexarm_env.model import ArmParameters
 
 from .arm_model import ArmModel
@@ -101,7 +102,7 @@ class Controller:
         self,
         target: float = math.pi / 2,
         initial_angle: float = 0.0,
-        max_torque: float = 20.0,
+        max_torque: float = DEFAULT_MAX_TORQUE,
         params: ArmParameters | None = None,
         observation_spec=None,
         control_dt: float = 5e-3,

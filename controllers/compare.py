@@ -15,6 +15,7 @@ import time
 
 import numpy as np
 
+from flexarm_env.envs.task import DEFAULT_MAX_TORQUE
 from flexarm_env.model import ArmParameters
 from flexarm_env.simulation import simulate
 
@@ -38,7 +39,7 @@ def _controllers(control_dt, max_torque, params):
     }
 
 
-def run_comparison(t_final=3.0, dt=1e-3, control_dt=5e-3, max_torque=20.0, params=ArmParameters()):
+def run_comparison(t_final=3.0, dt=1e-3, control_dt=5e-3, max_torque=DEFAULT_MAX_TORQUE, params=ArmParameters()):
     """Simulate every run of the comparison.
 
     Feedback linearization (``"fl"``) and composite control (``"composite"``) on each of

@@ -20,6 +20,7 @@ import numpy as np
 import scipy.linalg
 from scipy import optimize
 
+from flexarm_env.envs.task import DEFAULT_MAX_TORQUE
 from flexarm_env.model import ArmParameters
 from flexarm_env.model.lagrange import LagrangeModel
 
@@ -241,7 +242,8 @@ class ShapedSlew(Controller):
         return self.inertia * (acc + self.kp * (theta_r - theta) + self.kv * (rate - theta_dot))
 
 
-def time_optimal_slew(step: float = math.pi / 2, max_torque: float = 20.0, params: ArmParameters = ArmParameters()):
+def time_optimal_slew(step: float = math.pi / 2, max_torque: float = DEFAULT_MAX_TORQUE,
+                      params: ArmParameters = ArmParameters()):
     """Minimum time of a rest-to-rest bang-bang slew that leaves the first mode at rest.
 
     Three switches, antisymmetric about the midpoint (Singh, Kabamba and McClamroch 1989),
