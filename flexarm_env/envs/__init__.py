@@ -10,10 +10,12 @@ ENV_ID = "FlexArm-v0"
 def register_envs() -> None:
     import gymnasium as gym
 
+    from .task import MAX_EPISODE_STEPS
+
     if ENV_ID not in gym.registry:
         gym.register(
             id=ENV_ID,
             entry_point="flexarm_env.envs.flexarm:FlexArmEnv",
             vector_entry_point="flexarm_env.envs.vector:FlexArmVectorEnv",
-            max_episode_steps=600,  # horizon 3 s / control_dt 5 ms
+            max_episode_steps=MAX_EPISODE_STEPS,  # the default horizon / control_dt
         )

@@ -18,7 +18,7 @@ import numpy as np
 from ..model.parameters import PARAMETER_RANGES, ArmParameters
 from ..simulation import ODE_METHODS, make_integrator
 from ..validation import MAX_DURATION, MAX_STEP, MAX_SUBSTEPS, MIN_STEP, duration, real, steps_in, time_step
-from .task import ANGLE_ERROR_BOUND, DEFAULT_MAX_TORQUE
+from .task import ANGLE_ERROR_BOUND, DEFAULT_CONTROL_DT, DEFAULT_HORIZON, DEFAULT_MAX_TORQUE
 
 __all__ = ["FlexArmConfig", "RESET_OPTIONS", "TORQUE_RANGE", "MAX_WEIGHT", "MAX_NOISE", "MAX_EXAGGERATION"]
 
@@ -73,9 +73,9 @@ class FlexArmConfig:
 
     target: float = _field(math.pi / 2, "target angle theta* [rad]")
     initial_angle: float = _field(0.0, "joint angle at reset [rad]")
-    horizon: float = _field(3.0, f"episode length [s], at most {MAX_DURATION:g} (a week)")
-    control_dt: float = _field(5e-3, f"control period [s], in [{MIN_STEP:g}, {MAX_STEP:g}], a whole multiple of dt "
-                                     f"(at most {MAX_SUBSTEPS} of them)")
+    horizon: float = _field(DEFAULT_HORIZON, f"episode length [s], at most {MAX_DURATION:g} (a week)")
+    control_dt: float = _field(DEFAULT_CONTROL_DT, f"control period [s], in [{MIN_STEP:g}, {MAX_STEP:g}], a whole "
+                                                   f"multiple of dt (at most {MAX_SUBSTEPS} of them)")
     dt: float = _field(1e-3, f"simulator step [s], in [{MIN_STEP:g}, {MAX_STEP:g}]")
     max_torque: float = _field(DEFAULT_MAX_TORQUE,
                                f"torque at action 1 [N m], in [{TORQUE_RANGE[0]:g}, {TORQUE_RANGE[1]:g}]")

@@ -20,13 +20,18 @@ from ..model.parameters import ArmParameters
 
 __all__ = [
     "ObservationSpec", "RewardWeights", "evaluate_task", "scale_and_clip", "check_bounds", "DEFAULT_MAX_TORQUE",
-    "REWARD_TERMS", "BOUND_NAMES",
+    "DEFAULT_HORIZON", "DEFAULT_CONTROL_DT", "MAX_EPISODE_STEPS", "REWARD_TERMS", "BOUND_NAMES",
 ]
 
 REWARD_TERMS = ("angle", "tip", "rate", "torque", "settle")
 #: Reason codes returned by :func:`evaluate_task` (0: inside all bounds).
 BOUND_NAMES = ("", "angle error", "joint rate", "modal coordinate", "modal rate", "tip deflection")
 
+#: Episode length [s] and control period [s] of FlexArm-v0, and the steps they make (its registration's
+#: max_episode_steps).
+DEFAULT_HORIZON = 3.0
+DEFAULT_CONTROL_DT = 5e-3
+MAX_EPISODE_STEPS = round(DEFAULT_HORIZON / DEFAULT_CONTROL_DT)
 #: Torque at action 1 [N m]: the time-optimal 90 degree slew takes 0.49 s, 2.5 periods of mode 1.
 DEFAULT_MAX_TORQUE = 20.0
 ANGLE_SCALE = math.pi / 2  # [rad]

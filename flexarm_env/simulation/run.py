@@ -116,6 +116,8 @@ def _input_kind(torque) -> str:
 
 def _input_value(value, t: float, n_inputs: int, kind: str) -> np.ndarray:
     """An input value, checked: ``n_inputs`` finite numbers [N m]."""
+    if type(value) is float and n_inputs == 1 and math.isfinite(value):  # the common case, fast
+        return np.full(1, value)
     if not isinstance(value, (str, bytes, bool)):
         try:
             u = np.asarray(value, dtype=float).reshape(n_inputs)
@@ -135,18 +137,18 @@ def _run_recorded(sim: MBDSimulator, torque, kind: str, n_steps: int, hold: int,
     inputs = np.empty((n_steps + 1, na))
     if kind == "constant":
         inputs[:] = _input_value(torque, 0.0, na, "")
-        sim.advance_recorded(inputs[:n_steps], recording, 0)
+        sim._advance_recorded(inputs[:n_steps], recording, 0)
     elif kind == "time":
         for k in range(n_steps + 1):
             t = k * dt
             inputs[k] = _input_value(torque(t), t, na, "function")
-        sim.advance_recorded(inputs[:n_steps], recording, 0)
+        sim._advance_recorded(inputs[:n_steps], recording, 0)
     else:
         for k0 in range(0, n_steps, hold):
             t = k0 * dt
             k1 = min(k0 + hold, n_steps)
             inputs[k0:k1] = _input_value(torque(t, state_of()), t, na, "callable")
-            sim.advance_recorded(inputs[k0:k1], recording, k0)
+            sim._advance_recorded(inputs[k0:k1], recording, k0)
         t = n_steps * dt
         inputs[n_steps] = _input_value(torque(t, state_of()), t, na, "callable")
     _record_last(sim, recording, n_steps)

@@ -351,6 +351,11 @@ class MBDSimulator:
         n_steps = inputs.shape[0]
         if first_row < 0 or first_row + n_steps > recording.q.shape[0]:
             raise ValueError(f"rows {first_row}..{first_row + n_steps - 1} are outside the recording")
+        self._advance_recorded(inputs, recording, first_row)
+
+    def _advance_recorded(self, inputs: np.ndarray, recording: Recording, first_row: int) -> None:
+        """:meth:`advance_recorded` on inputs already checked (finite, (steps, n_inputs) floats)."""
+        n_steps = inputs.shape[0]
         drives = self._drives(n_steps)
         np.copyto(self._last_good, self._x)
         status, done = advance_recorded(
