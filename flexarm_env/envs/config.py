@@ -125,7 +125,9 @@ class FlexArmConfig:
         put("dt", time_step(self.dt, "dt"))
         put("control_dt", time_step(self.control_dt, "control_dt"))
         put("horizon", duration(self.horizon, "horizon"))
-        self.substeps, self.horizon_steps  # noqa: B018 - checks the whole multiples now
+        # the whole multiples, checked once (a step reads them)
+        put("_substeps", steps_in(self.control_dt, self.dt, "control_dt", "dt", max_steps=MAX_SUBSTEPS))
+        put("_horizon_steps", steps_in(self.horizon, self.control_dt, "horizon", "control_dt"))
         put("max_torque", real("max_torque", self.max_torque, *TORQUE_RANGE, unit="N m"))
         if self.model not in ("mbd", "lagrange"):
             raise ValueError(f"model must be 'mbd' or 'lagrange', got {self.model!r}")
@@ -155,12 +157,12 @@ class FlexArmConfig:
     @property
     def substeps(self) -> int:
         """Simulator steps per control period."""
-        return steps_in(self.control_dt, self.dt, "control_dt", "dt", max_steps=MAX_SUBSTEPS)
+        return self._substeps
 
     @property
     def horizon_steps(self) -> int:
         """Control steps per episode."""
-        return steps_in(self.horizon, self.control_dt, "horizon", "control_dt")
+        return self._horizon_steps
 
     @property
     def weights(self) -> dict:

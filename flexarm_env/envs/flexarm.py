@@ -151,6 +151,9 @@ class FlexArmEnv(gym.Env):
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 200}
+    #: The task (episode start, observation, reward, termination, info): a subclass with another
+    #: task class is another env on the same physics (the batched env follows its ``env_class``).
+    task_class = SlewTask
 
     def __init__(self, render_mode: str | None = None, *, config: FlexArmConfig | None = None, **kwargs):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -166,7 +169,7 @@ class FlexArmEnv(gym.Env):
         self.metadata = dict(self.metadata, render_fps=int(round(1.0 / config.control_dt)))
         self._physics_cache = collections.OrderedDict()
         self.physics = self._physics_for(config.params.payload_mass, config.params.payload_inertia)
-        self.task = SlewTask(config, self.physics.modes)
+        self.task = self.task_class(config, self.physics.modes)
         self.observation_spec = self.task.observation_spec
         bounds = self.task.observation_bounds
         self._obs_bounds = bounds

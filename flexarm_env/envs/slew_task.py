@@ -38,26 +38,27 @@ def build_info(*, time, readout, torque, target, payload_mass, multipliers, cons
     reward terms of :data:`~flexarm_env.envs.task.REWARD_TERMS`, both from
     :func:`~flexarm_env.envs.task.evaluate_task`.
     """
-    readout = np.asarray(readout)
-    terms = np.asarray(terms)
-    theta, theta_dot, tip = readout[..., 0], readout[..., 1], readout[..., 2]
-    settled = (np.abs(theta - target) <= band) & (np.abs(tip) <= TIP_BAND)
-    values = {
-        "time": time, "theta": theta, "theta_dot": theta_dot, "tip_deflection": tip, "torque": torque,
-        "target": target, "payload_mass": payload_mass, "multipliers": multipliers,
-        "constraint_residual": constraint_residual, "settled": settled,
-        "reward_angle": terms[..., 0], "reward_tip": terms[..., 1], "reward_rate": terms[..., 2],
-        "reward_torque": terms[..., 3], "reward_settle": terms[..., 4], "reward_termination": penalty,
+    if np.ndim(readout) == 1:  # one env: Python scalars (the hot path of every step)
+        theta, theta_dot, tip = float(readout[0]), float(readout[1]), float(readout[2])
+        return {
+            "time": time, "theta": theta, "theta_dot": theta_dot, "tip_deflection": tip, "torque": torque,
+            "target": target, "payload_mass": payload_mass, "multipliers": multipliers,
+            "constraint_residual": constraint_residual,
+            "settled": bool(abs(theta - target) <= band and abs(tip) <= TIP_BAND),
+            "reward_angle": float(terms[0]), "reward_tip": float(terms[1]), "reward_rate": float(terms[2]),
+            "reward_torque": float(terms[3]), "reward_settle": float(terms[4]), "reward_termination": penalty,
+            "out_of_bounds": out_of_bounds, "simulation_error": simulation_error,
+        }
+    theta, theta_dot, tip = readout[:, 0].copy(), readout[:, 1].copy(), readout[:, 2].copy()
+    return {
+        "time": time, "theta": theta, "theta_dot": theta_dot, "tip_deflection": tip, "torque": torque.copy(),
+        "target": target.copy(), "payload_mass": payload_mass.copy(), "multipliers": multipliers.copy(),
+        "constraint_residual": constraint_residual.copy(),
+        "settled": (np.abs(theta - target) <= band) & (np.abs(tip) <= TIP_BAND),
+        "reward_angle": terms[:, 0].copy(), "reward_tip": terms[:, 1].copy(), "reward_rate": terms[:, 2].copy(),
+        "reward_torque": terms[:, 3].copy(), "reward_settle": terms[:, 4].copy(), "reward_termination": penalty,
         "out_of_bounds": out_of_bounds, "simulation_error": simulation_error,
     }
-    if readout.ndim == 1:
-        scalars = ("theta", "theta_dot", "tip_deflection", "reward_angle", "reward_tip", "reward_rate",
-                   "reward_torque", "reward_settle")
-        for key in scalars:
-            values[key] = float(values[key])
-        values["settled"] = bool(settled)
-        return values
-    return {k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in values.items()}
 
 
 class SlewTask:

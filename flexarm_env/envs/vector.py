@@ -114,6 +114,9 @@ def batch_step(sim, settings, n_steps, restart, active, drives, arm, task_vector
 class FlexArmVectorEnv(VectorEnv):
     """N FlexArm-v0 sub-environments on the batched kernel; kwargs as for FlexArm-v0."""
 
+    #: The single env whose configuration, task and physics every sub-environment shares.
+    env_class = FlexArmEnv
+
     def __init__(self, num_envs: int = 1, autoreset_mode=AutoresetMode.NEXT_STEP, render_mode=None,
                  max_episode_steps: int | None = None, **kwargs):
         num_envs = integer("num_envs", num_envs, 1, MAX_NUM_ENVS)
@@ -125,7 +128,7 @@ class FlexArmVectorEnv(VectorEnv):
             raise ValueError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {autoreset_mode!r}") from None
         if self.autoreset_mode == AutoresetMode.DISABLED:
             raise ValueError("autoreset_mode must be NEXT_STEP or SAME_STEP")
-        self.template = t = FlexArmEnv(**kwargs)  # for the attributes SB3's get_attr reads
+        self.template = t = self.env_class(**kwargs)  # also the attributes SB3's get_attr reads
         self.config = c = t.config
         if c.model != "mbd":
             raise ValueError("the batched env runs the MBD model; for model='lagrange' use vectorization_mode='sync'")

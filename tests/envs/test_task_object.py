@@ -1,0 +1,81 @@
+"""One configuration, one task object, one info builder for both envs."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from flexarm_env.envs.config import FlexArmConfig
+from flexarm_env.envs.flexarm import FlexArmEnv
+from flexarm_env.envs.slew_task import INFO_KEYS, SlewTask
+from flexarm_env.envs.vector import FlexArmVectorEnv
+
+
+class RandomTargetTask(SlewTask):
+    """A second task in a few lines: the target drawn in [0.5, 2] rad at every reset."""
+
+    def episode_settings(self, options, rng):
+        target, initial, mass, inertia = super().episode_settings(options, rng)
+        if "target" not in (options or {}):
+            target = float(rng.uniform(0.5, 2.0))
+        return target, initial, mass, inertia
+
+
+class RandomTargetEnv(FlexArmEnv):
+    task_class = RandomTargetTask
+
+
+class RandomTargetVectorEnv(FlexArmVectorEnv):
+    env_class = RandomTargetEnv
+
+
+def _rollout(env, seed, n=20):
+    obs, info = env.reset(seed=seed)
+    out = [obs]
+    for k in range(n):
+        obs, r, *_ = env.step(np.array([0.8 if k < 10 else -0.8], dtype=np.float32))
+        out.append(obs)
+    return np.array(out), info
+
+
+def test_a_second_task_is_a_new_class_and_runs_in_both_envs_with_the_same_numbers():
+    single = RandomTargetEnv()
+    batched = RandomTargetVectorEnv(2)
+    obs_b, info_b = batched.reset(seed=7)
+    s_obs, s_info = single.reset(seed=8)  # sub-environment 1 is seeded 7 + 1
+    assert 0.5 <= s_info["target"] <= 2.0 and s_info["target"] == info_b["target"][1]
+    np.testing.assert_array_equal(obs_b[1], s_obs)
+    for k in range(10):
+        a = np.float32(0.5 if k < 5 else -0.5)
+        ob, rb, *_ = batched.step(np.full((2, 1), a))
+        os_, rs, *_ = single.step(np.array([a]))
+        np.testing.assert_array_equal(ob[1], os_)
+        assert rb[1] == rs
+
+
+def test_both_envs_build_info_with_the_same_keys_from_one_builder():
+    _, info = FlexArmEnv().reset(seed=0)
+    _, infos = FlexArmVectorEnv(3).reset(seed=0)
+    assert tuple(info) == INFO_KEYS
+    assert tuple(k for k in infos if not k.startswith("_")) == INFO_KEYS
+    assert isinstance(info["settled"], bool) and infos["settled"].shape == (3,)
+
+
+def test_the_env_is_built_from_a_frozen_validated_config():
+    config = FlexArmConfig(max_torque=15.0, n_modes=3)
+    assert config.params.n_modes == 3 and config.substeps == 5 and config.horizon_steps == 600
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        config.max_torque = 1.0
+    with pytest.raises(ValueError, match="max_torque"):
+        FlexArmConfig(max_torque=-1.0)
+    a, b = FlexArmEnv(config=config), FlexArmEnv(max_torque=15.0, n_modes=3)
+    assert a.config == b.config and a.max_torque == 15.0 and a.params.n_modes == 3
+    np.testing.assert_array_equal(_rollout(a, 3)[0], _rollout(b, 3)[0])
+    with pytest.raises(ValueError, match="either config or keyword"):
+        FlexArmEnv(config=config, max_torque=15.0)
+    with pytest.raises(ValueError, match="config must be a FlexArmConfig"):
+        FlexArmEnv(config={"max_torque": 15.0})
+    with pytest.raises(AttributeError):
+        a.max_torque = 1.0  # read-only: the configuration is the config's
+    variant = FlexArmEnv(config=dataclasses.replace(config, observation="sensors"))
+    assert variant.task.sensors is not None and variant.observation_space.shape == (6,)
