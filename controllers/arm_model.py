@@ -27,8 +27,7 @@ class ArmModel:
         self.system = one_link_arm(params) if system is None else system
         s = self.system
         self.n = s.n_coordinates
-        child = int(s.model.jt_body[s.joint_index(joint), 1])
-        self.i_theta = s.rotation_index(s.body_names[child])
+        self.i_theta = s.rotation_index(s.joint_bodies(joint)[1])
         self.flex = s.modal_indices()
         self.rigid = np.setdiff1d(np.arange(self.n), self.flex)
         self.independent = [self.i_theta, *self.flex]

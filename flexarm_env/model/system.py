@@ -97,6 +97,13 @@ class MultibodySystem:
         except ValueError:
             raise KeyError(f"no joint {name!r}; joints are {self.joint_names}") from None
 
+    def joint_bodies(self, name: str) -> tuple[str, str]:
+        """(parent, child) body names of a joint; ``"ground"`` for the ground."""
+        from .joints import GROUND
+
+        pair = self.model.jt_body[self.joint_index(name)]
+        return tuple(GROUND if b < 0 else self.body_names[int(b)] for b in pair)
+
     def rotation_index(self, body: str) -> int:
         """Index of the body's rotation angle theta in q (its reference frame's angle) [rad]."""
         return self.coordinate_index(f"{self.body_names[self.body_index(body)]}.theta")
