@@ -160,7 +160,34 @@ class Assembly:
         """Assemble the kernel arrays (done once; the time-step loop reads only arrays)."""
         placement, attachments, joints = self._merge(merge_welds)
         names = [n for n in self.bodies if placement[n].host == n]
-        index = {n: i for i, n in enumerate(names)}
+        invariants = self._invariants(names, attachments, geometric_stiffening)
+        layout = _layout(invariants)
+        joint_arrays, row = self._joint_arrays(joints, names, placement, layout.nm, geometric_stiffening)
+        driver_arrays, m, actuated = self._driver_arrays(joints, row, layout.n)
+        model = KernelModel(
+            n=layout.n,
+            m=m,
+            body_f=layout.body_f,
+            body_nm=layout.nm_each,
+            **_body_arrays(invariants, layout.nm),
+            **joint_arrays,
+            **driver_arrays,
+        )
+        return MultibodySystem(
+            model=model,
+            body_names=names,
+            invariants=invariants,
+            beams={b: self.bodies[b] for b in names if isinstance(self.bodies[b], FlexibleBeam)},
+            attachments={b: list(attachments[b]) for b in names if b in attachments},
+            joint_names=[j.name for j in joints],
+            input_names=actuated,
+            driver_names=list(self.drivers),
+            coordinate_names=_coordinate_names(names, layout.nm_each),
+            geometric_stiffening=geometric_stiffening,
+        )
+
+    def _invariants(self, names, attachments, geometric_stiffening: bool) -> list[BodyInvariants]:
+        """Inertia and stiffness invariants of each body of the model (merged ones are lumped into their beam)."""
         invariants = []
         for n in names:
             body = self.bodies[n]
@@ -168,38 +195,32 @@ class Assembly:
                 invariants.append(BodyInvariants.beam(body, attachments[n], geometric_stiffening))
             else:
                 invariants.append(BodyInvariants.rigid(body.mass, (0.0, 0.0), body.inertia))
-        nb = len(names)
-        nm_each = np.array([inv.n_modes for inv in invariants], dtype=np.int64)
-        nm = max(1, int(nm_each.max()) if nb else 1)
-        body_f = 3 * nb + np.concatenate([[0], np.cumsum(nm_each)[:-1]]).astype(np.int64)
-        n = 3 * nb + int(nm_each.sum())
+        return invariants
 
-        def pad1(v):
-            out = np.zeros(nm)
-            out[: len(v)] = v
-            return out
+    def _point_data(
+        self, body: str, point, placement, index, geometric_stiffening: bool
+    ) -> tuple[int, PointData, float]:
+        """Host body index, point kinematics and frame angle offset of a joint side."""
+        if body == GROUND:
+            return -1, PointData.rigid(point), 0.0
+        place = placement[body]
+        host = self.bodies[place.host]
+        if place.host != body:  # merged into a beam at its centre of mass
+            return index[place.host], PointData.on_beam(host, place.x, geometric_stiffening), place.angle
+        if isinstance(host, FlexibleBeam):
+            if point[1] != 0.0:
+                raise ValueError(
+                    f"point {point!r} of beam {body!r} is off its axis; beam joint points lie on the axis"
+                )
+            return index[body], PointData.on_beam(host, point[0], geometric_stiffening), 0.0
+        return index[body], PointData.rigid(point), 0.0
 
-        def pad2(a):
-            out = np.zeros((nm, nm))
-            out[: a.shape[0], : a.shape[1]] = a
-            return out
+    def _joint_arrays(self, joints, names, placement, nm: int, geometric_stiffening: bool) -> tuple[dict, int]:
+        """The ``jt_*`` arrays of :class:`KernelModel` and the number of joint constraint rows.
 
-        def point_data(body: str, point) -> tuple[int, PointData, float]:
-            """Host body index, point kinematics and frame angle offset of a joint side."""
-            if body == GROUND:
-                return -1, PointData.rigid(point), 0.0
-            place = placement[body]
-            host = self.bodies[place.host]
-            if place.host != body:  # merged into a beam at its centre of mass
-                return index[place.host], PointData.on_beam(host, place.x, geometric_stiffening), place.angle
-            if isinstance(host, FlexibleBeam):
-                if point[1] != 0.0:
-                    raise ValueError(
-                        f"point {point!r} of beam {body!r} is off its axis; beam joint points lie on the axis"
-                    )
-                return index[body], PointData.on_beam(host, point[0], geometric_stiffening), 0.0
-            return index[body], PointData.rigid(point), 0.0
-
+        A revolute joint has two position rows, a weld a third (angle) row.
+        """
+        index = {n: i for i, n in enumerate(names)}
         nj = len(joints)
         jt_type = np.zeros(nj, dtype=np.int64)
         jt_body = np.zeros((nj, 2), dtype=np.int64)
@@ -219,17 +240,29 @@ class Assembly:
             for side, (body, point) in enumerate(
                 ((joint.parent, joint.parent_point), (joint.child, joint.child_point))
             ):
-                b, pd, alpha[side] = point_data(body, point)
+                b, pd, alpha[side] = self._point_data(body, point, placement, index, geometric_stiffening)
                 jt_body[k, side] = b
                 jt_u0[k, side] = pd.u0
-                jt_S[k, side] = pad1(pd.S)
-                jt_H[k, side] = pad2(pd.H) if pd.H.size else 0.0
-                jt_psi[k, side] = pad1(pd.psi)
+                jt_S[k, side] = _pad1(pd.S, nm)
+                jt_H[k, side] = _pad2(pd.H, nm) if pd.H.size else 0.0
+                jt_psi[k, side] = _pad1(pd.psi, nm)
             jt_offset[k] = alpha[1] - alpha[0]
             if isinstance(joint, Weld):
                 jt_angle0[k] = joint.angle
             if jt_body[k, 0] == jt_body[k, 1]:
                 raise ValueError(f"joint {joint.name!r} connects body {names[jt_body[k, 0]]!r} to itself")
+        arrays = dict(
+            jt_type=jt_type, jt_body=jt_body, jt_row=jt_row, jt_u0=jt_u0, jt_S=jt_S, jt_H=jt_H, jt_psi=jt_psi,
+            jt_offset=jt_offset, jt_angle0=jt_angle0,
+        )
+        return arrays, row
+
+    def _driver_arrays(self, joints, row: int, n: int) -> tuple[dict, int, list[str]]:
+        """Driving constraint rows (after the joints' ``row`` rows) and the actuated joints.
+
+        Returns the ``dr_*`` and ``act_joint`` arrays of :class:`KernelModel`, the number of
+        constraint rows m and the names of the inputs (actuated joints that are not driven).
+        """
         joint_index = {j.name: k for k, j in enumerate(joints)}
         dr_joint = np.array([joint_index[d] for d in self.drivers], dtype=np.int64)
         dr_row = np.arange(row, row + len(self.drivers), dtype=np.int64)
@@ -238,46 +271,61 @@ class Assembly:
         act_joint = np.array([joint_index[a] for a in actuated], dtype=np.int64)
         if m > n:
             raise ValueError(f"the system has {m} constraint equations for {n} coordinates")
+        return dict(dr_joint=dr_joint, dr_row=dr_row, act_joint=act_joint), m, actuated
 
-        model = KernelModel(
-            n=n,
-            m=m,
-            body_f=body_f,
-            body_nm=nm_each,
-            mass=np.array([inv.mass for inv in invariants]),
-            c0=np.array([inv.c0 for inv in invariants]).reshape(nb, 2),
-            J0=np.array([inv.J0 for inv in invariants]),
-            phibar=np.array([pad1(inv.phibar) for inv in invariants]).reshape(nb, nm),
-            s=np.array([pad1(inv.s) for inv in invariants]).reshape(nb, nm),
-            Hbar=np.array([pad2(inv.Hbar) for inv in invariants]).reshape(nb, nm, nm),
-            M_ff=np.array([pad2(inv.M_ff) for inv in invariants]).reshape(nb, nm, nm),
-            MG=np.array([pad2(inv.M_tt - inv.G) for inv in invariants]).reshape(nb, nm, nm),
-            K=np.array([pad2(inv.K) for inv in invariants]).reshape(nb, nm, nm),
-            C=np.array([pad2(inv.C) for inv in invariants]).reshape(nb, nm, nm),
-            jt_type=jt_type,
-            jt_body=jt_body,
-            jt_row=jt_row,
-            jt_u0=jt_u0,
-            jt_S=jt_S,
-            jt_H=jt_H,
-            jt_psi=jt_psi,
-            jt_offset=jt_offset,
-            jt_angle0=jt_angle0,
-            dr_joint=dr_joint,
-            dr_row=dr_row,
-            act_joint=act_joint,
-        )
-        coordinate_names = [f"{b}.{c}" for b in names for c in ("R_x", "R_y", "theta")]
-        coordinate_names += [f"{b}.q{i + 1}" for b, k in zip(names, nm_each) for i in range(k)]
-        return MultibodySystem(
-            model=model,
-            body_names=names,
-            invariants=invariants,
-            beams={b: self.bodies[b] for b in names if isinstance(self.bodies[b], FlexibleBeam)},
-            attachments={b: list(attachments[b]) for b in names if b in attachments},
-            joint_names=[j.name for j in joints],
-            input_names=actuated,
-            driver_names=list(self.drivers),
-            coordinate_names=coordinate_names,
-            geometric_stiffening=geometric_stiffening,
-        )
+
+class _Layout(NamedTuple):
+    """Where each body's coordinates sit in q (the paper's ordering, module docstring)."""
+
+    nm_each: np.ndarray  # (nb,) number of modes of each body
+    nm: int  # modes per body in the padded kernel arrays (at least 1)
+    body_f: np.ndarray  # (nb,) first modal coordinate of each body
+    n: int  # number of coordinates
+
+
+def _layout(invariants) -> _Layout:
+    """Coordinate layout: 3 reference coordinates per body, then each body's modes."""
+    nb = len(invariants)
+    nm_each = np.array([inv.n_modes for inv in invariants], dtype=np.int64)
+    nm = max(1, int(nm_each.max()) if nb else 1)
+    body_f = 3 * nb + np.concatenate([[0], np.cumsum(nm_each)[:-1]]).astype(np.int64)
+    n = 3 * nb + int(nm_each.sum())
+    return _Layout(nm_each, nm, body_f, n)
+
+
+def _pad1(v, nm: int) -> np.ndarray:
+    """A vector zero-padded to ``nm`` entries."""
+    out = np.zeros(nm)
+    out[: len(v)] = v
+    return out
+
+
+def _pad2(a, nm: int) -> np.ndarray:
+    """A matrix zero-padded to ``nm`` x ``nm``."""
+    out = np.zeros((nm, nm))
+    out[: a.shape[0], : a.shape[1]] = a
+    return out
+
+
+def _body_arrays(invariants, nm: int) -> dict:
+    """The per-body arrays of :class:`KernelModel` (``mass`` ... ``C``), padded to ``nm`` modes."""
+    nb = len(invariants)
+    return dict(
+        mass=np.array([inv.mass for inv in invariants]),
+        c0=np.array([inv.c0 for inv in invariants]).reshape(nb, 2),
+        J0=np.array([inv.J0 for inv in invariants]),
+        phibar=np.array([_pad1(inv.phibar, nm) for inv in invariants]).reshape(nb, nm),
+        s=np.array([_pad1(inv.s, nm) for inv in invariants]).reshape(nb, nm),
+        Hbar=np.array([_pad2(inv.Hbar, nm) for inv in invariants]).reshape(nb, nm, nm),
+        M_ff=np.array([_pad2(inv.M_ff, nm) for inv in invariants]).reshape(nb, nm, nm),
+        MG=np.array([_pad2(inv.M_tt - inv.G, nm) for inv in invariants]).reshape(nb, nm, nm),
+        K=np.array([_pad2(inv.K, nm) for inv in invariants]).reshape(nb, nm, nm),
+        C=np.array([_pad2(inv.C, nm) for inv in invariants]).reshape(nb, nm, nm),
+    )
+
+
+def _coordinate_names(names, nm_each) -> list[str]:
+    """``body.R_x``, ``body.R_y``, ``body.theta`` of every body, then ``body.q1`` ... of its modes."""
+    coordinate_names = [f"{b}.{c}" for b in names for c in ("R_x", "R_y", "theta")]
+    coordinate_names += [f"{b}.q{i + 1}" for b, k in zip(names, nm_each) for i in range(k)]
+    return coordinate_names
