@@ -157,7 +157,7 @@ def advance_recorded(fb, ib, settings, inputs, restart, drives, x, wf, piv, info
 @cached_njit(inline="always")
 def residual_model(model, x, drive):
     """max |phi(q, t)| at the state held in ``x`` (compiled callers)."""
-    return kernel.constraint_residual(model, x[0:model.n], drive)
+    return kernel.constraint_residual(model, state_views(x, model.n, model.m).q, drive)
 
 
 @cached_njit
