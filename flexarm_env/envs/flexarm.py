@@ -166,10 +166,15 @@ class FlexArmEnv(gym.Env):
         elif not isinstance(config, FlexArmConfig):
             raise ValueError(f"config must be a FlexArmConfig, got {config!r}")
         self.config = config
+        # the numbers every step reads, as plain attributes (the config stays the one source)
+        self._max_torque, self._substeps = config.max_torque, config.substeps
+        self._horizon_steps, self._control_dt = config.horizon_steps, config.control_dt
         self.metadata = dict(self.metadata, render_fps=int(round(1.0 / config.control_dt)))
         self._physics_cache = collections.OrderedDict()
         self.physics = self._physics_for(config.params.payload_mass, config.params.payload_inertia)
+        self._coordinates = tuple(self.physics.coordinates)  # plain tuples: numba dispatches them faster
         self.task = self.task_class(config, self.physics.modes)
+        self._sensor_model = tuple(self.task.sensors) if self.task.sensors is not None else None
         self.observation_spec = self.task.observation_spec
         bounds = self.task.observation_bounds
         self._obs_bounds = bounds
@@ -237,6 +242,7 @@ class FlexArmEnv(gym.Env):
         super().reset(seed=seed)
         target, initial, mass, inertia = self.task.episode_settings(options, self.np_random)
         self.physics = self._physics_for(mass, inertia)
+        self._coordinates = tuple(self.physics.coordinates)
         self.physics.reset(theta=initial)
         self._episode_target = target
         self._episode_initial = initial
@@ -262,10 +268,10 @@ class FlexArmEnv(gym.Env):
         if not math.isfinite(a):
             raise ValueError(f"action must be finite, got {a!r}")
         a = min(max(a, -1.0), 1.0)
-        self._torque = torque = a * self.config.max_torque
+        self._torque = torque = a * self._max_torque
         error = ""
         try:
-            self.physics.step(torque, self.config.substeps)
+            self.physics.step(torque, self._substeps)
         except SimulationError as e:
             error = str(e)
         self._steps += 1
@@ -273,7 +279,7 @@ class FlexArmEnv(gym.Env):
         terminated = bool(code) or bool(error)
         penalty = self.task.termination_penalty(self._steps, self._band) if terminated else 0.0
         reward = float(self._terms.sum()) + penalty
-        truncated = (not terminated) and self._steps >= self.config.horizon_steps
+        truncated = (not terminated) and self._steps >= self._horizon_steps
         info = self._info(penalty, BOUND_NAMES[code], error)
         if error:  # the state is that of the last good simulator step
             info["time"] = self.physics.t
@@ -283,7 +289,7 @@ class FlexArmEnv(gym.Env):
 
     def _evaluate(self) -> int:
         q, qd = self.physics.state_arrays()
-        return self.task.evaluate(q, qd, self.physics.coordinates, self._torque, self._episode_target, self._band,
+        return self.task.evaluate(q, qd, self._coordinates, self._torque, self._episode_target, self._band,
                                   self._obs, self._terms, self._readout)
 
     def _observe(self) -> np.ndarray:
@@ -301,14 +307,14 @@ class FlexArmEnv(gym.Env):
         ph = self.physics
         q, qd = ph.state_arrays()
         noise = self.np_random.normal(0.0, 1.0, 5) if self.config.sensor_noise > 0 else self._no_noise
-        sensor_readings(q, qd, ph.acceleration_array(), ph.coordinates, self.task.sensors, self._episode_target,
+        sensor_readings(q, qd, ph.acceleration_array(), self._coordinates, self._sensor_model, self._episode_target,
                         noise, self._sensor_out)
         return self._sensor_out
 
     def _info(self, penalty: float, out_of_bounds: str, error: str) -> dict:
         ph = self.physics
         return self.task.info(
-            time=self._steps * self.config.control_dt, readout=self._readout, torque=self._torque,
+            time=self._steps * self._control_dt, readout=self._readout, torque=self._torque,
             target=self._episode_target, payload_mass=ph.params.payload_mass, multipliers=ph.multipliers(),
             constraint_residual=ph.constraint_residual(), band=self._band, terms=self._terms, penalty=penalty,
             out_of_bounds=out_of_bounds, simulation_error=error,

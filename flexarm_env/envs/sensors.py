@@ -22,6 +22,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .._jit import cached_njit
+from ..simulation.arm import ArmCoordinates
 from .task import ANGLE_ERROR_BOUND, ANGLE_SCALE, RATE_SCALE, ObservationSpec, check_bounds, scale_and_clip
 
 __all__ = ["SensorModel", "sensor_model", "sensor_readings", "SENSOR_NAMES"]
@@ -76,6 +77,8 @@ def sensor_readings(q, qd, qdd, arm, sensors, target, noise, out):
     :class:`SensorModel`. Tip acceleration in the hub frame, from r = R + A(theta) u(q_f),
     u = [L - q^T H q / 2, phi(L)^T q]: A^T r'' = J u theta'' - u theta'^2 + 2 theta' J u' + u''.
     """
+    arm = ArmCoordinates(*arm)  # plain tuples from Python (dispatched faster) or the bundles
+    sensors = SensorModel(*sensors)
     i_theta = arm.theta
     i_mode = arm.modes
     n = arm.n_modes

@@ -17,6 +17,7 @@ import numpy as np
 from .._jit import cached_njit
 from ..model.lagrange import LagrangeModel
 from ..model.parameters import ArmParameters
+from ..simulation.arm import ArmCoordinates
 
 __all__ = [
     "ObservationSpec", "RewardWeights", "evaluate_task", "scale_and_clip", "check_bounds", "DEFAULT_MAX_TORQUE",
@@ -166,6 +167,7 @@ def evaluate_task(q, qd, arm, torque, target, band, task, obs, terms, readout):
     Returns 0 if the state is inside its bounds, else the code of the first bound left
     (see BOUND_NAMES).
     """
+    arm = ArmCoordinates(*arm)  # a plain tuple from Python (dispatched faster) or the bundle itself
     i_theta = arm.theta
     i_mode = arm.modes
     n = arm.n_modes

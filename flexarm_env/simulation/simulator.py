@@ -23,7 +23,7 @@ from ..model.packing import pack_model, unpack_model
 from ..model.system import MultibodySystem
 from ..validation import integer, real, time_step
 from .integrators import GeneralizedAlpha, make_integrator
-from .integrators.arrays import workspace_size, workspace_views
+from .integrators.arrays import StepSettings, workspace_size, workspace_views
 from .integrators.generalized_alpha import consistent_state, input_jump, newton_step
 from .layout import (
     BAD_INPUT,
@@ -65,7 +65,8 @@ def advance_core(fb, ib, settings, n_steps, u, restart, drives, x, wf, piv, info
     """Advance one system ``n_steps`` with ``u`` held; returns (status, steps done).
 
     ``fb``, ``ib`` are the packed model (:mod:`flexarm_env.model.packing`), ``settings`` a
-    :class:`~flexarm_env.simulation.layout.StepSettings`, ``x`` the state vector
+    :class:`~flexarm_env.simulation.layout.StepSettings` or the plain tuple of its fields
+    (what Python callers pass: numba dispatches a plain tuple three times faster), ``x`` the state vector
     (:class:`~flexarm_env.simulation.layout.StateLayout`), ``wf`` and ``piv`` the flat
     workspace, ``drives[k]`` the driving constraints' values at step k. A non-finite ``u``
     returns BAD_INPUT before anything changes. Shared by the single simulator and the
@@ -76,7 +77,7 @@ def advance_core(fb, ib, settings, n_steps, u, restart, drives, x, wf, piv, info
             return BAD_INPUT, 0
     model = unpack_model(fb, ib)
     ws = workspace_views(wf, piv, model.n, model.m, model.phibar.shape[1])
-    return advance_model(model, ws, settings, n_steps, u, restart, drives, x, info)
+    return advance_model(model, ws, StepSettings(*settings), n_steps, u, restart, drives, x, info)
 
 
 @cached_njit(inline="always")
@@ -128,6 +129,7 @@ def advance_recorded(fb, ib, settings, inputs, restart, drives, x, wf, piv, info
     j, after the input jump (so its multipliers are consistent with input j). Returns
     (status, steps done); on a failure the state is left as by :func:`advance_core`.
     """
+    settings = StepSettings(*settings)
     model = unpack_model(fb, ib)
     ws = workspace_views(wf, piv, model.n, model.m, model.phibar.shape[1])
     n = model.n
@@ -207,6 +209,7 @@ class MBDSimulator:
         self.max_iterations = int(max_iterations)
         self.drive = drive
         self.settings = step_settings(self.integrator, self.dt, self.newton_tol, self.max_iterations)
+        self._settings = tuple(self.settings)  # what the compiled step takes (a plain tuple dispatches faster)
         self.layout = StateLayout.of(system)
         n, m = system.n_coordinates, system.n_constraints
         self._fb, self._ib = pack_model(system.model)
@@ -322,7 +325,7 @@ class MBDSimulator:
         drives = self._drives(n_steps)
         np.copyto(self._last_good, self._x)
         status, done = advance_core(
-            self._fb, self._ib, self.settings, n_steps, u, self._restart, drives,
+            self._fb, self._ib, self._settings, n_steps, u, self._restart, drives,
             self._x, self._wf, self._piv, self._info,
         )
         if status == BAD_INPUT:
@@ -359,7 +362,7 @@ class MBDSimulator:
         drives = self._drives(n_steps)
         np.copyto(self._last_good, self._x)
         status, done = advance_recorded(
-            self._fb, self._ib, self.settings, inputs, self._restart, drives, self._x, self._wf, self._piv,
+            self._fb, self._ib, self._settings, inputs, self._restart, drives, self._x, self._wf, self._piv,
             self._info, recording, first_row,
         )
         self._steps += done

@@ -314,7 +314,7 @@ def newton_step(evaluate, model, settings, u, drive, now, nxt, ws, info):
     q0, v0, a0, i0, f0 = now.q, now.qd, now.qdd, now.inertial, now.internal
     q1, v1, a1, lam1, i1, f1 = nxt.q, nxt.qd, nxt.qdd, nxt.lam, nxt.inertial, nxt.internal
     M, f, phi, phiq, gamma, J, rhs, piv = ws.M, ws.f, ws.phi, ws.phiq, ws.gamma, ws.J, ws.rhs, ws.piv
-    dMa, dfq, dfv = ws.dMa, ws.dfq, ws.dfv
+    dMa, dfq, dfv, work = ws.dMa, ws.dfq, ws.dfv, ws.work
     coeffs = settings.coefficients
     h = settings.h
     tol = settings.tol
@@ -340,7 +340,7 @@ def newton_step(evaluate, model, settings, u, drive, now, nxt, ws, info):
         for i in range(n):
             q1[i] = q0[i] + h * v0[i] + h * h * (0.5 - beta) * a0[i] + bh2 * a1[i]
             v1[i] = v0[i] + h * (1.0 - gam) * a0[i] + gh * a1[i]
-        evaluate(model, q1, v1, a1, lam1, u, drive, fresh, M, f, dMa, dfq, dfv, phi, phiq, gamma, ws.work)
+        evaluate(model, q1, v1, a1, lam1, u, drive, fresh, M, f, dMa, dfq, dfv, phi, phiq, gamma, work)
         res = 0.0
         for i in range(n):
             acc = am * i0[i] + (1.0 - af) * f[i] + af * f0[i]
