@@ -114,8 +114,8 @@ def _input_kind(torque) -> str:
     return "feedback"
 
 
-def _input_value(value, t: float, n_inputs: int, kind: str) -> np.ndarray:
-    """An input value, checked: ``n_inputs`` finite numbers [N m]."""
+def _input_value(value, t: float, n_inputs: int, source: str) -> np.ndarray:
+    """An input value from ``source`` (for the message), checked: ``n_inputs`` finite numbers [N m]."""
     if type(value) is float and n_inputs == 1 and math.isfinite(value):  # the common case, fast
         return np.full(1, value)
     if not isinstance(value, (str, bytes, bool)):
@@ -125,9 +125,9 @@ def _input_value(value, t: float, n_inputs: int, kind: str) -> np.ndarray:
             pass
         else:
             if not np.all(np.isfinite(u)):
-                raise ValueError(f"the torque {kind} returned {value!r} at t = {t:.6g} s; it must be finite")
+                raise ValueError(f"{source} gave {value!r} at t = {t:.6g} s; it must be finite")
             return u
-    raise ValueError(f"the torque {kind} returned {value!r} at t = {t:.6g} s; it must be {n_inputs} number(s) [N m]")
+    raise ValueError(f"{source} gave {value!r} at t = {t:.6g} s; it must be {n_inputs} number(s) [N m]")
 
 
 def _run_recorded(sim: MBDSimulator, torque, kind: str, n_steps: int, hold: int, state_of, recording: Recording):
@@ -136,21 +136,21 @@ def _run_recorded(sim: MBDSimulator, torque, kind: str, n_steps: int, hold: int,
     dt = sim.dt
     inputs = np.empty((n_steps + 1, na))
     if kind == "constant":
-        inputs[:] = _input_value(torque, 0.0, na, "")
+        inputs[:] = _input_value(torque, 0.0, na, "the constant torque")
         sim._advance_recorded(inputs[:n_steps], recording, 0)
     elif kind == "time":
         for k in range(n_steps + 1):
             t = k * dt
-            inputs[k] = _input_value(torque(t), t, na, "function")
+            inputs[k] = _input_value(torque(t), t, na, "the torque function")
         sim._advance_recorded(inputs[:n_steps], recording, 0)
     else:
         for k0 in range(0, n_steps, hold):
             t = k0 * dt
             k1 = min(k0 + hold, n_steps)
-            inputs[k0:k1] = _input_value(torque(t, state_of()), t, na, "callable")
+            inputs[k0:k1] = _input_value(torque(t, state_of()), t, na, "the torque callable")
             sim._advance_recorded(inputs[k0:k1], recording, k0)
         t = n_steps * dt
-        inputs[n_steps] = _input_value(torque(t, state_of()), t, na, "callable")
+        inputs[n_steps] = _input_value(torque(t, state_of()), t, na, "the torque callable")
     _record_last(sim, recording, n_steps)
     return inputs
 

@@ -77,42 +77,66 @@ def advance_core(fb, ib, settings, n_steps, u, restart, drives, x, wf, piv, info
             return BAD_INPUT, 0
     model = unpack_model(fb, ib)
     ws = workspace_views(wf, piv, model.n, model.m, model.phibar.shape[1])
-    return advance_model(model, ws, StepSettings(*settings), n_steps, u, restart, drives, x, info)
+    return advance_model(model, ws, StepSettings(*settings), n_steps, u.reshape((1, u.shape[0])), restart, drives, x,
+                         info, None, 0)
 
 
 @cached_njit(inline="always")
-def advance_model(model, ws, settings, n_steps, u, restart, drives, x, info):
-    """:func:`advance_core` on an unpacked model and workspace (the batched kernel's entry).
+def advance_model(model, ws, settings, n_steps, inputs, restart, drives, x, info, recording, first_row):
+    """The one step loop: :func:`advance_core`, the batched kernel's members and
+    :func:`advance_recorded` all run it, so that they compute the same numbers.
 
-    Inlined into its two callers (numba IR): compiled on its own, its library would link the
-    whole integrator and kernel, and each caller would optimize all of it once more.
+    Step j holds the input row ``inputs[min(j, len(inputs) - 1)]`` (one row: held over all
+    steps); a restart, or a row that differs from the held input, first makes the
+    accelerations and multipliers consistent with it. ``recording`` is None or
+    the plain tuple of a :class:`Recording`'s arrays: row ``first_row + j`` then receives the
+    state at the start of step j, after the input jump. Returns (status, steps done).
+
+    Inlined into its callers (numba IR): compiled on its own, its library would link the
+    whole integrator and kernel, and each caller would optimize all of it once more. For the
+    same reason nothing inside the loop is an inlined call taking ``model`` or ``ws``: each
+    would re-bind their 38 arrays, about 1 us of reference counting per step.
     """
     n = model.n
     m = model.m
     now = state_views(x, n, m)
     nxt = next_state_views(x, n, m)
     held = held_input_view(x, n, m)
-    changed = False
-    for k in range(u.shape[0]):
-        if u[k] != held[k]:
-            changed = True
+    # Local names for everything written: inlined into a parallel loop (the batched env),
+    # numba would drop a write made through a tuple's attribute (see simulation.batch).
+    q, qd, qdd, lam_now, lam_next = now.q, now.qd, now.qdd, now.lam, nxt.lam
+    size = block_starts(n, m)[5]  # the current state's length; the next state follows it
+    last = inputs.shape[0] - 1
+    # Start on the first input row: consistent accelerations and multipliers after a reset,
+    # else the jump a changed input causes (written out here, see above).
+    u = inputs[0]
     status = OK
     if restart:
         status = consistent_state(kernel.evaluate, model, now, u, drives[0], ws)
-    elif changed:
+    elif input_changed(u, held):
         status = input_jump(kernel.evaluate, kernel.input_force, model, now, held, u, drives[0], ws)
     if status != OK:
         return status, 0
     for k in range(u.shape[0]):
         held[k] = u[k]
-    size = block_starts(n, m)[5]  # the current state's length; the next state follows it
-    # Local names for the arrays written here: inlined into a parallel loop (the batched env),
-    # numba would drop a write made through a tuple's attribute (see simulation.batch).
-    lam_now = now.lam
-    lam_next = nxt.lam
     for step in range(n_steps):
+        u = inputs[min(step, last)]
+        if step > 0 and last > 0 and input_changed(u, held):
+            status = input_jump(kernel.evaluate, kernel.input_force, model, now, held, u, drives[step], ws)
+            if status != OK:
+                return status, step
+            for k in range(u.shape[0]):
+                held[k] = u[k]
+        if recording is not None:
+            row = first_row + step
+            rec_q, rec_qd, rec_qdd, rec_lam, rec_residual = recording
+            rec_q[row] = q
+            rec_qd[row] = qd
+            rec_qdd[row] = qdd
+            rec_lam[row] = lam_now
+            rec_residual[row] = kernel.constraint_residual(model, q, drives[step])
         for r in range(m):
-            lam_next[r] = lam_now[r]
+            lam_next[r] = lam_now[r]  # the initial guess of the multipliers
         status = newton_step(kernel.evaluate, model, settings, u, drives[step + 1], now, nxt, ws, info)
         if status != OK:
             return status, step
@@ -121,39 +145,32 @@ def advance_model(model, ws, settings, n_steps, u, restart, drives, x, info):
     return OK, n_steps
 
 
+@cached_njit(inline="always")
+def input_changed(u, held) -> bool:
+    """True if the input row ``u`` differs from the ``held`` one."""
+    for k in range(u.shape[0]):
+        if u[k] != held[k]:
+            return True
+    return False
+
+
 @cached_njit
 def advance_recorded(fb, ib, settings, inputs, restart, drives, x, wf, piv, info, recording, first_row):
     """Advance ``len(inputs)`` steps, input row j held over step j, recording every step's start.
 
-    Row ``first_row + j`` of the :class:`Recording` receives the state at the start of step
-    j, after the input jump (so its multipliers are consistent with input j). Returns
-    (status, steps done); on a failure the state is left as by :func:`advance_core`.
+    Row ``first_row + j`` of ``recording`` (the plain tuple of a :class:`Recording`'s
+    arrays) receives the state at the start of step j, after the input jump (so its
+    multipliers are consistent with input j). Returns (status, steps done); on a failure the
+    state is left as by :func:`advance_core`.
     """
-    settings = StepSettings(*settings)
+    for j in range(inputs.shape[0]):
+        for k in range(inputs.shape[1]):
+            if not np.isfinite(inputs[j, k]):
+                return BAD_INPUT, 0
     model = unpack_model(fb, ib)
     ws = workspace_views(wf, piv, model.n, model.m, model.phibar.shape[1])
-    n = model.n
-    now = state_views(x, n, model.m)
-    for j in range(inputs.shape[0]):
-        u = inputs[j]
-        for k in range(u.shape[0]):
-            if not np.isfinite(u[k]):
-                return BAD_INPUT, j
-        status, _ = advance_model(model, ws, settings, 0, u, restart and j == 0, drives[j:j + 1], x, info)
-        if status != OK:
-            return status, j
-        row = first_row + j
-        for i in range(n):
-            recording.q[row, i] = now.q[i]
-            recording.qd[row, i] = now.qd[i]
-            recording.qdd[row, i] = now.qdd[i]
-        for r in range(model.m):
-            recording.lam[row, r] = now.lam[r]
-        recording.residual[row] = kernel.constraint_residual(model, now.q, drives[j])
-        status, done = advance_model(model, ws, settings, 1, u, False, drives[j:j + 2], x, info)
-        if status != OK:
-            return status, j
-    return OK, inputs.shape[0]
+    return advance_model(model, ws, StepSettings(*settings), inputs.shape[0], inputs, restart, drives, x, info,
+                         recording, first_row)
 
 
 @cached_njit(inline="always")
@@ -363,7 +380,7 @@ class MBDSimulator:
         np.copyto(self._last_good, self._x)
         status, done = advance_recorded(
             self._fb, self._ib, self._settings, inputs, self._restart, drives, self._x, self._wf, self._piv,
-            self._info, recording, first_row,
+            self._info, tuple(recording), first_row,
         )
         self._steps += done
         self._restart = False
