@@ -16,7 +16,8 @@ cache (same folder, same files) behind :class:`GuardedCache`, which
 Errors of the file system (``OSError``: a read-only or missing folder) are numba's as before.
 
 Compile time (an empty cache: about 26 s to the first env step before these choices, 14 s
-after, on two cores; ``benchmarks/bench_cold_start.py``). Numba compiles each kernel called
+after, 17 s since the kernel's evaluate is a sequence of named inlined parts; on two cores;
+``benchmarks/bench_cold_start.py``). Numba compiles each kernel called
 from compiled code into a library of its own, links that library into every caller and
 optimizes and emits the whole linked module again, so a deep call chain pays for its
 leaves many times. Hence: a middle layer (``advance_model``, ``constraint_residual`` and
@@ -46,7 +47,7 @@ KERNELS: list = []
 
 COMPILE_NOTICE = (
     "flexarm: compiling the simulator kernels into {folder} (once per install or source change: "
-    "about 15 s to the first env step; `flexarm warmup` does it ahead of time)..."
+    "about 17 s to the first env step; `flexarm warmup` does it ahead of time)..."
 )
 
 

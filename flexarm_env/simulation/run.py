@@ -274,6 +274,15 @@ def simulate(
         _return_arm(key, arm)
 
 
+def _tip_deflection(q_modes: np.ndarray, tip_shape: np.ndarray) -> np.ndarray:
+    """sum_i tip_shape[i] q_i per row, summed in mode order as the env's task code does, so
+    that simulate() and FlexArm-v0's info["tip_deflection"] agree to the last bit."""
+    tip = np.zeros(q_modes.shape[0])
+    for i in range(q_modes.shape[1]):
+        tip += tip_shape[i] * q_modes[:, i]
+    return tip
+
+
 def _simulate_mbd_arm(arm, torque, kind, n_steps, hold, dt, model, params) -> SimulationResult:
     sim = arm.sim
     N = n_steps + 1
@@ -289,7 +298,7 @@ def _simulate_mbd_arm(arm, torque, kind, n_steps, hold, dt, model, params) -> Si
         theta_dot=rec.qd[:, c.theta].copy(),
         q=q_modes.copy(),
         q_dot=rec.qd[:, modes].copy(),
-        tip_deflection=q_modes @ c.tip_shape,
+        tip_deflection=_tip_deflection(q_modes, c.tip_shape),
         torque=inputs[:, 0].copy(),
         lam=rec.lam,
         constraint_residual=rec.residual,

@@ -102,3 +102,18 @@ def test_a_failing_run_raises_and_the_next_run_of_the_same_arm_starts_clean():
     fresh.reset()
     fresh.step(1.0, 50)
     assert a.theta[-1] == fresh.joint_angle()
+
+
+def test_simulate_and_the_env_agree_to_the_last_bit():
+    """The same arm, torque and steps: simulate()'s read-outs are FlexArm-v0's info values."""
+    import gymnasium as gym
+
+    import flexarm_env  # noqa: F401
+
+    env = gym.make("FlexArm-v0")
+    env.reset(seed=0)
+    infos = [env.step(np.array([0.3], np.float32))[4] for _ in range(60)]
+    r = simulate(float(np.float32(0.3)) * 20.0, 0.3)
+    for key, series in (("theta", r.theta), ("theta_dot", r.theta_dot), ("tip_deflection", r.tip_deflection)):
+        np.testing.assert_array_equal([i[key] for i in infos], series[5::5])
+    np.testing.assert_array_equal([i["multipliers"] for i in infos][-1], env.unwrapped.physics.multipliers())
