@@ -224,18 +224,6 @@ class FlexArmEnv(gym.Env):
             self._physics_cache.move_to_end(key)
         return physics
 
-    def episode_options(self, options) -> dict:
-        """:meth:`SlewTask.episode_options <flexarm_env.envs.slew_task.SlewTask.episode_options>`."""
-        return self.task.episode_options(options)
-
-    def episode_settings(self, options, rng) -> tuple[float, float, float, float]:
-        """:meth:`SlewTask.episode_settings <flexarm_env.envs.slew_task.SlewTask.episode_settings>`."""
-        return self.task.episode_settings(options, rng)
-
-    def termination_penalty(self, steps_done: int, band: float) -> float:
-        """:meth:`SlewTask.termination_penalty <flexarm_env.envs.slew_task.SlewTask.termination_penalty>`."""
-        return self.task.termination_penalty(steps_done, band)
-
     # -- gym API -----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         options = self.task.episode_options(options)  # before anything changes, the generator included

@@ -154,7 +154,6 @@ class FlexArmVectorEnv(VectorEnv):
         self._x_saved = np.zeros_like(self._sim.x)  # the states before a step, put back where it fails
         self._drives = np.zeros((c.substeps + 1, 0, 3))
         self._restart = np.ones(N, dtype=bool)
-        self._active = np.ones(N, dtype=bool)
         self._payload = np.zeros((N, 2))
         self._steps = np.zeros(N, dtype=np.int64)
         self._out = TaskArrays(

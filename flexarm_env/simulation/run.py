@@ -32,20 +32,6 @@ MAX_SAMPLES = 10_000_000
 INITIAL_STATE_KEYS = ("theta", "theta_dot", "q", "q_dot")
 
 
-def _torque_value(value, t: float) -> float:
-    """The torque law's value at ``t``, checked: a finite number [N m]."""
-    if not isinstance(value, (str, bytes, bool)):
-        try:
-            tau = float(value)
-        except (TypeError, ValueError):
-            pass
-        else:
-            if not math.isfinite(tau):
-                raise ValueError(f"the torque callable returned {tau!r} at t = {t:.6g} s; it must be finite")
-            return tau
-    raise ValueError(f"the torque callable returned {value!r} at t = {t:.6g} s; it must be a number [N m]")
-
-
 @dataclasses.dataclass
 class SimulationResult:
     """Time series sampled every ``dt``; ``torque[k]`` is held over [t[k], t[k+1])."""
@@ -287,8 +273,7 @@ def _simulate_mbd_arm(arm, torque, kind, n_steps, hold, dt, model, params) -> Si
     sim = arm.sim
     N = n_steps + 1
     rec = Recording.allocate(N, sim.system.n_coordinates, sim.system.n_constraints)
-    law = torque if kind != "feedback" else (lambda t, state: torque(t, arm.state()))
-    inputs = _run_recorded(sim, law, kind, n_steps, hold, lambda: None, rec)
+    inputs = _run_recorded(sim, torque, kind, n_steps, hold, arm.state, rec)
     c = arm.coordinates
     modes = slice(c.modes, c.modes + c.n_modes)
     q_modes = rec.q[:, modes]
@@ -328,6 +313,10 @@ def _simulate_lagrange_arm(arm, torque, kind, n_steps, hold, dt, model, params) 
             return torque(t)
     else:
         law = torque
+    source = {"constant": "the constant torque", "time": "the torque function", "feedback": "the torque callable"}[kind]
+
+    def torque_at(t: float) -> float:
+        return float(_input_value(law(t, arm.state()), t, 1, source)[0])
 
     def record(k: int, tau: float) -> None:
         out["theta"][k] = arm.joint_angle()
@@ -340,12 +329,11 @@ def _simulate_lagrange_arm(arm, torque, kind, n_steps, hold, dt, model, params) 
     tau = 0.0
     for k in range(n_steps):
         if k % hold == 0:
-            t = k * dt
-            tau = _torque_value(law(t, arm.state()), t)
+            tau = torque_at(k * dt)
             arm.step(tau, 0)
         record(k, tau)
         arm.step(tau, 1)
-    record(n_steps, _torque_value(law(n_steps * dt, arm.state()), n_steps * dt))
+    record(n_steps, torque_at(n_steps * dt))
     return SimulationResult(
         t=np.arange(N) * dt, theta=out["theta"], theta_dot=out["theta_dot"], q=out["q"], q_dot=out["q_dot"],
         tip_deflection=out["tip"], torque=out["torque"], lam=None, constraint_residual=None, model=model,

@@ -95,7 +95,7 @@ def advance_model(model, ws, settings, n_steps, inputs, restart, drives, x, info
     Inlined into its callers (numba IR): compiled on its own, its library would link the
     whole integrator and kernel, and each caller would optimize all of it once more. For the
     same reason nothing inside the loop is an inlined call taking ``model`` or ``ws``: each
-    would re-bind their 38 arrays, about 1 us of reference counting per step.
+    would re-bind their 36 arrays, about 1 us of reference counting per step.
     """
     n = model.n
     m = model.m
@@ -163,10 +163,6 @@ def advance_recorded(fb, ib, settings, inputs, restart, drives, x, wf, piv, info
     multipliers are consistent with input j). Returns (status, steps done); on a failure the
     state is left as by :func:`advance_core`.
     """
-    for j in range(inputs.shape[0]):
-        for k in range(inputs.shape[1]):
-            if not np.isfinite(inputs[j, k]):
-                return BAD_INPUT, 0
     model = unpack_model(fb, ib)
     ws = workspace_views(wf, piv, model.n, model.m, model.phibar.shape[1])
     return advance_model(model, ws, StepSettings(*settings), inputs.shape[0], inputs, restart, drives, x, info,
