@@ -17,7 +17,7 @@ $(PY):
 
 $(STAMP): $(PY) pyproject.toml
 	$(PIP) install "torch==2.13.0" $(if $(TORCH_INDEX),--index-url $(TORCH_INDEX))
-	$(PIP) install -e ".[rl,test]"
+	$(PIP) install -e ".[rl,test,optimal]"
 	touch $(STAMP)
 
 # Compile (or load) the simulator kernels once, with a message, before the jobs that use them.

@@ -152,7 +152,7 @@ def main(argv=None) -> int:
     zv, zvd = controllers["zv"], controllers["zvd"]
     rigid_time = 2 * math.sqrt(math.pi / 2 * ArmParameters().rigid_inertia / args.max_torque)
     print(f"reference slews: rigid minimum time {rigid_time:.3f} s, "
-          f"time-optimal with mode 1 at rest {t_opt:.3f} s, ZV {zv.slew_time(math.pi / 2):.3f} s, "
+          f"time-optimal with mode 1 at rest {t_opt:.4f} s, ZV {zv.slew_time(math.pi / 2):.3f} s, "
           f"ZVD {zvd.slew_time(math.pi / 2):.3f} s\n")
     print(format_rows(rows))
     print(f"\nwrote {len(files)} figure{'' if len(files) == 1 else 's'}, metrics.csv and timeseries.csv to {args.out} "

@@ -1,7 +1,8 @@
 """flexarm evaluate: agents and classical controllers on the same cases and metrics.
 
     flexarm evaluate [--pretrained] [--agent [algo=]path.zip[@env_id] ...]
-                     [--controllers fl composite pd zv zvd] [--cases nominal payload noise targets]
+                     [--controllers fl composite pd zv zvd time_optimal nmpc]
+                     [--cases nominal payload noise targets]
                      [--out out/evaluate] [--trust-model-file]
 
 An agent's algorithm and env (FlexArm-v0 or FlexArmResidual-v0) are read from the model file
@@ -9,6 +10,11 @@ An agent's algorithm and env (FlexArm-v0 or FlexArmResidual-v0) are read from th
 given on the command line that contradicts them is refused. Model files are loaded without
 unpickling anything (agents.model_files); --trust-model-file uses SB3's full loader, which
 runs code from the file.
+
+The optimal-control baselines (``time_optimal``, ``nmpc``; CasADi, the ``optimal`` extra)
+solve their plans on first use and cache them; NMPC runs env by env (its warm start is one
+environment's), and a control step whose solve failed (it then applies the TV-LQR torque)
+is counted in ``solver_fallbacks``.
 
 Cases (every policy, deterministic, the same seeds):
 
@@ -79,9 +85,11 @@ def rollout(policy, env, seed=0, options=None) -> dict:
     obs, info = env.reset(seed=seed, options=options)
     state, start = None, np.ones(1, dtype=bool)
     t, theta, tip, torque, rewards = [0.0], [info["theta"]], [info["tip_deflection"]], [], []
+    fallbacks = 0
     done = False
     while not done:
         action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
+        fallbacks += bool(getattr(policy, "last_info", {}).get("nmpc_fallback", False))
         start = np.zeros(1, dtype=bool)
         obs, r, terminated, truncated, info = env.step(action)
         t.append(info["time"])
@@ -92,7 +100,8 @@ def rollout(policy, env, seed=0, options=None) -> dict:
         done = terminated or truncated
     torque.append(torque[-1])
     return {"t": np.array(t), "theta": np.array(theta), "tip_deflection": np.array(tip), "torque": np.array(torque),
-            "rewards": np.array(rewards), "terminated": bool(terminated), "target": info["target"]}
+            "rewards": np.array(rewards), "terminated": bool(terminated), "target": info["target"],
+            "solver_fallbacks": fallbacks}
 
 
 def rollout_batch(policy, env_kwargs: dict, options: list[dict], seeds: list[int]) -> list[dict]:
@@ -164,7 +173,7 @@ def evaluate(specs, cases, max_torque=DEFAULT_MAX_TORQUE, batched=True):
                 env_kwargs = dict(kw)
                 env = make_env(spec, env_kwargs)
                 policy = spec.build(env)
-                if batched and spec.env_id == "FlexArm-v0":
+                if batched and spec.env_id == "FlexArm-v0" and getattr(policy, "batched", True):
                     runs = rollout_batch(policy, env_kwargs, [o for _, o, _ in episodes], [s for _, _, s in episodes])
                 else:
                     runs = [rollout(policy, env, seed, options) for _, options, seed in episodes]
@@ -173,7 +182,8 @@ def evaluate(specs, cases, max_torque=DEFAULT_MAX_TORQUE, batched=True):
                     m = step_metrics(run["t"], run["theta"], run["tip_deflection"], run["torque"], run["target"],
                                      0.0, max_torque, run["rewards"])
                     rows.append({"policy": spec.name, "case": case, "variant": label, "seed": seed,
-                                 "terminated": run["terminated"], **m})
+                                 "terminated": run["terminated"], **m,
+                                 "solver_fallbacks": run.get("solver_fallbacks", 0)})
                     if label not in series[case] or spec.name not in series[case][label]:
                         series[case][label][spec.name] = run
     return rows, series
@@ -186,10 +196,11 @@ def summarize(rows) -> list[dict]:
         groups.setdefault((r["policy"], r["case"], r["variant"]), []).append(r)
     out = []
     for (policy, case, variant), rs in groups.items():
-        keys = [k for k in rs[0] if k not in ("policy", "case", "variant", "seed", "terminated")]
+        keys = [k for k in rs[0] if k not in ("policy", "case", "variant", "seed", "terminated", "solver_fallbacks")]
         mean = {k: float(np.mean([r[k] for r in rs])) for k in keys}
         out.append({"policy": policy, "case": case, "variant": variant, "episodes": len(rs),
-                    "terminated": any(r["terminated"] for r in rs), **mean})
+                    "terminated": any(r["terminated"] for r in rs), **mean,
+                    "solver_fallbacks": sum(r.get("solver_fallbacks", 0) for r in rs)})
     return out
 
 
@@ -328,6 +339,10 @@ def main(argv=None) -> int:
     (out / "summary.md").write_text(text + "\n")
     files = plot(out, series, summary)
     print(text)
+    fell_back = [r for r in summary if r["solver_fallbacks"]]
+    for r in fell_back:
+        print(f"{r['policy']} / {r['case']} / {r['variant']}: {r['solver_fallbacks']} control steps fell back to "
+              "the safe torque after a failed solve")
     print(f"\n{plural(len(specs), 'policy', 'policies')}, {plural(len(rows), 'episode')}; wrote metrics.csv, "
           f"summary.md and {plural(len(files), 'figure')} to {out} in {time.perf_counter() - t0:.1f} s")
     return 0

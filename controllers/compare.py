@@ -2,7 +2,8 @@
 
 The step from 0 to 90 degrees under feedback linearization and composite control, on the
 multibody model (Newmark and HHT) and the Lagrange model (RK45), at the environment's
-control period; the other baselines (PD, ZV- and ZVD-shaped slews) on MBD-HHT for scale.
+control period; the other baselines (PD, ZV- and ZVD-shaped slews, the tracked minimum-time
+slew and NMPC) on MBD-HHT for scale.
 :func:`run_comparison` simulates the runs, :func:`metrics_rows` gives one row of
 :mod:`controllers.metrics` per run with the gap to Lagrange-RK45. The ``flexarm compare``
 command (:mod:`agents.compare`) writes them out with the paper's figures.
@@ -19,7 +20,7 @@ from flexarm_env.envs.task import DEFAULT_MAX_TORQUE
 from flexarm_env.model import ArmParameters
 from flexarm_env.simulation import simulate
 
-from . import CompositeControl, FeedbackLinearization, PDController, ShapedSlew
+from . import CompositeControl, FeedbackLinearization, NonlinearMPC, PDController, ShapedSlew, TimeOptimalTracking
 from .metrics import step_metrics
 
 __all__ = ["run_comparison", "metrics_rows"]
@@ -28,7 +29,7 @@ FORMULATIONS = [("mbd", "newmark"), ("mbd", "hht"), ("lagrange", "RK45")]  # (mo
 
 
 def _controllers(control_dt, max_torque, params):
-    """The five baselines by short name, for the step to 90 degrees."""
+    """The baselines by short name, for the step to 90 degrees."""
     kw = dict(target=math.pi / 2, max_torque=max_torque, params=params, control_dt=control_dt)
     return {
         "fl": FeedbackLinearization(**kw),
@@ -36,6 +37,8 @@ def _controllers(control_dt, max_torque, params):
         "pd": PDController(**kw),
         "zv": ShapedSlew(shaper="ZV", **kw),
         "zvd": ShapedSlew(shaper="ZVD", **kw),
+        "time_optimal": TimeOptimalTracking(**kw),
+        "nmpc": NonlinearMPC(**kw),
     }
 
 
@@ -43,8 +46,9 @@ def run_comparison(t_final=3.0, dt=1e-3, control_dt=5e-3, max_torque=DEFAULT_MAX
     """Simulate every run of the comparison.
 
     Feedback linearization (``"fl"``) and composite control (``"composite"``) on each of
-    :data:`FORMULATIONS` (MBD with Newmark and HHT, Lagrange with RK45), then PD, ZV and ZVD
-    (``"pd"``, ``"zv"``, ``"zvd"``) on MBD-HHT; every slew from 0 to 90 degrees.
+    :data:`FORMULATIONS` (MBD with Newmark and HHT, Lagrange with RK45), then PD, ZV, ZVD,
+    the tracked minimum-time slew and NMPC (``"pd"``, ``"zv"``, ``"zvd"``, ``"time_optimal"``,
+    ``"nmpc"``) on MBD-HHT; every slew from 0 to 90 degrees.
 
     Parameters
     ----------
@@ -66,7 +70,7 @@ def run_comparison(t_final=3.0, dt=1e-3, control_dt=5e-3, max_torque=DEFAULT_MAX
     walls : dict
         The same keys: wall-clock time of each simulation [s].
     controllers : dict
-        ``{name: Controller}`` for the five short names.
+        ``{name: Controller}`` for the seven short names.
 
     Raises
     ------
@@ -76,7 +80,7 @@ def run_comparison(t_final=3.0, dt=1e-3, control_dt=5e-3, max_torque=DEFAULT_MAX
     controllers = _controllers(control_dt, max_torque, params)
     runs, walls = {}, {}
     plan = [(c, m, i) for c in ("fl", "composite") for m, i in FORMULATIONS]
-    plan += [(c, "mbd", "hht") for c in ("pd", "zv", "zvd")]
+    plan += [(c, "mbd", "hht") for c in ("pd", "zv", "zvd", "time_optimal", "nmpc")]
     for name, model, integrator in plan:
         t0 = time.perf_counter()
         runs[(name, model, integrator)] = simulate(

@@ -244,10 +244,26 @@ class ShapedSlew(Controller):
 
 def time_optimal_slew(step: float = math.pi / 2, max_torque: float = DEFAULT_MAX_TORQUE,
                       params: ArmParameters = ArmParameters()):
-    """Minimum time of a rest-to-rest bang-bang slew that leaves the first mode at rest.
+    r"""Minimum time of a rest-to-rest bang-bang slew that leaves the first mode at rest.
 
-    Three switches, antisymmetric about the midpoint (Singh, Kabamba and McClamroch 1989),
-    on the linear model at rest with one flexible mode.
+    The rigid-plus-one-mode linear model (the arm linearized at rest, its first mode only,
+    no stiffening), whose minimum-time slew is antisymmetric about :math:`t_f/2` with three
+    switches :math:`(t_1, t_f/2, t_f - t_1)` (Singh, Kabamba and McClamroch 1989). With
+    :math:`a = t_f/2 - t_1`, :math:`\omega` the mode's frequency (hub free) and :math:`J` the
+    rigid inertia, the two conditions are closed-form:
+
+    .. math::
+
+        1 - 2\cos\omega a + \cosrac{\omega t_f}{2} = 0 \quad	ext{(the mode at rest)},
+        \qquad rac{T_{max}}{J}\left(rac{t_f^2}{4} - 2 a^2
+ight) = |\Delta	heta|
+        \quad	ext{(the rigid body at the target)}.
+
+    The first is the mode's forcing :math:`\int_0^{t_f/2} \sin(\omega	au)\,u(t_f/2+	au)\,d	au`
+    set to zero, which zeroes both its deflection and its rate at :math:`t_f` (an earlier
+    version solved only for the deflection, whose other root, 0.4905 s, leaves the mode
+    swinging at 0.26 m/s). The second is the rigid body's displacement under the same
+    torque, over its inertia about the joint.
 
     Parameters
     ----------
@@ -256,37 +272,28 @@ def time_optimal_slew(step: float = math.pi / 2, max_torque: float = DEFAULT_MAX
     max_torque : float, optional
         Torque of the bang-bang [N m] (default 20).
     params : ArmParameters, optional
-        The arm (default: the paper's); only its first mode is kept, without geometric
-        stiffening.
+        The arm (default: the paper's); only its first mode is kept.
 
     Returns
     -------
     t_final : float
-        Duration of the slew [s] (0.490 s for the paper's example).
+        Duration of the slew [s] (0.4914 s for the paper's example).
     switches : tuple of float
         The three switch times [s], ``(t1, t_final / 2, t_final - t1)``.
     """
-    lag = LagrangeModel(dataclasses.replace(params, n_modes=1, geometric_stiffening=False))
-    A, B = lag.linearize(np.zeros(4), 0.0)
-    expm = scipy.linalg.expm
-
-    def final_state(t1, tf):
-        x = np.zeros(4)
-        edges = [0.0, t1, tf / 2, tf - t1, tf]
-        signs = [1, -1, 1, -1]
-        for a, b, s in zip(edges[:-1], edges[1:], signs):
-            h = b - a
-            F = expm(np.block([[A, B * s * max_torque], [np.zeros((1, 5))]]) * h)
-            x = F[:4, :4] @ x + F[:4, 4]
-        return x
+    J = params.rigid_inertia
+    omega = 2 * math.pi * first_mode(dataclasses.replace(params, n_modes=1, geometric_stiffening=False))
+    accel = max_torque / J
 
     def residual(z):
-        t1, tf = z
-        x = final_state(t1, tf)
-        return [x[0] - step, x[1] * 10]  # angle reached; mode-1 deflection at rest (rates vanish by symmetry)
+        a, tf = z
+        return [1 - 2 * math.cos(omega * a) + math.cos(omega * tf / 2),
+                (accel * (tf**2 / 4 - 2 * a**2) - abs(step)) / abs(step)]
 
-    rigid = 2 * math.sqrt(abs(step) * params.rigid_inertia / max_torque)
-    sol = optimize.least_squares(residual, [0.2 * rigid, 1.02 * rigid], bounds=([0.0, rigid], [rigid, 2 * rigid]),
-                                 xtol=1e-14, ftol=1e-14)
-    t1, tf = sol.x
+    rigid = 2 * math.sqrt(abs(step) / accel)
+    # the root with the least extra time: omega a near pi / 3 (cos = 1/2) for a stiff mode
+    sol = optimize.least_squares(residual, [math.pi / (3 * omega), rigid],
+                                 bounds=([0.0, rigid], [rigid / 2, 2 * rigid]), xtol=1e-15, ftol=1e-15, gtol=1e-15)
+    a, tf = sol.x
+    t1 = tf / 2 - a
     return float(tf), (float(t1), float(tf / 2), float(tf - t1))

@@ -152,7 +152,7 @@ def test_input_shaping_references():
     assert zv.slew_time(TARGET) == pytest.approx(0.581, abs=2e-3)
     assert zvd.slew_time(TARGET) == pytest.approx(0.679, abs=2e-3)
     t_opt, switches = time_optimal_slew()
-    assert t_opt == pytest.approx(0.491, abs=2e-3)
+    assert t_opt == pytest.approx(0.49142, abs=1e-5)  # not the spurious root 0.4905 (mode left swinging)
     assert switches[1] == pytest.approx(t_opt / 2)
     # the shaped reference is rest to rest, reaches the target, and its torque stays within the limit
     acc, rate, angle = zvd.reference(zvd.slew_time(TARGET) + 1e-9, TARGET)

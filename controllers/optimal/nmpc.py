@@ -1,0 +1,189 @@
+r"""Nonlinear model-predictive control of the slew on the arm's own model.
+
+Every control period, from the measured state :math:`x_0`, solve
+
+.. math::
+
+    \min_{u_0..u_{H-1}} \sum_{k=0}^{H-1} \|x_k - x^*_{i+k}\|_Q^2 + R (u_k - u^*_{i+k})^2
+        + \|x_H - x^*_{i+H}\|_{P_{i+H}}^2 + \rho \sum_k s_k
+
+subject to :math:`x_{k+1} = F(x_k, u_k)` (the RK4 map of the Lagrange model over the
+control period), :math:`|u_k| \le T_{max}` and :math:`|w_{tip}(x_k)| \le w_{max} + s_k`,
+:math:`s_k \ge 0` (a soft tip bound: a state the bound cannot be met from still has a
+solution), and apply :math:`u_0`. The reference :math:`(x^*, u^*)` is the sampled
+minimum-time slew of :class:`~.tracking.TimeOptimalTracking` (index :math:`i` = periods
+since the start, the target at rest beyond its end), :math:`P` its time-varying LQR
+cost-to-go, so the horizon's tail is priced as the tracker would finish it. Multiple
+shooting, IPOPT warm-started from the previous solution shifted by one period.
+
+A solve that fails (IPOPT not converged, a non-finite result, an exception) falls back to
+the tracker's TV-LQR torque, documented as the safe torque, and is reported in
+:attr:`NonlinearMPC.last_info` (``nmpc_status``, ``nmpc_fallback``, ``nmpc_solve_time``),
+which ``flexarm evaluate`` adds to its rows; it never raises inside an episode.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from .casadi_import import casadi
+from .time_optimal import _scales, sampled_substeps
+from .tracking import TimeOptimalTracking
+
+__all__ = ["NonlinearMPC"]
+
+
+class NonlinearMPC(TimeOptimalTracking):
+    """Receding-horizon control about the minimum-time slew (see the module docstring).
+
+    Parameters
+    ----------
+    *args, **kwargs
+        Those of :class:`~.tracking.TimeOptimalTracking` (the plan, weights, torque margin).
+    horizon : int, optional
+        Control periods predicted (default 20: 0.1 s at 5 ms).
+    tip_limit : float or None, optional
+        Soft bound on |tip deflection| over the horizon [m] (default 0.06).
+    slack_weight : float, optional
+        Cost per metre of tip-bound violation, summed over the horizon (default 1e4 /
+        ``tip_limit``... in cost units of Q).
+    max_iterations : int, optional
+        IPOPT iterations per solve (default 30).
+    """
+
+    name = "NMPC"
+    #: The warm start is one environment's: ``flexarm evaluate`` runs this policy env by env.
+    batched = False
+
+    def __init__(self, *args, horizon: int = 20, tip_limit: float | None = 0.06, slack_weight: float = 1e6,
+                 max_iterations: int = 30, **kwargs):
+        super().__init__(*args, **kwargs)
+        if isinstance(horizon, bool) or not isinstance(horizon, int) or not 1 <= horizon <= 2000:
+            raise ValueError(f"horizon must be an integer in [1, 2000], got {horizon!r}")
+        if tip_limit is not None and not (math.isfinite(tip_limit) and tip_limit > 0):
+            raise ValueError(f"tip_limit must be None or positive, got {tip_limit!r}")
+        if isinstance(max_iterations, bool) or not isinstance(max_iterations, int) or max_iterations < 1:
+            raise ValueError(f"max_iterations must be a positive integer, got {max_iterations!r}")
+        self.horizon = horizon
+        self.tip_limit = tip_limit
+        self.slack_weight = float(slack_weight)
+        self.max_iterations = max_iterations
+        self._solver = None
+        self._warm = None  # (step, index, w, lam_x, lam_g) of the last solve
+        self.last_info = {}
+        self.solve_times = []
+
+    # -- the NLP, built once -----------------------------------------------------------------------
+    def _build(self):
+        ca = casadi()
+        nx, H = self.ocp.n_states, self.horizon
+        sub = sampled_substeps(self.ocp, self.control_dt)
+        F = self.ocp.step(sub)
+        scale = _scales(self.ocp, 1.0, self.max_torque)
+        scale[0] = 1.0
+        S = ca.DM(scale)
+        Xs = ca.MX.sym("X", nx, H + 1)
+        U = ca.MX.sym("U", 1, H)
+        slack = ca.MX.sym("s", 1, H + 1)
+        x0 = ca.MX.sym("x0", nx)
+        Xr = ca.MX.sym("Xr", nx, H + 1)
+        Ur = ca.MX.sym("Ur", 1, H)
+        Pt = ca.MX.sym("P", nx, nx)
+        X = ca.diag(S) @ Xs
+        Xn, tips = F.map(H)(X[:, :H], self.max_torque * U, self.control_dt)
+        Q, R = ca.DM(self.Q), float(self.R[0, 0])
+        cost = 0
+        for k in range(H):
+            e = X[:, k] - Xr[:, k]
+            cost += ca.bilin(Q, e, e) + R * (self.max_torque * U[k] - Ur[k]) ** 2
+        e = X[:, H] - Xr[:, H]
+        cost += ca.bilin(Pt, e, e)
+        g = [ca.vec(Xs[:, 1:] - ca.diag(1 / S) @ Xn), (Xs[:, 0] - x0 / S)]
+        lbg = [np.zeros(nx * H), np.zeros(nx)]
+        ubg = [np.zeros(nx * H), np.zeros(nx)]
+        if self.tip_limit is not None:
+            tip_nodes = ca.horzcat(*[self.ocp.tip(X[:, k]) for k in range(H + 1)])
+            cost += self.slack_weight * ca.sum2(slack)
+            g += [ca.vec(tip_nodes - slack), ca.vec(tip_nodes + slack)]
+            lbg += [-np.inf * np.ones(H + 1), -self.tip_limit * np.ones(H + 1)]
+            ubg += [self.tip_limit * np.ones(H + 1), np.inf * np.ones(H + 1)]
+        w = ca.vertcat(ca.vec(Xs), ca.vec(U), ca.vec(slack))
+        p = ca.vertcat(x0, ca.vec(Xr), ca.vec(Ur), ca.vec(Pt))
+        nlp = {"x": w, "p": p, "f": cost, "g": ca.vertcat(*g)}
+        opts = {"expand": True, "print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
+                "ipopt.max_iter": self.max_iterations, "ipopt.tol": 1e-6, "ipopt.acceptable_tol": 1e-4,
+                "ipopt.acceptable_iter": 2, "ipopt.warm_start_init_point": "yes",
+                "ipopt.warm_start_bound_push": 1e-6, "ipopt.warm_start_mult_bound_push": 1e-6,
+                "ipopt.mu_init": 1e-4, "ipopt.linear_solver": "mumps"}
+        solver = ca.nlpsol("nmpc", "ipopt", nlp, opts)
+        n_w = w.shape[0]
+        lbw = np.concatenate([-np.inf * np.ones(nx * (H + 1)), -np.ones(H), np.zeros(H + 1)])
+        ubw = np.concatenate([np.inf * np.ones(nx * (H + 1)), np.ones(H), np.inf * np.ones(H + 1)])
+        self._solver = (solver, n_w, lbw, ubw, np.concatenate(lbg), np.concatenate(ubg), scale)
+
+    def _references(self, step, index):
+        """Reference states (nx, H+1), torques (H,) and the terminal P for the window at ``index``."""
+        _, states, torques, _, costs = self.plan(step)
+        N, H = torques.size, self.horizon
+        idx = np.minimum(np.arange(index, index + H + 1), N)
+        Xr = states[idx].T
+        Ur = np.where(np.arange(index, index + H) < N, torques[np.minimum(np.arange(index, index + H), N - 1)], 0.0)
+        P = costs[min(index + H, N)]
+        return Xr, Ur, P
+
+    def _solve(self, x, step, index):
+        if self._solver is None:
+            self._build()
+        solver, n_w, lbw, ubw, lbg, ubg, scale = self._solver
+        nx, H = self.ocp.n_states, self.horizon
+        Xr, Ur, P = self._references(step, index)
+        p = np.concatenate([x, Xr.T.ravel(), Ur, P.T.ravel()])
+        warm = self._warm
+        if warm is not None and warm[0] == step and warm[1] == index - 1:
+            w0 = warm[2].copy()
+            Xw = w0[: nx * (H + 1)].reshape(H + 1, nx)
+            Xw[:-1] = Xw[1:].copy()
+            Uw = w0[nx * (H + 1) : nx * (H + 1) + H]
+            Uw[:-1] = Uw[1:].copy()
+            lam_x, lam_g = warm[3], warm[4]
+        else:
+            Xw = (Xr.T / scale)
+            w0 = np.concatenate([Xw.ravel(), np.clip(Ur / self.max_torque, -1, 1), np.zeros(H + 1)])
+            lam_x = lam_g = None
+        w0[:nx] = x / scale
+        args = {"x0": w0, "p": p, "lbx": lbw, "ubx": ubw, "lbg": lbg, "ubg": ubg}
+        if lam_x is not None:
+            args["lam_x0"], args["lam_g0"] = lam_x, lam_g
+        sol = solver(**args)
+        status = solver.stats()["return_status"]
+        w = np.asarray(sol["x"]).ravel()
+        ok = solver.stats()["success"] or status == "Solved_To_Acceptable_Level"
+        u = float(w[nx * (H + 1)]) * self.max_torque
+        if ok and math.isfinite(u):
+            self._warm = (step, index, w, np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel())
+        else:
+            self._warm = None
+        return u, ok and math.isfinite(u), status
+
+    def control(self, t, theta, theta_dot, q, q_dot, target, initial_angle) -> float:
+        """Joint torque [N m]: the first move of the horizon's solution, or the TV-LQR fallback."""
+        step = target - initial_angle
+        if step == 0.0:
+            return super().control(t, theta, theta_dot, q, q_dot, target, initial_angle)
+        sign = math.copysign(1.0, step)
+        x = sign * np.concatenate([[theta - initial_angle], q, [theta_dot], q_dot])
+        index = int(round(t / self.control_dt))
+        start = time.perf_counter()
+        try:
+            u, ok, status = self._solve(x, abs(step), index)
+        except Exception as e:  # never raise inside an episode: fall back, and say so
+            u, ok, status = math.nan, False, f"{type(e).__name__}: {e}"
+        elapsed = time.perf_counter() - start
+        self.solve_times.append(elapsed)
+        if not ok:
+            u = sign * super().control(t, theta, theta_dot, q, q_dot, target, initial_angle)
+        self.last_info = {"nmpc_status": status, "nmpc_fallback": not ok, "nmpc_solve_time": elapsed}
+        return sign * u

@@ -1,0 +1,549 @@
+r"""Minimum-time rest-to-rest slews of the flexible arm, on its own (Lagrange) model.
+
+The problem: from rest at :math:`\theta = 0` to rest at :math:`\theta = \Delta\theta`, every
+mode undeformed and at rest at :math:`t_f`, with :math:`|\tau| \le T_{max}` and optionally
+:math:`|w_{tip}(t)| \le w_{max}`, minimize :math:`t_f`. Three stages:
+
+1. **Direct multiple shooting** (:func:`_direct`): ``n_intervals`` equal intervals of the
+   free duration :math:`t_f / N`, the torque constant on each, RK4 with enough substeps to
+   resolve the fastest mode (:mod:`.model`) between the nodes, continuity as constraints,
+   the tip bound at every substep; IPOPT from the rigid bang-bang. Multiple shooting rather
+   than collocation: the modes are lightly damped oscillators, which shooting integrates
+   accurately with few variables (two per mode per node) and whose stiffness (the
+   4-mode arm's 156 Hz mode in a 0.5 s slew) a low-order collocation would need a fine
+   mesh for.
+2. **Switching-time refinement** (:func:`_refine`), when the tip bound is not active: the
+   optimal torque of a control-affine system with a bounded scalar input and no active
+   state constraint is bang-bang, so the direct solution's sign pattern fixes the arcs and
+   their durations become the unknowns; the terminal conditions (2 (1 + n) equations) then
+   fix them (2n + 1 switches for the linear model with n modes, as Singh, Kabamba and
+   McClamroch 1989 prove). The refined :math:`t_f` and switches are exact to the RK4
+   model's accuracy, not to the mesh's.
+3. **The sampled problem** (``control_dt``): the torque held over periods of ``control_dt``
+   (the env's zero-order hold), the fewest periods for which the terminal conditions can
+   be met, the least-squares torque among those; what a controller on FlexArm-v0 can apply.
+
+Every solution is checked independently: its piecewise-constant torque is integrated by
+:func:`scipy.integrate.solve_ivp` (DOP853, rtol 1e-11) on the numpy
+:class:`~flexarm_env.model.lagrange.LagrangeModel`, and the terminal error recorded
+(``final_error``). Solutions are cached on disk (:mod:`.cache`), keyed on everything that
+determines them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from flexarm_env.envs.task import DEFAULT_MAX_TORQUE
+from flexarm_env.model import ArmParameters
+from flexarm_env.validation import real, time_step
+
+from . import cache as solution_cache
+from .casadi_import import casadi
+from .model import REFINE_SUBSTEPS_PER_PERIOD, OptimalControlModel
+from .options import SolverOptions, solver_options
+
+__all__ = ["TimeOptimalSlew", "InfeasibleSlewError", "SolveError", "solve_time_optimal", "rigid_bound",
+           "SOLVER_VERSION"]
+
+#: Bumped whenever a change of the algorithm changes its solutions (part of the cache key).
+SOLVER_VERSION = 2
+_SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+
+
+class SolveError(RuntimeError):
+    """The optimizer did not converge; ``status`` is IPOPT's return status."""
+
+    def __init__(self, message: str, status: str = ""):
+        super().__init__(message)
+        self.status = status
+
+
+class InfeasibleSlewError(ValueError):
+    """No slew within the time limit meets the bounds (a tip bound too small)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class TimeOptimalSlew:
+    """A minimum-time slew: a piecewise-constant torque and the states it passes through.
+
+    Attributes
+    ----------
+    step : float
+        Slew angle [rad] (signed), from rest at 0 to rest at ``step``.
+    max_torque : float
+        Torque bound [N m].
+    tip_bound : float or None
+        Bound on the tip deflection [m], if any.
+    control_dt : float or None
+        The hold period [s] of a sampled solution (None: continuous time).
+    method : str
+        ``"bang-bang"`` (refined switching times), ``"direct"`` (multiple shooting: a tip
+        bound active, or refinement off) or ``"sampled"`` (held over ``control_dt``).
+    edges : (K + 1,) ndarray
+        Times [s] between which the torque is constant; ``edges[-1]`` is ``t_final``.
+    torques : (K,) ndarray
+        Torque on each piece [N m].
+    states : (K + 1, 2 (1 + n)) ndarray
+        Model state at ``edges``: angle [rad], modal coordinates [m], rates.
+    peak_tip : float
+        Largest |tip deflection| [m] on the solver's substeps.
+    final_error : float
+        Independent check: the largest terminal error of the state integrated by
+        ``solve_ivp`` on the numpy Lagrange model from the torque, each component relative
+        to its scale (angle: the step; modes: the peak deflection; rates alike).
+    solve_time : float
+        Wall time of the solve [s] (0 for a cached solution's new load is not counted).
+    """
+
+    step: float
+    max_torque: float
+    tip_bound: float | None
+    control_dt: float | None
+    n_modes: int
+    linear: bool
+    method: str
+    edges: np.ndarray
+    torques: np.ndarray
+    states: np.ndarray
+    peak_tip: float
+    final_error: float
+    solve_time: float
+
+    @property
+    def t_final(self) -> float:
+        """Duration of the slew [s]."""
+        return float(self.edges[-1])
+
+    @property
+    def switching_times(self) -> np.ndarray:
+        """Times [s] where the torque changes sign (bang-bang: its switches)."""
+        if self.method == "bang-bang":
+            return self.edges[1:-1].copy()
+        s = np.sign(self.torques)
+        return self.edges[1:-1][s[1:] != s[:-1]]
+
+    def torque(self, t: float) -> float:
+        """The torque [N m] at time ``t`` [s] (0 before the slew and after ``t_final``)."""
+        if t < 0 or t >= self.edges[-1]:
+            return 0.0
+        return float(self.torques[np.searchsorted(self.edges, t, side="right") - 1])
+
+    def average_torque(self, t0: float, t1: float) -> float:
+        """The mean torque [N m] over [t0, t1]: what a hold of that interval applies to
+        keep the impulse of every piece (switches between samples included)."""
+        if not t1 > t0:
+            raise ValueError(f"average_torque needs t1 > t0, got {t0!r}, {t1!r}")
+        lo = np.clip(self.edges[:-1], t0, t1)
+        hi = np.clip(self.edges[1:], t0, t1)
+        return float(np.sum(self.torques * (hi - lo)) / (t1 - t0))
+
+    def to_arrays(self) -> dict:
+        return {f.name: np.asarray(getattr(self, f.name) if getattr(self, f.name) is not None else np.nan)
+                for f in dataclasses.fields(self)}
+
+    @classmethod
+    def from_arrays(cls, arrays: dict) -> TimeOptimalSlew:
+        kw = {}
+        for f in dataclasses.fields(cls):
+            v = arrays[f.name]
+            if f.name in ("edges", "torques", "states"):
+                kw[f.name] = np.array(v, dtype=float)
+            elif f.name == "method":
+                kw[f.name] = str(v)
+            elif f.name in ("n_modes",):
+                kw[f.name] = int(v)
+            elif f.name == "linear":
+                kw[f.name] = bool(v)
+            else:
+                x = float(v)
+                kw[f.name] = None if (f.name in ("tip_bound", "control_dt") and math.isnan(x)) else x
+        slew = cls(**kw)
+        slew._check()
+        return slew
+
+    def _check(self) -> None:
+        """Shapes and values consistent (a cache entry is untrusted input)."""
+        K = self.torques.shape[0] if self.torques.ndim == 1 else -1
+        nx = 2 * (1 + self.n_modes)
+        ok = (K >= 1 and self.edges.shape == (K + 1,) and self.states.shape == (K + 1, nx)
+              and np.all(np.isfinite(self.edges)) and np.all(np.isfinite(self.torques))
+              and np.all(np.isfinite(self.states)) and self.edges[0] == 0.0 and np.all(np.diff(self.edges) >= 0)
+              and np.all(np.abs(self.torques) <= self.max_torque * (1 + 1e-6))
+              and self.method in ("bang-bang", "direct", "sampled"))
+        if not ok:
+            raise ValueError("inconsistent time-optimal solution (shapes, values or method)")
+
+
+def rigid_bound(step: float, max_torque: float, inertia: float) -> float:
+    r"""Minimum rest-to-rest time of the rigid arm, :math:`2\sqrt{|\Delta\theta| J / T_{max}}` [s]."""
+    return 2.0 * math.sqrt(abs(step) * inertia / max_torque)
+
+
+def solve_time_optimal(step: float = math.pi / 2, max_torque: float = DEFAULT_MAX_TORQUE,
+                       params: ArmParameters = ArmParameters(), tip_bound: float | None = None,
+                       control_dt: float | None = None, linear: bool = False, options=None,
+                       cache: bool = True, cache_dir=None) -> TimeOptimalSlew:
+    """The minimum-time rest-to-rest slew by ``step`` (see the module docstring).
+
+    Parameters
+    ----------
+    step : float
+        Slew angle [rad], nonzero, at most 2 pi in size.
+    max_torque : float
+        Torque bound [N m], positive.
+    params : ArmParameters
+        The model: its modes, payload, stiffening, damping.
+    tip_bound : float, optional
+        Bound on |tip deflection| [m] along the whole slew (substeps included).
+    control_dt : float, optional
+        Hold the torque over periods of ``control_dt`` [s] (the env's zero-order hold).
+    linear : bool, optional
+        Solve on the model linearized at rest.
+    options : SolverOptions or dict, optional
+        Solver settings; unknown names are refused.
+    cache : bool, optional
+        Read and write the on-disk solution cache (default True).
+
+    Raises
+    ------
+    ValueError
+        A zero or non-finite step, a non-positive bound, an unknown option.
+    InfeasibleSlewError
+        No slew of at most ``max_time_factor`` rigid bounds meets the tip bound.
+    SolveError
+        IPOPT failed on a problem that is feasible.
+    """
+    step = real("step", step, -2 * math.pi, 2 * math.pi, unit="rad")
+    if step == 0.0:
+        raise ValueError("step must be nonzero: the target equals the initial angle, there is no slew to plan")
+    max_torque = real("max_torque", max_torque, 0.0, 1e6, low_open=True, unit="N m")
+    if tip_bound is not None:
+        tip_bound = real("tip_bound", tip_bound, 0.0, 10.0 * params.length, low_open=True, unit="m")
+    if control_dt is not None:
+        control_dt = time_step(control_dt, "control_dt")
+    if not isinstance(params, ArmParameters):
+        raise ValueError(f"params must be ArmParameters, got {params!r}")
+    opts = solver_options(options)
+    sign = math.copysign(1.0, step)
+    key = {"solver": SOLVER_VERSION, "step": abs(step), "max_torque": max_torque, "tip_bound": tip_bound,
+           "control_dt": control_dt, "params": dataclasses.asdict(params), "linear": bool(linear),
+           "options": dataclasses.asdict(opts)}
+    slew = solution_cache.load(key, TimeOptimalSlew.from_arrays, cache_dir) if cache else None
+    if slew is None:
+        slew = _solve(abs(step), max_torque, params, tip_bound, control_dt, bool(linear), opts)
+        if cache:
+            solution_cache.store(key, slew.to_arrays(), cache_dir)
+    if sign < 0:
+        slew = dataclasses.replace(slew, step=-slew.step, torques=-slew.torques, states=-slew.states)
+    return slew
+
+
+# -- the solve -------------------------------------------------------------------------------------------
+
+
+def _scales(model: OptimalControlModel, step: float, max_torque: float) -> np.ndarray:
+    """A typical size of each state component: the step, the quasi-static deflection of each
+    mode under full acceleration, and the matching rates."""
+    lag = model.lagrange
+    n = model.n_modes
+    acc = max_torque / model.rigid_inertia
+    q_static = np.abs(np.linalg.solve(lag.K, lag.s)) * acc
+    omega = np.sqrt(np.diag(lag.K) / np.diag(lag.M_ff))
+    q_scale = np.maximum(q_static, 1e-6)
+    rate = 2 * step / rigid_bound(step, max_torque, model.rigid_inertia)
+    return np.concatenate([[step], q_scale, [rate], q_scale * omega])[: 2 * (1 + n)]
+
+
+def _ipopt(opts: SolverOptions) -> dict:
+    return {"ipopt.print_level": opts.print_level, "print_time": False, "ipopt.sb": "yes",
+            "ipopt.max_iter": opts.max_iterations, "ipopt.tol": opts.tolerance,
+            "ipopt.acceptable_tol": max(opts.tolerance * 1e3, 1e-8)}
+
+
+def _status(opti_or_sol) -> str:
+    try:
+        return str(opti_or_sol.stats()["return_status"])
+    except Exception:  # pragma: no cover
+        return "unknown"
+
+
+def _rigid_guess(t, step, max_torque, tf):
+    """Angle and rate of the rigid bang-bang of duration ``tf`` (its acceleration scaled to fit)."""
+    a = 4 * step / tf**2
+    t = np.clip(t, 0, tf)
+    first = t < tf / 2
+    theta = np.where(first, 0.5 * a * t**2, step - 0.5 * a * (tf - t) ** 2)
+    rate = np.where(first, a * t, a * (tf - t))
+    return theta, rate, np.where(first, 1.0, -1.0)
+
+
+def _direct(model, step, max_torque, tip_bound, opts, x_scale):
+    """Stage 1: multiple shooting with free t_f. Returns (tf, U, X, peak_tip)."""
+    ca = casadi()
+    N = opts.n_intervals
+    nx, n = model.n_states, model.n_modes
+    tr = rigid_bound(step, max_torque, model.rigid_inertia)
+    tf_max = opts.max_time_factor * tr
+    lag = model.lagrange
+    c_static = abs(float(model.tip_shape @ np.linalg.solve(lag.K, lag.s)))
+    if tip_bound is not None:
+        # A rest-to-rest slew of duration tf accelerates by at least 4 step / tf^2 somewhere, which
+        # deflects the tip by about c_static times that quasi-statically.
+        tf_needed = math.sqrt(4 * step * c_static / tip_bound)
+        if tf_needed > tf_max:
+            raise InfeasibleSlewError(
+                f"tip_bound {tip_bound:g} m is too small: a slew that keeps |w_tip| below it takes about "
+                f"{tf_needed:.3g} s, beyond the limit of {tf_max:.3g} s (max_time_factor {opts.max_time_factor:g} "
+                f"x the rigid bound {tr:.3g} s); raise tip_bound or max_time_factor")
+        tf0 = max(1.05 * tr, 1.2 * tf_needed)
+    else:
+        tf0 = 1.05 * tr
+    sub = max(2, model.substeps(1.5 * min(tf0, tf_max) / N))
+    F = model.step(sub).map(N)
+    opti = ca.Opti()
+    Xs = opti.variable(nx, N + 1)  # scaled states
+    U = opti.variable(1, N)  # torque / max_torque
+    tf = opti.variable()
+    S = ca.DM(x_scale)
+    X = ca.diag(S) @ Xs
+    Xn, tips = F(X[:, :N], max_torque * U, ca.repmat(tf / N, 1, N))
+    opti.subject_to(Xs[:, 1:] == ca.diag(1 / S) @ Xn)
+    x0 = model.rest_state(0.0)
+    xf = model.rest_state(step)
+    opti.subject_to(Xs[:, 0] == x0 / x_scale)
+    opti.subject_to(Xs[:, N] == xf / x_scale)
+    opti.subject_to(opti.bounded(-1, U, 1))
+    opti.subject_to(opti.bounded(0.9 * tr, tf, tf_max))
+    if tip_bound is not None:
+        opti.subject_to(opti.bounded(-1, tips / tip_bound, 1))
+    opti.minimize(tf / tr)
+    tg = np.linspace(0, tf0, N + 1)
+    theta, rate, signs = _rigid_guess(tg, step, max_torque, tf0)
+    guess = np.zeros((nx, N + 1))
+    guess[0], guess[n + 1] = theta, rate
+    opti.set_initial(Xs, guess / x_scale[:, None])
+    opti.set_initial(U, signs[:N] * (4 * step / tf0**2) * model.rigid_inertia / max_torque)
+    opti.set_initial(tf, tf0)
+    opti.solver("ipopt", _ipopt(opts))
+    try:
+        sol = opti.solve()
+    except RuntimeError:
+        status = _status(opti)
+        if tip_bound is not None and "Infeasible" in status:
+            raise InfeasibleSlewError(
+                f"no slew of at most {tf_max:.3g} s keeps |w_tip| <= tip_bound {tip_bound:g} m "
+                f"(IPOPT: {status}); raise tip_bound or max_time_factor") from None
+        raise SolveError(f"the minimum-time transcription did not converge (IPOPT: {status})", status) from None
+    tfv = float(sol.value(tf))
+    Uv = np.atleast_1d(sol.value(U)).ravel() * max_torque
+    Xv = np.asarray(sol.value(X))
+    peak = float(np.abs(np.asarray(sol.value(tips))).max())
+    return tfv, Uv, Xv, peak
+
+
+def _arcs(tf, U, max_torque):
+    """Bang-bang arcs from a direct solution: (signs, durations) of the runs of equal sign."""
+    N = U.size
+    h = tf / N
+    s = np.where(U >= 0, 1.0, -1.0)
+    signs, durations = [s[0]], [0.0]
+    for k in range(N):
+        frac = (1 + U[k] / max_torque) / 2  # share of the interval at +max_torque
+        plus, minus = frac * h, (1 - frac) * h
+        # split an intermediate interval between the neighbouring arcs
+        first, second = (plus, minus) if signs[-1] > 0 else (minus, plus)
+        durations[-1] += first
+        if s[k] != signs[-1]:
+            signs.append(s[k])
+            durations.append(second)
+        elif k + 1 < N and s[k + 1] != s[k]:
+            signs.append(s[k + 1])
+            durations.append(second)
+        else:
+            durations[-1] += second
+    return np.array(signs), np.array(durations)
+
+
+def _with_center_pairs(signs, durations, n_arcs, highest_frequency):
+    """Arcs padded to ``n_arcs`` by short pulse pairs at the middle switch: the fast modes'
+    switches cluster about t_f / 2 (exactly so for the linear model, whose solution is
+    antisymmetric), too short for the direct mesh to show."""
+    signs, d = list(signs), list(durations)
+    while len(signs) < n_arcs and len(signs) >= 2:
+        edges = np.cumsum(d)[:-1]
+        j = int(np.argmin(np.abs(edges - sum(d) / 2)))
+        eps = min(0.125 / highest_frequency, d[j] / 3, d[j + 1] / 3)
+        d[j] -= eps
+        d[j + 1] -= eps
+        signs[j + 1 : j + 1] = [-signs[j], signs[j]]
+        d[j + 1 : j + 1] = [eps, eps]
+    return np.array(signs), np.array(d)
+
+
+def _arc_states(model, signs, max_torque, durations, d):
+    """The states at the arc edges as CasADi expressions of the durations ``d``, and the tips."""
+    ca = casadi()
+    x = ca.DM(model.rest_state(0.0))
+    states, tips = [x], []
+    for i in range(signs.size):
+        m = max(8, model.substeps(1.3 * max(durations[i], 1e-3), REFINE_SUBSTEPS_PER_PERIOD))
+        reps = math.ceil(m / 8)
+        xs, tp = model.step(8).mapaccum(reps)(x, float(signs[i] * max_torque), d[i] / reps)
+        x = xs[:, -1]
+        states.append(x)
+        tips.append(tp)
+    return states, tips
+
+
+def _refine(model, step, max_torque, signs, durations, x_scale, iterations=40):
+    """Stage 2: the arc durations of a bang-bang slew from the terminal conditions, by
+    Newton's method on the square system (as many arcs as state components).
+    Returns (durations, states at the edges, peak tip) or None if it does not converge."""
+    ca = casadi()
+    if signs.size != model.n_states:
+        return None
+    d = ca.MX.sym("d", signs.size)
+    states, tips = _arc_states(model, signs, max_torque, durations, d)
+    r = (states[-1] - ca.DM(model.rest_state(step))) / ca.DM(x_scale)
+    f = ca.Function("terminal", [d], [r, ca.jacobian(r, d)])
+    dv = np.array(durations, dtype=float)
+    for _ in range(iterations):
+        rv, Jv = (np.asarray(v) for v in f(dv))
+        rv = rv.ravel()
+        if np.abs(rv).max() < 1e-12:
+            break
+        try:
+            delta = np.linalg.solve(Jv, -rv)
+        except np.linalg.LinAlgError:
+            return None
+        a = 1.0
+        while np.any(dv + a * delta <= 0) and a > 1e-6:
+            a /= 2
+        dv = dv + a * delta
+    else:
+        return None
+    g = ca.Function("edges", [d], [ca.horzcat(*states).T, ca.horzcat(*tips)])
+    X, T = (np.asarray(v) for v in g(dv))
+    return dv, X, float(np.abs(T).max())
+
+
+def _sampled(model, step, max_torque, tip_bound, dt, guess, opts, x_scale):
+    """Stage 3: the fewest periods of ``dt`` that reach rest at ``step``, least-squares torque."""
+    ca = casadi()
+    nx = model.n_states
+    sub = sampled_substeps(model, dt)
+    N0 = max(1, math.ceil(guess.t_final / dt - 1e-9))
+    last = ""
+    for N in range(N0, N0 + 60):
+        F = model.step(sub).map(N)
+        opti = ca.Opti()
+        Xs = opti.variable(nx, N + 1)
+        U = opti.variable(1, N)
+        S = ca.DM(x_scale)
+        X = ca.diag(S) @ Xs
+        Xn, tips = F(X[:, :N], max_torque * U, dt)
+        opti.subject_to(Xs[:, 1:] == ca.diag(1 / S) @ Xn)
+        opti.subject_to(Xs[:, 0] == model.rest_state(0.0) / x_scale)
+        opti.subject_to(Xs[:, N] == model.rest_state(step) / x_scale)
+        opti.subject_to(opti.bounded(-1, U, 1))
+        if tip_bound is not None:
+            opti.subject_to(opti.bounded(-1, tips / tip_bound, 1))
+        opti.minimize(ca.sumsqr(U) / N)
+        scale = guess.t_final / (N * dt)  # the continuous solution stretched over N periods
+        u0 = np.array([guess.average_torque(k * dt * scale, (k + 1) * dt * scale) for k in range(N)]) * scale**2
+        opti.set_initial(U, np.clip(u0 / max_torque, -1, 1))
+        x = model.rest_state(0.0)
+        xs = [x]
+        step_fn = model.step(sub)
+        for k in range(N):
+            x = np.asarray(step_fn(x, float(np.clip(u0[k], -max_torque, max_torque)), dt)[0]).ravel()
+            xs.append(x)
+        opti.set_initial(Xs, np.array(xs).T / x_scale[:, None])
+        opti.solver("ipopt", _ipopt(opts))
+        try:
+            sol = opti.solve()
+        except RuntimeError:
+            last = _status(opti)
+            continue
+        Uv = np.atleast_1d(sol.value(U)).ravel() * max_torque
+        Xv = np.asarray(sol.value(X)).T
+        peak = float(np.abs(np.asarray(sol.value(tips))).max())
+        return N, Uv, Xv, peak
+    raise SolveError(f"no sampled slew found within {N0 + 59} periods of {dt:g} s (IPOPT: {last})", last)
+
+
+def sampled_substeps(model: OptimalControlModel, dt: float) -> int:
+    """RK4 substeps of one hold period ``dt`` in the sampled problem and its tracker: as
+    accurate as the refinement's (the plan must end at rest on the true model)."""
+    return max(2, model.substeps(dt, REFINE_SUBSTEPS_PER_PERIOD))
+
+
+def _solve(step, max_torque, params, tip_bound, control_dt, linear, opts) -> TimeOptimalSlew:
+    start = time.perf_counter()
+    model = OptimalControlModel(params, linear=linear)
+    x_scale = _scales(model, step, max_torque)
+    # the direct transcription on meshes of N, 2N, 4N intervals until its bang-bang pattern
+    # refines to switching times (the fast modes' short arcs need the finer meshes)
+    method = None
+    for refinement in range(3 if opts.refine else 1):
+        mesh = dataclasses.replace(opts, n_intervals=min(2000, opts.n_intervals * 2**refinement))
+        tf, U, X, peak = _direct(model, step, max_torque, tip_bound, mesh, x_scale)
+        if tip_bound is not None and peak > 0.999 * tip_bound:
+            break  # the tip bound is active: not bang-bang, the direct solution stands
+        if not opts.refine:
+            break
+        signs, durations = _with_center_pairs(*_arcs(tf, U, max_torque), model.n_states, model.frequencies[-1])
+        refined = _refine(model, step, max_torque, signs, durations, x_scale)
+        if refined is not None:
+            d, Xr, peak_r = refined
+            if abs(d.sum() - tf) < 0.01 * tf and (tip_bound is None or peak_r <= tip_bound * (1 + 1e-9)):
+                method, torques, states, peak = "bang-bang", signs * max_torque, Xr, peak_r
+                edges = np.concatenate([[0.0], np.cumsum(d)])
+                break
+    if method is None:
+        method, torques, states, edges = "direct", U, X.T, np.linspace(0.0, tf, U.size + 1)
+    # IPOPT meets bounds to its tolerance: clip the torque to the bound exactly
+    slew = TimeOptimalSlew(step, max_torque, tip_bound, None, params.n_modes, linear, method, edges,
+                           np.clip(np.asarray(torques, float), -max_torque, max_torque), np.asarray(states, float),
+                           peak, math.nan, 0.0)
+    if control_dt is not None:
+        Ns, Us, Xs, peak_s = _sampled(model, step, max_torque, tip_bound, control_dt, slew, opts, x_scale)
+        slew = TimeOptimalSlew(step, max_torque, tip_bound, control_dt, params.n_modes, linear, "sampled",
+                               np.arange(Ns + 1) * control_dt, np.clip(Us, -max_torque, max_torque), Xs, peak_s,
+                               math.nan, 0.0)
+    error = final_state_error(slew, params, linear, x_scale)
+    return dataclasses.replace(slew, final_error=error, solve_time=time.perf_counter() - start)
+
+
+def final_state_error(slew: TimeOptimalSlew, params: ArmParameters, linear: bool, x_scale=None) -> float:
+    """The terminal error of ``slew``'s torque integrated by ``solve_ivp`` (DOP853) on the
+    numpy Lagrange model, each component relative to ``x_scale`` (default: the solver's)."""
+    from flexarm_env.model.lagrange import LagrangeModel
+
+    lag = LagrangeModel(params)
+    n = params.n_modes
+    if linear:
+        A, B = lag.linearize(np.zeros(2 * (n + 1)), 0.0)
+
+        def rhs(t, x, u):
+            return A @ x + B[:, 0] * u
+    else:
+
+        def rhs(t, x, u):
+            return lag.rhs(t, x, u)
+
+    x = np.zeros(2 * (n + 1))
+    for a, b, u in zip(slew.edges[:-1], slew.edges[1:], slew.torques):
+        if b > a:
+            x = solve_ivp(rhs, (a, b), x, method="DOP853", rtol=1e-11, atol=1e-13, args=(float(u),)).y[:, -1]
+    if x_scale is None:
+        x_scale = _scales(OptimalControlModel(params, linear), abs(slew.step), slew.max_torque)
+    xf = np.zeros_like(x)
+    xf[0] = slew.step
+    return float(np.max(np.abs(x - xf) / x_scale))
