@@ -13,7 +13,9 @@ Every controller has two forms:
 The output is saturated at ``max_torque``, as the environment clips its action.
 The policy state carried between ``predict`` calls is, per environment, the time since the
 episode started and the joint angle it started from (``episode_start`` resets it), so
-time-dependent references work inside ``evaluate_policy``. Only the shaped slews read it;
+time-dependent references work inside ``evaluate_policy``; a controller that remembers more
+(an estimate made during the episode) has ``state_size > 2`` columns, NaN at the start,
+which its :meth:`Controller.control` reads and writes through :attr:`Controller.memory`. Only the shaped slews read it;
 the laws of the observation alone (feedback linearization, composite control, PD) say so
 with ``time_invariant = True``, and give the same actions with or without a state.
 
@@ -97,6 +99,9 @@ class Controller:
     name = "controller"
     #: True when :meth:`control` reads neither ``t`` nor ``initial_angle`` (the policy state).
     time_invariant = False
+    #: Columns of the policy state per env: time [s], initial angle [rad], then the
+    #: subclass's own (NaN at an episode's start), which :meth:`control` finds in ``memory``.
+    state_size = 2
 
     def __init__(
         self,
@@ -117,6 +122,9 @@ class Controller:
         self.observation_spec = observation_spec
         self.control_dt = float(control_dt)
         self._memory = None  # (state, theta, theta_dot, target) per env, of the last predict()
+        #: The current env's extra policy-state columns (``state_size - 2``), a view that
+        #: :meth:`control` may update; for :meth:`torque`, one set kept per run (reset at t = 0).
+        self.memory = np.full(self.state_size - 2, np.nan)
 
     @classmethod
     def for_env(cls, env, params: ArmParameters | None = None, **kwargs):
@@ -214,6 +222,8 @@ class Controller:
         float
             Joint torque [N m] in [-max_torque, max_torque].
         """
+        if t == 0.0 or self.memory.base is not None:  # a new run, or left pointing into a predict() state
+            self.memory = np.full(self.state_size - 2, np.nan)
         T = self.control(t, state.theta, state.theta_dot, np.asarray(state.q), np.asarray(state.q_dot),
                          self.target, self.initial_angle)
         return self.saturate(T)
@@ -223,7 +233,7 @@ class Controller:
 
     # -- SB3 policy form -------------------------------------------------------------------------
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
-        """SB3's ``predict``: actions in [-1, 1] and the policy state (n_env, 2) [s, rad].
+        """SB3's ``predict``: actions in [-1, 1] and the policy state (n_env, state_size) [s, rad, ...].
 
         Without ``state``, time-dependent controllers use (and update) their own, starting
         new episodes as the module docstring says.
@@ -232,9 +242,10 @@ class Controller:
         ----------
         observation : (obs_dim,) or (n_env, obs_dim) array_like
             FlexArm-v0 full-state observations (scaled, decoded with ``observation_spec``).
-        state : (n_env, 2) array_like, optional
+        state : (n_env, state_size) array_like, optional
             The policy state returned by the previous call: per env, the time since the
-            episode started [s] and the joint angle it started from [rad].
+            episode started [s], the joint angle it started from [rad] and (``state_size``
+            > 2) the controller's own memory.
         episode_start : (n_env,) array_like of bool, optional
             Which envs start an episode with this observation.
         deterministic : bool, optional
@@ -244,7 +255,7 @@ class Controller:
         -------
         actions : (1,) or (n_env, 1) ndarray of float32
             Saturated torque / ``max_torque`` [-], in [-1, 1]; (1,) for a single observation.
-        state : (n_env, 2) ndarray
+        state : (n_env, state_size) ndarray
             The policy state for the next call, its time advanced by ``control_dt``.
 
         Raises
@@ -263,18 +274,21 @@ class Controller:
         fresh = self._at_start(d)
         if episode_start is not None:
             fresh |= np.asarray(episode_start, dtype=bool).reshape(n_env)
+        width = self.state_size
         if state is not None:
-            state = np.array(state, dtype=float).reshape(n_env, 2)
+            state = np.array(state, dtype=float).reshape(n_env, width)
         elif self.time_invariant:
-            state = np.zeros((n_env, 2))
+            state = np.zeros((n_env, width))
             fresh[:] = True
         else:
             state, new = self._own_state(d, fresh)
             fresh |= new
         state[fresh, 0] = 0.0
         state[fresh, 1] = d["theta"][fresh]
+        state[fresh, 2:] = np.nan
         actions = np.empty((n_env, 1), dtype=np.float32)
         for k in range(n_env):
+            self.memory = state[k, 2:]
             T = self.control(state[k, 0], d["theta"][k], d["theta_dot"][k], d["q"][k], d["q_dot"][k],
                              d["target"][k], state[k, 1])
             actions[k, 0] = self.saturate(T) / self.max_torque
@@ -297,7 +311,7 @@ class Controller:
                 raise ValueError(
                     f"predict() without a state got {n_env} observations after {self._memory[0].shape[0]}: "
                     "pass the state it returned, or episode_start, to say which environments start an episode")
-            return np.zeros((n_env, 2)), np.ones(n_env, dtype=bool)
+            return np.zeros((n_env, self.state_size)), np.ones(n_env, dtype=bool)
         state, theta, theta_dot, target = self._memory
         moved = d["theta"] - theta - 0.5 * self.control_dt * (d["theta_dot"] + theta_dot)
         jumped = np.abs(moved) > np.maximum(0.5 * np.abs(target - state[:, 1]), NEW_EPISODE_JUMP)

@@ -53,6 +53,10 @@ class OptimalControlModel:
         The arm (the controller's own model): ``n_modes`` clamped-mass modes.
     linear : bool, optional
         The model linearized at rest (default False: the full nonlinear model).
+    basis : ArmParameters, optional
+        The arm whose payload defines the clamped-mass modes (default: ``params``), as
+        FlexArm-v0 keeps its nominal arm's modes while the payload varies: a model of
+        another payload in the env's coordinates.
 
     Attributes
     ----------
@@ -67,11 +71,12 @@ class OptimalControlModel:
         Inertia of the rigid arm about the joint [kg m^2].
     """
 
-    def __init__(self, params: ArmParameters, linear: bool = False):
+    def __init__(self, params: ArmParameters, linear: bool = False, basis: ArmParameters | None = None):
         ca = casadi()
         self.params = params
+        self.basis = params if basis is None else basis
         self.linear = bool(linear)
-        lag = LagrangeModel(params)
+        lag = LagrangeModel(params, self.basis)
         self.lagrange = lag
         n = self.n_modes = params.n_modes
         self.n_states = 2 * (1 + n)

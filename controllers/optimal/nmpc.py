@@ -8,12 +8,14 @@ Every control period, from the measured state :math:`x_0`, solve
         + \|x_H - x^*_{i+H}\|_{P_{i+H}}^2 + \rho \sum_k s_k
 
 subject to :math:`x_{k+1} = F(x_k, u_k)` (the RK4 map of the Lagrange model over the
-control period), :math:`|u_k| \le T_{max}` and :math:`|w_{tip}(x_k)| \le w_{max} + s_k`,
+control period, of the payload the tracker identified), :math:`|u_k| \le T_{max}` and
+:math:`|w_{tip}(x_k)| \le w_{max} + s_k`,
 :math:`s_k \ge 0` (a soft tip bound: a state the bound cannot be met from still has a
 solution), and apply :math:`u_0`. The reference :math:`(x^*, u^*)` is the sampled
 minimum-time slew of :class:`~.tracking.TimeOptimalTracking` (index :math:`i` = periods
-since the start, the target at rest beyond its end), :math:`P` its time-varying LQR
-cost-to-go, so the horizon's tail is priced as the tracker would finish it. Multiple
+since the start, the target at rest beyond its end; the plan of the payload the tracker
+identifies after 25 ms), :math:`P` its time-varying LQR cost-to-go, so the horizon's tail is
+priced as the tracker would finish it. Multiple
 shooting, IPOPT warm-started from the previous solution shifted by one period.
 
 A solve that fails (IPOPT not converged, a non-finite result, an exception) falls back to
@@ -71,18 +73,20 @@ class NonlinearMPC(TimeOptimalTracking):
         self.tip_limit = tip_limit
         self.slack_weight = float(slack_weight)
         self.max_iterations = max_iterations
-        self._solver = None
+        self._solvers = {}
         self._warm = None  # (step, index, w, lam_x, lam_g) of the last solve
         self.last_info = {}
         self.solve_times = []
 
     # -- the NLP, built once -----------------------------------------------------------------------
-    def _build(self):
+    def _build(self, candidate=None):
+        """The NLP on the candidate payload's model (None: the nominal model)."""
         ca = casadi()
-        nx, H = self.ocp.n_states, self.horizon
-        sub = sampled_substeps(self.ocp, self.control_dt)
-        F = self.ocp.step(sub)
-        scale = _scales(self.ocp, 1.0, self.max_torque)
+        model = self._models[candidate]
+        nx, H = model.n_states, self.horizon
+        sub = sampled_substeps(model, self.control_dt)
+        F = model.step(sub)
+        scale = _scales(model, 1.0, self.max_torque)
         scale[0] = 1.0
         S = ca.DM(scale)
         Xs = ca.MX.sym("X", nx, H + 1)
@@ -105,7 +109,7 @@ class NonlinearMPC(TimeOptimalTracking):
         lbg = [np.zeros(nx * H), np.zeros(nx)]
         ubg = [np.zeros(nx * H), np.zeros(nx)]
         if self.tip_limit is not None:
-            tip_nodes = ca.horzcat(*[self.ocp.tip(X[:, k]) for k in range(H + 1)])
+            tip_nodes = ca.horzcat(*[model.tip(X[:, k]) for k in range(H + 1)])
             cost += self.slack_weight * ca.sum2(slack)
             g += [ca.vec(tip_nodes - slack), ca.vec(tip_nodes + slack)]
             lbg += [-np.inf * np.ones(H + 1), -self.tip_limit * np.ones(H + 1)]
@@ -122,11 +126,11 @@ class NonlinearMPC(TimeOptimalTracking):
         n_w = w.shape[0]
         lbw = np.concatenate([-np.inf * np.ones(nx * (H + 1)), -np.ones(H), np.zeros(H + 1)])
         ubw = np.concatenate([np.inf * np.ones(nx * (H + 1)), np.ones(H), np.inf * np.ones(H + 1)])
-        self._solver = (solver, n_w, lbw, ubw, np.concatenate(lbg), np.concatenate(ubg), scale)
+        self._solvers[candidate] = (solver, n_w, lbw, ubw, np.concatenate(lbg), np.concatenate(ubg), scale)
 
-    def _references(self, step, index):
+    def _references(self, plan, index):
         """Reference states (nx, H+1), torques (H,) and the terminal P for the window at ``index``."""
-        _, states, torques, _, costs = self.plan(step)
+        states, torques, costs = plan.states, plan.torques, plan.costs
         N, H = torques.size, self.horizon
         idx = np.minimum(np.arange(index, index + H + 1), N)
         Xr = states[idx].T
@@ -134,15 +138,15 @@ class NonlinearMPC(TimeOptimalTracking):
         P = costs[min(index + H, N)]
         return Xr, Ur, P
 
-    def _solve(self, x, step, index):
-        if self._solver is None:
-            self._build()
-        solver, n_w, lbw, ubw, lbg, ubg, scale = self._solver
+    def _solve(self, x, plan, index, candidate=None):
+        if candidate not in self._solvers:
+            self._build(candidate)
+        solver, n_w, lbw, ubw, lbg, ubg, scale = self._solvers[candidate]
         nx, H = self.ocp.n_states, self.horizon
-        Xr, Ur, P = self._references(step, index)
+        Xr, Ur, P = self._references(plan, index)
         p = np.concatenate([x, Xr.T.ravel(), Ur, P.T.ravel()])
         warm = self._warm
-        if warm is not None and warm[0] == step and warm[1] == index - 1:
+        if warm is not None and warm[0] is plan and warm[1] == index - 1:
             w0 = warm[2].copy()
             Xw = w0[: nx * (H + 1)].reshape(H + 1, nx)
             Xw[:-1] = Xw[1:].copy()
@@ -163,7 +167,7 @@ class NonlinearMPC(TimeOptimalTracking):
         ok = solver.stats()["success"] or status == "Solved_To_Acceptable_Level"
         u = float(w[nx * (H + 1)]) * self.max_torque
         if ok and math.isfinite(u):
-            self._warm = (step, index, w, np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel())
+            self._warm = (plan, index, w, np.asarray(sol["lam_x"]).ravel(), np.asarray(sol["lam_g"]).ravel())
         else:
             self._warm = None
         return u, ok and math.isfinite(u), status
@@ -175,15 +179,21 @@ class NonlinearMPC(TimeOptimalTracking):
             return super().control(t, theta, theta_dot, q, q_dot, target, initial_angle)
         sign = math.copysign(1.0, step)
         x = sign * np.concatenate([[theta - initial_angle], q, [theta_dot], q_dot])
-        index = int(round(t / self.control_dt))
-        start = time.perf_counter()
-        try:
-            u, ok, status = self._solve(x, abs(step), index)
-        except Exception as e:  # never raise inside an episode: fall back, and say so
-            u, ok, status = math.nan, False, f"{type(e).__name__}: {e}"
-        elapsed = time.perf_counter() - start
-        self.solve_times.append(elapsed)
-        if not ok:
-            u = sign * super().control(t, theta, theta_dot, q, q_dot, target, initial_angle)
-        self.last_info = {"nmpc_status": status, "nmpc_fallback": not ok, "nmpc_solve_time": elapsed}
+        k = int(round(t / self.control_dt))
+        plan, j, xhat = self.estimate(abs(step), x, k)
+        if self.payloads and k < self.identify_index:  # the tracker's open-loop opening
+            u = self.tracking_torque(plan, k, j, xhat)
+            self.last_info = {"nmpc_status": "opening", "nmpc_fallback": False, "nmpc_solve_time": 0.0}
+        else:
+            start = time.perf_counter()
+            try:
+                u, ok, status = self._solve(xhat, plan, k, j)
+            except Exception as e:  # never raise inside an episode: fall back, and say so
+                u, ok, status = math.nan, False, f"{type(e).__name__}: {e}"
+            elapsed = time.perf_counter() - start
+            self.solve_times.append(elapsed)
+            if not ok:  # the documented safe torque: the tracker's TV-LQR on the same plan
+                u = self.tracking_torque(plan, k, j, xhat)
+            self.last_info = {"nmpc_status": status, "nmpc_fallback": not ok, "nmpc_solve_time": elapsed}
+        self.record(u)
         return sign * u

@@ -188,7 +188,8 @@ def rigid_bound(step: float, max_torque: float, inertia: float) -> float:
 def solve_time_optimal(step: float = math.pi / 2, max_torque: float = DEFAULT_MAX_TORQUE,
                        params: ArmParameters = ArmParameters(), tip_bound: float | None = None,
                        control_dt: float | None = None, linear: bool = False, options=None,
-                       cache: bool = True, cache_dir=None) -> TimeOptimalSlew:
+                       cache: bool = True, cache_dir=None, basis: ArmParameters | None = None,
+                       opening=()) -> TimeOptimalSlew:
     """The minimum-time rest-to-rest slew by ``step`` (see the module docstring).
 
     Parameters
@@ -209,6 +210,15 @@ def solve_time_optimal(step: float = math.pi / 2, max_torque: float = DEFAULT_MA
         Solver settings; unknown names are refused.
     cache : bool, optional
         Read and write the on-disk solution cache (default True).
+    cache_dir : path, optional
+        The cache's folder (default ``$XDG_CACHE_HOME/flexarm/optimal``).
+    basis : ArmParameters, optional
+        The arm whose payload defines the modes (default ``params``; see
+        :class:`~.model.OptimalControlModel`).
+    opening : sequence of float, optional
+        With ``control_dt``: the torques [N m] of the first periods, fixed (the slew that
+        continues a given start; the tracker's payload identification plans every
+        candidate after one common opening).
 
     Raises
     ------
@@ -229,14 +239,22 @@ def solve_time_optimal(step: float = math.pi / 2, max_torque: float = DEFAULT_MA
         control_dt = time_step(control_dt, "control_dt")
     if not isinstance(params, ArmParameters):
         raise ValueError(f"params must be ArmParameters, got {params!r}")
+    basis = params if basis is None else basis
+    if not isinstance(basis, ArmParameters) or basis.n_modes != params.n_modes:
+        raise ValueError(f"basis must be ArmParameters with params' n_modes, got {basis!r}")
     opts = solver_options(options)
+    opening = tuple(real(f"opening[{k}]", u, -max_torque, max_torque, unit="N m") for k, u in enumerate(opening))
+    if opening and control_dt is None:
+        raise ValueError("opening torques are periods of control_dt: give control_dt")
     sign = math.copysign(1.0, step)
+    opening = tuple(sign * u for u in opening)  # solved for the positive step
     key = {"solver": SOLVER_VERSION, "step": abs(step), "max_torque": max_torque, "tip_bound": tip_bound,
            "control_dt": control_dt, "params": dataclasses.asdict(params), "linear": bool(linear),
+           "basis": [basis.payload_mass, basis.payload_inertia], "opening": list(opening),
            "options": dataclasses.asdict(opts)}
     slew = solution_cache.load(key, TimeOptimalSlew.from_arrays, cache_dir) if cache else None
     if slew is None:
-        slew = _solve(abs(step), max_torque, params, tip_bound, control_dt, bool(linear), opts)
+        slew = _solve(abs(step), max_torque, params, tip_bound, control_dt, bool(linear), opts, basis, opening)
         if cache:
             solution_cache.store(key, slew.to_arrays(), cache_dir)
     if sign < 0:
@@ -433,49 +451,82 @@ def _refine(model, step, max_torque, signs, durations, x_scale, iterations=40):
     return dv, X, float(np.abs(T).max())
 
 
-def _sampled(model, step, max_torque, tip_bound, dt, guess, opts, x_scale):
-    """Stage 3: the fewest periods of ``dt`` that reach rest at ``step``, least-squares torque."""
+def _sampled(model, step, max_torque, tip_bound, dt, guess, opts, x_scale, opening=()):
+    """Stage 3: the fewest periods of ``dt`` that reach rest at ``step``, least-squares torque,
+    its first periods' torques fixed to ``opening``.
+
+    Feasibility is monotone in the number of periods (a plan padded with a period of zero
+    torque at rest is still one), so the fewest is found by galloping from the continuous
+    solution's length (N0, N0 + 1, N0 + 3, N0 + 7, ...) and bisecting the last gap."""
+    N0 = max(1, len(opening) + 1, math.ceil(guess.t_final / dt - 1e-9))
+    limit = N0 + max(60, 4 * N0)
+    tried = {}
+
+    def attempt(N):
+        if N not in tried:
+            tried[N] = _sampled_attempt(model, step, max_torque, tip_bound, dt, guess, opts, x_scale, opening, N)
+        return tried[N]
+
+    low, gap = N0 - 1, 1  # low: known infeasible (or below the start)
+    N = N0
+    while not isinstance(attempt(N), tuple):
+        low = N
+        N = N0 + 2 * gap - 1
+        gap *= 2
+        if N > limit:
+            raise SolveError(f"no sampled slew found within {limit} periods of {dt:g} s (IPOPT: {attempt(low)})",
+                             attempt(low))
+    high = N
+    while high - low > 1:
+        mid = (low + high) // 2
+        if isinstance(attempt(mid), tuple):
+            high = mid
+        else:
+            low = mid
+    return attempt(high)
+
+
+def _sampled_attempt(model, step, max_torque, tip_bound, dt, guess, opts, x_scale, opening, N):
+    """The sampled problem with ``N`` periods: (N, torques, states, peak tip), or IPOPT's status."""
     ca = casadi()
     nx = model.n_states
     sub = sampled_substeps(model, dt)
-    N0 = max(1, math.ceil(guess.t_final / dt - 1e-9))
-    last = ""
-    for N in range(N0, N0 + 60):
-        F = model.step(sub).map(N)
-        opti = ca.Opti()
-        Xs = opti.variable(nx, N + 1)
-        U = opti.variable(1, N)
-        S = ca.DM(x_scale)
-        X = ca.diag(S) @ Xs
-        Xn, tips = F(X[:, :N], max_torque * U, dt)
-        opti.subject_to(Xs[:, 1:] == ca.diag(1 / S) @ Xn)
-        opti.subject_to(Xs[:, 0] == model.rest_state(0.0) / x_scale)
-        opti.subject_to(Xs[:, N] == model.rest_state(step) / x_scale)
-        opti.subject_to(opti.bounded(-1, U, 1))
-        if tip_bound is not None:
-            opti.subject_to(opti.bounded(-1, tips / tip_bound, 1))
-        opti.minimize(ca.sumsqr(U) / N)
-        scale = guess.t_final / (N * dt)  # the continuous solution stretched over N periods
-        u0 = np.array([guess.average_torque(k * dt * scale, (k + 1) * dt * scale) for k in range(N)]) * scale**2
-        opti.set_initial(U, np.clip(u0 / max_torque, -1, 1))
-        x = model.rest_state(0.0)
-        xs = [x]
-        step_fn = model.step(sub)
-        for k in range(N):
-            x = np.asarray(step_fn(x, float(np.clip(u0[k], -max_torque, max_torque)), dt)[0]).ravel()
-            xs.append(x)
-        opti.set_initial(Xs, np.array(xs).T / x_scale[:, None])
-        opti.solver("ipopt", _ipopt(opts))
-        try:
-            sol = opti.solve()
-        except RuntimeError:
-            last = _status(opti)
-            continue
-        Uv = np.atleast_1d(sol.value(U)).ravel() * max_torque
-        Xv = np.asarray(sol.value(X)).T
-        peak = float(np.abs(np.asarray(sol.value(tips))).max())
-        return N, Uv, Xv, peak
-    raise SolveError(f"no sampled slew found within {N0 + 59} periods of {dt:g} s (IPOPT: {last})", last)
+    F = model.step(sub).map(N)
+    opti = ca.Opti()
+    Xs = opti.variable(nx, N + 1)
+    U = opti.variable(1, N)
+    S = ca.DM(x_scale)
+    X = ca.diag(S) @ Xs
+    Xn, tips = F(X[:, :N], max_torque * U, dt)
+    opti.subject_to(Xs[:, 1:] == ca.diag(1 / S) @ Xn)
+    opti.subject_to(Xs[:, 0] == model.rest_state(0.0) / x_scale)
+    opti.subject_to(Xs[:, N] == model.rest_state(step) / x_scale)
+    opti.subject_to(opti.bounded(-1, U, 1))
+    if tip_bound is not None:
+        opti.subject_to(opti.bounded(-1, tips / tip_bound, 1))
+    for k, u in enumerate(opening):
+        opti.subject_to(U[k] == u / max_torque)
+    opti.minimize(ca.sumsqr(U) / N)
+    scale = guess.t_final / (N * dt)  # the continuous solution stretched over N periods
+    u0 = np.array([guess.average_torque(k * dt * scale, (k + 1) * dt * scale) for k in range(N)]) * scale**2
+    u0[: len(opening)] = opening
+    opti.set_initial(U, np.clip(u0 / max_torque, -1, 1))
+    x = model.rest_state(0.0)
+    xs = [x]
+    step_fn = model.step(sub)
+    for k in range(N):
+        x = np.asarray(step_fn(x, float(np.clip(u0[k], -max_torque, max_torque)), dt)[0]).ravel()
+        xs.append(x)
+    opti.set_initial(Xs, np.array(xs).T / x_scale[:, None])
+    opti.solver("ipopt", _ipopt(opts))
+    try:
+        sol = opti.solve()
+    except RuntimeError:
+        return _status(opti)
+    Uv = np.atleast_1d(sol.value(U)).ravel() * max_torque
+    Xv = np.asarray(sol.value(X)).T
+    peak = float(np.abs(np.asarray(sol.value(tips))).max())
+    return N, Uv, Xv, peak
 
 
 def sampled_substeps(model: OptimalControlModel, dt: float) -> int:
@@ -484,9 +535,9 @@ def sampled_substeps(model: OptimalControlModel, dt: float) -> int:
     return max(2, model.substeps(dt, REFINE_SUBSTEPS_PER_PERIOD))
 
 
-def _solve(step, max_torque, params, tip_bound, control_dt, linear, opts) -> TimeOptimalSlew:
+def _solve(step, max_torque, params, tip_bound, control_dt, linear, opts, basis=None, opening=()) -> TimeOptimalSlew:
     start = time.perf_counter()
-    model = OptimalControlModel(params, linear=linear)
+    model = OptimalControlModel(params, linear=linear, basis=basis)
     x_scale = _scales(model, step, max_torque)
     # the direct transcription on meshes of N, 2N, 4N intervals until its bang-bang pattern
     # refines to switching times (the fast modes' short arcs need the finer meshes)
@@ -513,20 +564,21 @@ def _solve(step, max_torque, params, tip_bound, control_dt, linear, opts) -> Tim
                            np.clip(np.asarray(torques, float), -max_torque, max_torque), np.asarray(states, float),
                            peak, math.nan, 0.0)
     if control_dt is not None:
-        Ns, Us, Xs, peak_s = _sampled(model, step, max_torque, tip_bound, control_dt, slew, opts, x_scale)
+        Ns, Us, Xs, peak_s = _sampled(model, step, max_torque, tip_bound, control_dt, slew, opts, x_scale, opening)
         slew = TimeOptimalSlew(step, max_torque, tip_bound, control_dt, params.n_modes, linear, "sampled",
                                np.arange(Ns + 1) * control_dt, np.clip(Us, -max_torque, max_torque), Xs, peak_s,
                                math.nan, 0.0)
-    error = final_state_error(slew, params, linear, x_scale)
+    error = final_state_error(slew, params, linear, x_scale, basis)
     return dataclasses.replace(slew, final_error=error, solve_time=time.perf_counter() - start)
 
 
-def final_state_error(slew: TimeOptimalSlew, params: ArmParameters, linear: bool, x_scale=None) -> float:
+def final_state_error(slew: TimeOptimalSlew, params: ArmParameters, linear: bool, x_scale=None,
+                      basis: ArmParameters | None = None) -> float:
     """The terminal error of ``slew``'s torque integrated by ``solve_ivp`` (DOP853) on the
     numpy Lagrange model, each component relative to ``x_scale`` (default: the solver's)."""
     from flexarm_env.model.lagrange import LagrangeModel
 
-    lag = LagrangeModel(params)
+    lag = LagrangeModel(params, basis)
     n = params.n_modes
     if linear:
         A, B = lag.linearize(np.zeros(2 * (n + 1)), 0.0)
@@ -543,7 +595,7 @@ def final_state_error(slew: TimeOptimalSlew, params: ArmParameters, linear: bool
         if b > a:
             x = solve_ivp(rhs, (a, b), x, method="DOP853", rtol=1e-11, atol=1e-13, args=(float(u),)).y[:, -1]
     if x_scale is None:
-        x_scale = _scales(OptimalControlModel(params, linear), abs(slew.step), slew.max_torque)
+        x_scale = _scales(OptimalControlModel(params, linear, basis), abs(slew.step), slew.max_torque)
     xf = np.zeros_like(x)
     xf[0] = slew.step
     return float(np.max(np.abs(x - xf) / x_scale))

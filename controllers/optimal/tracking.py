@@ -14,39 +14,68 @@ the discrete linearization :math:`x_{k+1} \approx A_k x_k + B_k u_k` of the same
 
 from :math:`P_N` the stationary (DARE) solution at the target, give the law
 :math:`u_k = u^*_k - K_k (x_k - x^*_k)`; after the slew, the stationary gain about the
-target at rest. A payload other than the model's makes the plan wrong; the feedback then
-absorbs the difference within the torque margin, and the stationary LQR finishes the move.
+target at rest.
+
+**Payload identification.** A plan is only as good as its model: a minimum-time slew is
+tuned to the arm's inertia and first mode, and tracked on an arm 0.2 kg heavier it
+overshoots by 7 % and settles 0.8 s late (a fixed feedback cannot make up for a
+feedforward that is wrong by a third). With ``payloads`` (default 0 to 0.3 kg by 0.05),
+the controller applies the nominal plan's first ``identify_time`` (default 25 ms) open loop,
+and plans the slew of each candidate payload, in the nominal model's mode coordinates (the
+env's), as the minimum-time continuation of that common opening. The state the opening
+leaves then tells the payload: the candidate whose plan passes nearest the measurement
+(weighted as in Q) is kept for the rest of the episode (the policy state's third column),
+its plan and gains tracked from there on. Nothing but observations is used; the estimate is
+per episode.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import scipy.linalg
 
+from flexarm_env.envs.task import ObservationSpec
+
 from ..base import Controller
 from .casadi_import import casadi
 from .model import OptimalControlModel
-from .time_optimal import sampled_substeps, solve_time_optimal
+from .time_optimal import InfeasibleSlewError, SolveError, sampled_substeps, solve_time_optimal
 
-__all__ = ["TimeOptimalTracking", "tracking_weights"]
+__all__ = ["TimeOptimalTracking", "tracking_weights", "DEFAULT_PAYLOADS"]
+
+#: Candidate payloads of the identification [kg]: FlexArm-v0's evaluation range.
+DEFAULT_PAYLOADS = (0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3)
 
 
-def tracking_weights(model: OptimalControlModel, angle=0.01, tip=3e-3, rate=0.2, tip_rate=0.3, torque=20.0):
+def tracking_weights(model: OptimalControlModel, angle=0.05, tip=5e-3, rate=2.0, tip_rate=0.5, torque=20.0):
     """Bryson's rule: Q, R with the acceptable size of each state component and of the torque.
-
-    The defaults were chosen on FlexArm-v0's payload sweep: tighter rate weights (0.1 rad/s,
-    0.1 m/s) settle a 0.3 kg payload 0.3 s sooner but leave the unloaded arm (its second
-    mode stiffer than the model's) in a 0.14 N m limit cycle about the target.
 
     The modal coordinates are weighted through the tip deflection they cause (each mode as
     if it alone deflected the tip by ``tip`` [m]); rates alike with ``tip_rate`` [m/s].
+    The defaults were chosen on FlexArm-v0's payload sweep and noise cases: the plan's
+    feedforward does the slew, the feedback only corrects, and gains 5 to 10 times higher
+    (angle 0.01 rad, rate 0.1 rad/s) settle no faster while turning observation noise into
+    torque chatter (3.5 N m at noise 0.001 without the filter) and leaving the unloaded
+    arm (its second mode stiffer than the model's) in a 0.14 N m limit cycle.
     """
     n = model.n_modes
     shape = np.maximum(np.abs(model.tip_shape), 0.05)
     q = np.concatenate([[1 / angle**2], (shape / tip) ** 2, [1 / rate**2], (shape / tip_rate) ** 2])
     return np.diag(q[: 2 * (n + 1)]), np.array([[1 / torque**2]])
+
+
+@dataclasses.dataclass(frozen=True)
+class Plan:
+    """A sampled slew and its TV-LQR: states (N+1, nx), torques (N,), gains (N, nx), costs (N+1, nx, nx)."""
+
+    slew: object
+    states: np.ndarray
+    torques: np.ndarray
+    gains: np.ndarray
+    costs: np.ndarray
 
 
 class TimeOptimalTracking(Controller):
@@ -64,6 +93,18 @@ class TimeOptimalTracking(Controller):
         Share of ``max_torque`` the plan may use, in (0, 1] (default 0.9).
     feedback : bool, optional
         False: the plan's torque alone, open loop (default True).
+    payloads : sequence of float or None, optional
+        Candidate payload masses [kg] to identify among (default :data:`DEFAULT_PAYLOADS`);
+        None: the nominal model's plan only.
+    identify_time : float, optional
+        When the payload is identified [s] (default 0.025), a whole number of control
+        periods within the plan's first, full-torque arc.
+    measurement_noise : float or None, optional
+        The observation noise the Kalman filter assumes, in observation units (as
+        FlexArm-v0's ``observation_noise``; default 0.003); None: no filter, the measured
+        state is used as it is.
+    process_noise : float, optional
+        The filter's process noise per period, relative to the measurement noise (default 0.1).
     weights : dict, optional
         Keyword arguments of :func:`tracking_weights`.
     solver_options : dict, optional
@@ -73,9 +114,15 @@ class TimeOptimalTracking(Controller):
     name = "time-optimal + TV-LQR"
 
     def __init__(self, *args, tip_bound: float | None = 0.05, torque_margin: float = 0.9, feedback: bool = True,
-                 weights: dict | None = None, solver_options=None, **kwargs):
+                 payloads=DEFAULT_PAYLOADS, identify_time: float = 0.025, measurement_noise: float | None = 0.003,
+                 process_noise: float = 0.1, weights: dict | None = None, solver_options=None, **kwargs):
         super().__init__(*args, **kwargs)
-        if not (isinstance(torque_margin, (int, float)) and 0 < torque_margin <= 1):
+        for name, v in (("measurement_noise", measurement_noise), ("process_noise", process_noise)):
+            if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 < v < 1e3):
+                raise ValueError(f"{name} must be a positive number, got {v!r}")
+        self.measurement_noise = None if measurement_noise is None else float(measurement_noise)
+        self.process_noise = float(process_noise)
+        if isinstance(torque_margin, bool) or not (isinstance(torque_margin, (int, float)) and 0 < torque_margin <= 1):
             raise ValueError(f"torque_margin must be in (0, 1], got {torque_margin!r}")
         self.tip_bound = tip_bound
         self.torque_margin = float(torque_margin)
@@ -83,48 +130,80 @@ class TimeOptimalTracking(Controller):
         if not self.feedback:
             self.name = "time-optimal (open loop)"
         self.solver_options = solver_options
-        self.ocp = OptimalControlModel(self.model.params)
+        nominal = self.model.params
+        self.ocp = OptimalControlModel(nominal)
         self.Q, self.R = tracking_weights(self.ocp, **({"torque": self.max_torque} | (weights or {})))
+        if payloads is None:
+            self.payloads = ()
+        else:
+            self.payloads = tuple(float(m) for m in payloads)
+            for m in self.payloads:
+                if not (math.isfinite(m) and 0 <= m <= 1e6):
+                    raise ValueError(f"payloads must be masses in [0, 1e6] kg, got {payloads!r}")
+        self.identify_index = int(round(identify_time / self.control_dt))
+        if not (identify_time > 0 and abs(self.identify_index * self.control_dt - identify_time) < 1e-9):
+            raise ValueError(f"identify_time must be a positive whole number of control periods, got {identify_time!r}")
+        self._models = {None: self.ocp}
+        for j, m in enumerate(self.payloads):
+            self._models[j] = OptimalControlModel(dataclasses.replace(nominal, payload_mass=m), basis=nominal)
         self._plans = {}
-        self._stationary = None
+        self._stationary = {}
+        self._linearizations = {}
+        self._kalman = {}
+        self._predictors = {}
+        self._sigma = (self.measurement_noise or 1.0) * self._measurement_scales()
+        # policy state: time, initial angle, candidate, last torque, estimate (nx), evidence (one per candidate)
+        self.state_size = 4 + self.ocp.n_states + len(self.payloads)
+        self.memory = np.full(self.state_size - 2, np.nan)
 
     @property
     def plan_torque(self) -> float:
         """The torque bound of the plan [N m]."""
         return self.torque_margin * self.max_torque
 
-    def plan(self, step: float):
-        """(slew, states (N+1, nx), torques (N,), gains (N, nx), cost-to-go P (N+1, nx, nx)) of the
-        slew by |step| [rad]."""
-        key = round(abs(step), 12)
+    def plan(self, step: float, candidate=None) -> Plan:
+        """The plan of the slew by |step| [rad] for a candidate payload (index; None: nominal,
+        from rest; a candidate: the continuation of the nominal plan's opening)."""
+        key = (round(abs(step), 12), candidate)
         if key not in self._plans:
-            slew = solve_time_optimal(abs(step), self.plan_torque, self.model.params, tip_bound=self.tip_bound,
-                                      control_dt=self.control_dt, options=self.solver_options)
-            gains, costs = self._gains(slew.states, slew.torques)
-            self._plans[key] = (slew, slew.states, slew.torques, gains, costs)
+            model = self._models[candidate]
+            opening = () if candidate is None else self.plan(step).torques[: self.identify_index]
+            kw = dict(control_dt=self.control_dt, options=self.solver_options, basis=model.basis, opening=opening)
+            try:
+                slew = solve_time_optimal(abs(step), self.plan_torque, model.params, tip_bound=self.tip_bound, **kw)
+            except (InfeasibleSlewError, SolveError):
+                if candidate is None or self.tip_bound is None:
+                    raise
+                # a heavy payload may leave the bound behind within the opening: plan it unbounded
+                slew = solve_time_optimal(abs(step), self.plan_torque, model.params, tip_bound=None, **kw)
+            gains, costs = self._gains(candidate, slew.states, slew.torques)
+            self._plans[key] = Plan(slew, slew.states, slew.torques, gains, costs)
         return self._plans[key]
 
-    def _linearization(self):
-        ca = casadi()
-        F = self.ocp.step(sampled_substeps(self.ocp, self.control_dt))
-        x = ca.SX.sym("x", self.ocp.n_states)
-        u = ca.SX.sym("u")
-        xn = F(x, u, self.control_dt)[0]
-        return ca.Function("AB", [x, u], [ca.jacobian(xn, x), ca.jacobian(xn, u)])
+    def _linearization(self, candidate=None):
+        if candidate not in self._linearizations:
+            ca = casadi()
+            model = self._models[candidate]
+            F = model.step(sampled_substeps(model, self.control_dt))
+            x = ca.SX.sym("x", model.n_states)
+            u = ca.SX.sym("u")
+            xn = F(x, u, self.control_dt)[0]
+            self._linearizations[candidate] = ca.Function("AB", [x, u], [ca.jacobian(xn, x), ca.jacobian(xn, u)])
+        return self._linearizations[candidate]
 
-    def stationary_gain(self):
-        """The DARE gain about rest (any angle: the model is invariant to it)."""
-        if self._stationary is None:
-            AB = self._linearization()
+    def stationary_gain(self, candidate=None):
+        """The DARE gain and cost about rest (any angle: the model is invariant to it)."""
+        if candidate not in self._stationary:
+            AB = self._linearization(candidate)
             A, B = (np.asarray(m) for m in AB(np.zeros(self.ocp.n_states), 0.0))
             P = scipy.linalg.solve_discrete_are(A, B, self.Q, self.R)
             K = np.linalg.solve(self.R + B.T @ P @ B, B.T @ P @ A)
-            self._stationary = (K.ravel(), P)
-        return self._stationary
+            self._stationary[candidate] = (K.ravel(), P)
+        return self._stationary[candidate]
 
-    def _gains(self, states, torques):
-        AB = self._linearization()
-        _, P = self.stationary_gain()
+    def _gains(self, candidate, states, torques):
+        AB = self._linearization(candidate)
+        _, P = self.stationary_gain(candidate)
         N = torques.size
         gains = np.empty((N, self.ocp.n_states))
         costs = np.empty((N + 1, self.ocp.n_states, self.ocp.n_states))
@@ -139,6 +218,84 @@ class TimeOptimalTracking(Controller):
             costs[k] = P
         return gains, costs
 
+    # -- state estimation and identification ---------------------------------------------------------
+    def _measurement_scales(self) -> np.ndarray:
+        """Per state component, its observation scale (the size of one observation unit)."""
+        spec = self.observation_spec or ObservationSpec.for_arm(self.model.params, self.max_torque)
+        n = self.ocp.n_modes
+        sc = spec.scales
+        return np.concatenate([[sc[0]], sc[2 : 2 + n], [sc[1]], sc[2 + n : 2 + 2 * n]])
+
+    def kalman_gain(self, candidate=None) -> np.ndarray:
+        """The steady-state Kalman gain L (nx, nx) of the full-state measurement about rest:
+        measurement noise ``measurement_noise`` observation units per component, process
+        noise ``process_noise`` times that per period."""
+        if candidate not in self._kalman:
+            AB = self._linearization(candidate)
+            A = np.asarray(AB(np.zeros(self.ocp.n_states), 0.0)[0])
+            V = np.diag(self._sigma**2)
+            W = np.diag((self.process_noise * self._sigma) ** 2)
+            P = scipy.linalg.solve_discrete_are(A.T, np.eye(A.shape[0]), W, V)  # predicted covariance
+            self._kalman[candidate] = P @ np.linalg.inv(P + V)
+        return self._kalman[candidate]
+
+    def _step_model(self, candidate):
+        if candidate not in self._predictors:
+            model = self._models[candidate]
+            self._predictors[candidate] = model.step(sampled_substeps(model, self.control_dt))
+        return self._predictors[candidate]
+
+    def estimate(self, step: float, x: np.ndarray, k: int):
+        """(plan, candidate, state estimate) at period ``k`` from the measurement ``x``.
+
+        Updates :attr:`memory`: the identification's evidence during the opening, the
+        candidate at its end, and the Kalman filter's estimate (predicted with the
+        candidate's model from the torque applied last period)."""
+        mem = self.memory
+        n_c, nx = len(self.payloads), self.ocp.n_states
+        j = None if (not self.payloads or math.isnan(mem[0])) else int(mem[0])
+        if self.payloads and j is None and k <= self.identify_index:
+            # evidence for each candidate: its plan passes the measurement (noise-weighted least squares)
+            ev = mem[2 + nx : 2 + nx + n_c]
+            if k == 0 or np.isnan(ev).any():
+                ev[:] = 0.0
+            for c in range(n_c):
+                states = self.plan(step, c).states
+                e = (x - states[min(k, states.shape[0] - 1)]) / self._sigma
+                ev[c] += float(e @ e)
+            if k == self.identify_index:
+                j = int(np.argmin(ev))
+                mem[0] = j
+        xhat = mem[2 : 2 + nx]
+        if self.measurement_noise is None:
+            xhat[:] = x
+        elif k == 0 or np.isnan(xhat).any() or math.isnan(mem[1]):
+            xhat[:] = x
+        else:
+            prior = np.asarray(self._step_model(j)(xhat, float(mem[1]), self.control_dt)[0]).ravel()
+            xhat[:] = prior + self.kalman_gain(j) @ (x - prior)
+        return self.plan(step, j), j, xhat.copy()
+
+    def record(self, u: float) -> None:
+        """Remember the torque [N m, the slew's sign] applied this period, for the filter."""
+        self.memory[1] = min(max(u, -self.max_torque), self.max_torque)
+
+    @property
+    def identified_payload(self):
+        """The payload [kg] the current run (or env) was identified with, or None."""
+        if not self.payloads or math.isnan(self.memory[0]):
+            return None
+        return self.payloads[int(self.memory[0])]
+
+    def tracking_torque(self, plan, k, j, xhat) -> float:
+        """The TV-LQR law [N m, the slew's sign] at period ``k`` from the estimate ``xhat``."""
+        if self.payloads and k < self.identify_index:
+            return float(plan.torques[k])  # the opening, open loop: the identification knows what was applied
+        if k < plan.torques.size:
+            return float(plan.torques[k] - (plan.gains[k] @ (xhat - plan.states[k]) if self.feedback else 0.0))
+        K, _ = self.stationary_gain(j)
+        return float(-K @ (xhat - plan.states[-1])) if self.feedback else 0.0
+
     def control(self, t, theta, theta_dot, q, q_dot, target, initial_angle) -> float:
         """Joint torque [N m] before saturation: the plan's torque plus the TV-LQR correction."""
         step = target - initial_angle
@@ -147,12 +304,9 @@ class TimeOptimalTracking(Controller):
             x = np.concatenate([[theta - target], q, [theta_dot], q_dot])
             return float(-K @ x) if self.feedback else 0.0
         sign = math.copysign(1.0, step)
-        slew, states, torques, gains, _ = self.plan(step)
         x = sign * np.concatenate([[theta - initial_angle], q, [theta_dot], q_dot])
         k = int(round(t / self.control_dt))
-        if k < torques.size:
-            u = torques[k] - (gains[k] @ (x - states[k]) if self.feedback else 0.0)
-        else:
-            K, _ = self.stationary_gain()
-            u = -K @ (x - states[-1]) if self.feedback else 0.0
-        return sign * float(u)
+        plan, j, xhat = self.estimate(abs(step), x, k)
+        u = self.tracking_torque(plan, k, j, xhat)
+        self.record(u)
+        return sign * u

@@ -200,7 +200,7 @@ def test_tracked_slew_settles_the_nominal_step_within_the_goal():
     # the SB3 form on a batch, and the simulate() form, agree with the env rollout
     obs = np.stack([env.reset(seed=0)[0]] * 2)
     actions, state = policy.predict(obs, episode_start=np.ones(2, dtype=bool))
-    assert actions.shape == (2, 1) and np.all(np.abs(actions) <= 1) and state.shape == (2, 2)
+    assert actions.shape == (2, 1) and np.all(np.abs(actions) <= 1) and state.shape == (2, policy.state_size)
     env.close()
 
 
@@ -218,9 +218,10 @@ def test_tracked_slew_degrades_gracefully_with_payload():
 def test_nmpc_falls_back_to_the_safe_torque_and_says_so(monkeypatch):
     env = gym.make("FlexArm-v0")
     obs, _ = env.reset(seed=0)
-    nmpc = make_controller("nmpc", env)
-    tracker = make_controller("time_optimal", env)
-    assert isinstance(nmpc, NonlinearMPC)
+    assert isinstance(make_controller("nmpc", env), NonlinearMPC)
+    # without payload candidates there is no open-loop opening: the first step solves
+    nmpc = NonlinearMPC.for_env(env, payloads=None)
+    tracker = TimeOptimalTracking.for_env(env, payloads=None)
 
     def broken(*a, **k):
         raise RuntimeError("solver crashed")
@@ -231,7 +232,7 @@ def test_nmpc_falls_back_to_the_safe_torque_and_says_so(monkeypatch):
     assert np.all(np.isfinite(action)) and action == pytest.approx(expected)
     assert nmpc.last_info["nmpc_fallback"] and "solver crashed" in nmpc.last_info["nmpc_status"]
     # an unconverged solve (one iteration allowed) also falls back, reported with IPOPT's status
-    short = NonlinearMPC.for_env(env, max_iterations=1)
+    short = NonlinearMPC.for_env(env, max_iterations=1, payloads=None)
     x = obs.copy()
     short.predict(x, episode_start=np.ones(1, dtype=bool))
     info = short.last_info
@@ -254,7 +255,7 @@ def test_nmpc_episode_meets_the_goal_and_reports_its_solves():
     nmpc = make_controller("nmpc", env)
     m, r = rollout_metrics(nmpc, env)
     assert m["settling_time"] <= 0.60 and m["peak_tip_deflection"] <= 0.061
-    assert r["solver_fallbacks"] == 0 and len(nmpc.solve_times) == r["torque"].size - 1
+    assert r["solver_fallbacks"] == 0 and len(nmpc.solve_times) == r["torque"].size - 1 - nmpc.identify_index
     env.close()
 
 
