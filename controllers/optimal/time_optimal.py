@@ -96,9 +96,10 @@ class TimeOptimalSlew:
     final_error : float
         Independent check: the largest terminal error of the state integrated by
         ``solve_ivp`` on the numpy Lagrange model from the torque, each component relative
-        to its scale (angle: the step; modes: the peak deflection; rates alike).
+        to its scale (angle: the step; each mode: its quasi-static deflection under the
+        full torque, 49 mm and 0.12 mm for the paper's first two; rates alike).
     solve_time : float
-        Wall time of the solve [s] (0 for a cached solution's new load is not counted).
+        Wall time of the solve that produced the solution [s] (a cached solution keeps it).
     """
 
     step: float
@@ -443,6 +444,8 @@ def _refine(model, step, max_torque, signs, durations, x_scale, iterations=40):
         a = 1.0
         while np.any(dv + a * delta <= 0) and a > 1e-6:
             a /= 2
+        if np.any(dv + a * delta <= 0):
+            return None  # an arc would vanish: the sign pattern is not this slew's
         dv = dv + a * delta
     else:
         return None

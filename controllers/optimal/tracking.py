@@ -151,6 +151,7 @@ class TimeOptimalTracking(Controller):
         self._linearizations = {}
         self._kalman = {}
         self._predictors = {}
+        self._blends = {}
         self._sigma = (self.measurement_noise or 1.0) * self._measurement_scales()
         # policy state: time, initial angle, candidate, last torque, estimate (nx), evidence (one per candidate)
         self.state_size = 4 + self.ocp.n_states + len(self.payloads)
@@ -253,7 +254,8 @@ class TimeOptimalTracking(Controller):
         candidate's model from the torque applied last period)."""
         mem = self.memory
         n_c, nx = len(self.payloads), self.ocp.n_states
-        j = None if (not self.payloads or math.isnan(mem[0])) else int(mem[0])
+        position = None if (not self.payloads or math.isnan(mem[0])) else float(mem[0])
+        j = self._estimate_key(position)
         if self.payloads and j is None and k <= self.identify_index:
             # evidence for each candidate: its plan passes the measurement (noise-weighted least squares)
             ev = mem[2 + nx : 2 + nx + n_c]
@@ -264,8 +266,9 @@ class TimeOptimalTracking(Controller):
                 e = (x - states[min(k, states.shape[0] - 1)]) / self._sigma
                 ev[c] += float(e @ e)
             if k == self.identify_index:
-                j = int(np.argmin(ev))
-                mem[0] = j
+                position = self._position(step, ev, x, k)
+                j = self._estimate_key(position)
+                mem[0] = position
         xhat = mem[2 : 2 + nx]
         if self.measurement_noise is None:
             xhat[:] = x
@@ -274,7 +277,65 @@ class TimeOptimalTracking(Controller):
         else:
             prior = np.asarray(self._step_model(j)(xhat, float(mem[1]), self.control_dt)[0]).ravel()
             xhat[:] = prior + self.kalman_gain(j) @ (x - prior)
-        return self.plan(step, j), j, xhat.copy()
+        plan = self.plan(step, j) if position is None else self.blended_plan(step, position)
+        return plan, self._estimate_key(position), xhat.copy()
+
+    def _estimate_key(self, position):
+        """The model of the identified payload itself (between grid points too), for the
+        filter and the stationary gain: a key of :attr:`_models`, created on first use."""
+        if position is None:
+            return None
+        lo = min(int(np.floor(position)), len(self.payloads) - 1)
+        hi = min(lo + 1, len(self.payloads) - 1)
+        mass = self.payloads[lo] + (position - lo) * (self.payloads[hi] - self.payloads[lo])
+        key = ("payload", round(mass, 4))
+        if key not in self._models:
+            nominal = self.model.params
+            self._models[key] = OptimalControlModel(dataclasses.replace(nominal, payload_mass=key[1]), basis=nominal)
+        return key
+
+    def _position(self, step, evidence, x, k) -> float:
+        """The payload's place on the candidate grid (fractional index): the candidate of the
+        least evidence, moved toward its better neighbour by projecting the measured state
+        onto the segment between the two candidates' states (noise-weighted)."""
+        c = int(np.argmin(evidence))
+        neighbours = [n for n in (c - 1, c + 1) if 0 <= n < evidence.size]
+        if not neighbours:
+            return float(c)
+        xc = self.plan(step, c).states[k]
+        best = 0.0
+        for n in neighbours:  # the side the measurement lies toward
+            d = (self.plan(step, n).states[k] - xc) / self._sigma
+            w = float(np.clip(((x - xc) / self._sigma) @ d / max(d @ d, 1e-300), 0.0, 1.0))
+            if w > abs(best):
+                best = w * (n - c)
+        return c + best
+
+    def blended_plan(self, step: float, position: float) -> Plan:
+        """The plan at a fractional candidate ``position``: the two neighbouring candidates'
+        plans interpolated (states, torques, gains, costs; the shorter one held at rest), a
+        payload between the grid's taken for what it is rather than for the nearer one."""
+        lo = int(np.floor(position))
+        w = position - lo
+        if w < 1e-3 or lo + 1 >= len(self.payloads):
+            return self.plan(step, lo)
+        key = (round(abs(step), 12), round(position, 3))
+        if key not in self._blends:
+            a, b = self.plan(step, lo), self.plan(step, lo + 1)
+            N = max(a.torques.size, b.torques.size)
+
+            def padded(p, j):
+                K, P = self.stationary_gain(j)
+                extra = N - p.torques.size
+                return (np.vstack([p.states, np.repeat(p.states[-1:], extra, 0)]),
+                        np.concatenate([p.torques, np.zeros(extra)]),
+                        np.vstack([p.gains, np.repeat(K[None], extra, 0)]),
+                        np.concatenate([p.costs, np.repeat(P[None], extra, 0)]))
+
+            pa, pb = padded(a, lo), padded(b, lo + 1)
+            mix = [(1 - w) * u + w * v for u, v in zip(pa, pb)]
+            self._blends[key] = Plan(a.slew if w < 0.5 else b.slew, *mix)
+        return self._blends[key]
 
     def record(self, u: float) -> None:
         """Remember the torque [N m, the slew's sign] applied this period, for the filter."""
@@ -285,7 +346,7 @@ class TimeOptimalTracking(Controller):
         """The payload [kg] the current run (or env) was identified with, or None."""
         if not self.payloads or math.isnan(self.memory[0]):
             return None
-        return self.payloads[int(self.memory[0])]
+        return self._estimate_key(float(self.memory[0]))[1]
 
     def tracking_torque(self, plan, k, j, xhat) -> float:
         """The TV-LQR law [N m, the slew's sign] at period ``k`` from the estimate ``xhat``."""

@@ -243,10 +243,37 @@ def test_nmpc_falls_back_to_the_safe_torque_and_says_so(monkeypatch):
 def test_nmpc_rejects_bad_settings():
     with pytest.raises(ValueError, match="horizon"):
         NonlinearMPC(horizon=0)
+    with pytest.raises(ValueError, match="unknown NMPC solver 'acados'"):
+        NonlinearMPC(solver="acados")
+    with pytest.raises(ValueError, match="measurement_noise"):
+        TimeOptimalTracking(measurement_noise=-1.0)
+    with pytest.raises(ValueError, match="identify_time"):
+        TimeOptimalTracking(identify_time=0.0123)
     with pytest.raises(ValueError, match="tip_limit"):
         NonlinearMPC(tip_limit=-1.0)
     with pytest.raises(ValueError, match="torque_margin"):
         TimeOptimalTracking(torque_margin=1.5)
+
+
+def test_nmpc_real_time_iteration_agrees_with_the_converged_solve():
+    """solver='sqp' with one QP per period (the real-time iteration) against IPOPT to
+    convergence, over the first periods after the opening."""
+    env = gym.make("FlexArm-v0")
+    policies = [NonlinearMPC.for_env(env, payloads=None), NonlinearMPC.for_env(env, payloads=None, solver="sqp",
+                                                                              max_iterations=1)]
+    torques = []
+    for policy in policies:
+        obs, _ = env.reset(seed=0)
+        state, start, us = None, np.ones(1, dtype=bool), []
+        for _ in range(20):
+            action, state = policy.predict(obs, state=state, episode_start=start)
+            start[:] = False
+            obs, *_ = env.step(action)
+            us.append(float(action[0]) * 20.0)
+            assert not policy.last_info["nmpc_fallback"]
+        torques.append(us)
+    assert np.abs(np.subtract(*torques)).max() < 0.5  # N m
+    env.close()
 
 
 @pytest.mark.slow
