@@ -27,7 +27,7 @@ warmup: $(STAMP)
 # The paper's example, then the shipped agents next to the classical baselines (no training).
 demo: warmup
 	$(VENV)/bin/flexarm compare --out out/compare
-	$(VENV)/bin/flexarm evaluate --pretrained --controllers fl composite pd zv zvd --out out/evaluate
+	$(VENV)/bin/flexarm evaluate --pretrained --controllers fl composite pd zv zvd time_optimal --out out/evaluate
 
 # The whole suite, slow tests included (what CI runs).
 test: warmup

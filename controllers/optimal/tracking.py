@@ -104,7 +104,12 @@ class TimeOptimalTracking(Controller):
         FlexArm-v0's ``observation_noise``; default 0.003); None: no filter, the measured
         state is used as it is.
     process_noise : float, optional
-        The filter's process noise per period, relative to the measurement noise (default 0.1).
+        The filter's process noise per period, relative to the measurement noise, of the
+        joint and the first mode (default 0.1).
+    higher_mode_process_noise : float, optional
+        The same for the second and higher modes (default 10: their measurements are
+        trusted over the model, whose higher frequencies are the least certain; a filter
+        that trusts its model there turns a 10 % error in EI into a 14 N m limit cycle).
     weights : dict, optional
         Keyword arguments of :func:`tracking_weights`.
     solver_options : dict, optional
@@ -115,13 +120,16 @@ class TimeOptimalTracking(Controller):
 
     def __init__(self, *args, tip_bound: float | None = 0.05, torque_margin: float = 0.9, feedback: bool = True,
                  payloads=DEFAULT_PAYLOADS, identify_time: float = 0.025, measurement_noise: float | None = 0.003,
-                 process_noise: float = 0.1, weights: dict | None = None, solver_options=None, **kwargs):
+                 process_noise: float = 0.1, higher_mode_process_noise: float = 10.0, weights: dict | None = None,
+                 solver_options=None, **kwargs):
         super().__init__(*args, **kwargs)
-        for name, v in (("measurement_noise", measurement_noise), ("process_noise", process_noise)):
+        for name, v in (("measurement_noise", measurement_noise), ("process_noise", process_noise),
+                        ("higher_mode_process_noise", higher_mode_process_noise)):
             if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 < v < 1e3):
                 raise ValueError(f"{name} must be a positive number, got {v!r}")
         self.measurement_noise = None if measurement_noise is None else float(measurement_noise)
         self.process_noise = float(process_noise)
+        self.higher_mode_process_noise = float(higher_mode_process_noise)
         if isinstance(torque_margin, bool) or not (isinstance(torque_margin, (int, float)) and 0 < torque_margin <= 1):
             raise ValueError(f"torque_margin must be in (0, 1], got {torque_margin!r}")
         self.tip_bound = tip_bound
@@ -235,7 +243,10 @@ class TimeOptimalTracking(Controller):
             AB = self._linearization(candidate)
             A = np.asarray(AB(np.zeros(self.ocp.n_states), 0.0)[0])
             V = np.diag(self._sigma**2)
-            W = np.diag((self.process_noise * self._sigma) ** 2)
+            n = self.ocp.n_modes
+            relative = np.full(2 * (n + 1), self.process_noise)
+            relative[2 : n + 1] = relative[n + 3 :] = self.higher_mode_process_noise  # modes 2..n, and their rates
+            W = np.diag((relative * self._sigma) ** 2)
             P = scipy.linalg.solve_discrete_are(A.T, np.eye(A.shape[0]), W, V)  # predicted covariance
             self._kalman[candidate] = P @ np.linalg.inv(P + V)
         return self._kalman[candidate]

@@ -205,13 +205,18 @@ def test_tracked_slew_settles_the_nominal_step_within_the_goal():
 
 
 @pytest.mark.slow
-def test_tracked_slew_degrades_gracefully_with_payload():
+def test_tracked_slew_identifies_the_payload_and_settles_within_the_goal():
+    """The issue's goal, <= 0.80 s for every payload in 0-0.3 kg, on and between the
+    candidate grid (measured: 0.46 / 0.675 / 0.79 s; the estimate within 5 g)."""
     env = gym.make("FlexArm-v0")
     policy = make_controller("time_optimal", env)
-    for mass in (0.0, 0.3):
+    for mass in (0.0, 0.125, 0.3):
         m, _ = rollout_metrics(policy, env, {"payload_mass": mass})
-        # measured: 0.745 s / 0 % / 0.0006 N m (0 kg), 1.965 s / 13.9 % / 0.014 N m (0.3 kg)
-        assert m["settling_time"] < 2.5 and m["overshoot"] < 16.0 and m["torque_chatter"] < 0.02
+        assert policy.identified_payload == pytest.approx(mass, abs=0.006)
+        assert m["settling_time"] <= 0.80 and m["overshoot"] < 1.0 and m["torque_chatter"] < 0.01
+    # without the identification (the nominal plan only) a 0.3 kg payload overshoots
+    m, _ = rollout_metrics(TimeOptimalTracking.for_env(env, payloads=None), env, {"payload_mass": 0.3})
+    assert m["overshoot"] > 5.0 and m["settling_time"] > 1.0
     env.close()
 
 
