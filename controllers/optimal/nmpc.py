@@ -15,8 +15,9 @@ solution), and apply :math:`u_0`. The reference :math:`(x^*, u^*)` is the sample
 minimum-time slew of :class:`~.tracking.TimeOptimalTracking` (index :math:`i` = periods
 since the start, the target at rest beyond its end; the plan of the payload the tracker
 identifies after 25 ms), :math:`P` its time-varying LQR cost-to-go, so the horizon's tail is
-priced as the tracker would finish it. Multiple
-shooting, IPOPT warm-started from the previous solution shifted by one period.
+priced as the tracker would finish it. Multiple shooting, warm-started from the previous
+solution shifted by one period; IPOPT to convergence, or (``solver="sqp"``) one qpOASES QP
+per period, the real-time iteration, which runs in real time here with a 5-period horizon.
 
 A solve that fails (IPOPT not converged, a non-finite result, an exception) falls back to
 the tracker's TV-LQR torque, documented as the safe torque (and with no plan at all, the
@@ -72,8 +73,9 @@ class NonlinearMPC(TimeOptimalTracking):
     tip_limit : float or None, optional
         Soft bound on |tip deflection| over the horizon [m] (default 0.06).
     slack_weight : float, optional
-        Cost per metre of tip-bound violation, summed over the horizon (default 1e6, in the
-        cost's units: a millimetre over the bound costs as much as 40 mm of tip error).
+        Cost per metre of tip-bound violation at each node, summed over the horizon (default
+        1e6, in the cost's units: 1 mm over the bound costs 1e3, against 0.04 for a 1 mm
+        tip-tracking error, so the bound holds wherever it can be held).
     max_iterations : int, optional
         Iterations per solve (default 30 for IPOPT, 2 for SQP).
     solver : {"ipopt", "sqp"}, optional
@@ -105,7 +107,7 @@ class NonlinearMPC(TimeOptimalTracking):
         self.slack_weight = float(slack_weight)
         self.max_iterations = max_iterations
         self._solvers = {}
-        self._warm = None  # (step, index, w, lam_x, lam_g) of the last solve
+        self._warm = None  # (plan, index, w, lam_x, lam_g) of the last solve
         self.last_info = {}
         self.solve_times = []
 

@@ -132,6 +132,9 @@ class TimeOptimalTracking(Controller):
         self.higher_mode_process_noise = float(higher_mode_process_noise)
         if isinstance(torque_margin, bool) or not (isinstance(torque_margin, (int, float)) and 0 < torque_margin <= 1):
             raise ValueError(f"torque_margin must be in (0, 1], got {torque_margin!r}")
+        if tip_bound is not None and (isinstance(tip_bound, bool) or not isinstance(tip_bound, (int, float))
+                                      or not (math.isfinite(tip_bound) and tip_bound > 0)):
+            raise ValueError(f"tip_bound must be None or a positive length [m], got {tip_bound!r}")
         self.tip_bound = tip_bound
         self.torque_margin = float(torque_margin)
         self.feedback = bool(feedback)
@@ -139,15 +142,19 @@ class TimeOptimalTracking(Controller):
             self.name = "time-optimal (open loop)"
         self.solver_options = solver_options
         nominal = self.model.params
+        spec = self.observation_spec
+        if spec is not None and spec.n_modes != nominal.n_modes:
+            raise ValueError(f"the controller's model has {nominal.n_modes} modes but the env observes {spec.n_modes}: "
+                             f"pass params=ArmParameters(n_modes={spec.n_modes})")
         self.ocp = OptimalControlModel(nominal)
         self.Q, self.R = tracking_weights(self.ocp, **({"torque": self.max_torque} | (weights or {})))
         if payloads is None:
             self.payloads = ()
         else:
             self.payloads = tuple(float(m) for m in payloads)
-            for m in self.payloads:
-                if not (math.isfinite(m) and 0 <= m <= 1e6):
-                    raise ValueError(f"payloads must be masses in [0, 1e6] kg, got {payloads!r}")
+            if (not self.payloads or list(self.payloads) != sorted(set(self.payloads))
+                    or not all(math.isfinite(m) and 0 <= m <= 1e6 for m in self.payloads)):
+                raise ValueError(f"payloads must be None or increasing masses in [0, 1e6] kg, got {payloads!r}")
         self.identify_index = int(round(identify_time / self.control_dt))
         if not (identify_time > 0 and abs(self.identify_index * self.control_dt - identify_time) < 1e-9):
             raise ValueError(f"identify_time must be a positive whole number of control periods, got {identify_time!r}")

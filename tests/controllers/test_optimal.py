@@ -254,6 +254,12 @@ def test_nmpc_rejects_bad_settings():
         TimeOptimalTracking(measurement_noise=-1.0)
     with pytest.raises(ValueError, match="identify_time"):
         TimeOptimalTracking(identify_time=0.0123)
+    with pytest.raises(ValueError, match="tip_bound"):
+        TimeOptimalTracking(tip_bound=0.0)
+    with pytest.raises(ValueError, match="increasing masses"):
+        TimeOptimalTracking(payloads=(0.2, 0.1))
+    with pytest.raises(ValueError, match="env observes 4"):
+        TimeOptimalTracking.for_env(gym.make("FlexArm-v0", n_modes=4))
     with pytest.raises(ValueError, match="tip_limit"):
         NonlinearMPC(tip_limit=-1.0)
     with pytest.raises(ValueError, match="torque_margin"):
