@@ -52,7 +52,7 @@ __all__ = ["TimeOptimalSlew", "InfeasibleSlewError", "SolveError", "solve_time_o
            "SOLVER_VERSION"]
 
 #: Bumped whenever a change of the algorithm changes its solutions (part of the cache key).
-SOLVER_VERSION = 2
+SOLVER_VERSION = 3
 _SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
