@@ -13,11 +13,12 @@ Every controller has two forms:
 The output is saturated at ``max_torque``, as the environment clips its action.
 The policy state carried between ``predict`` calls is, per environment, the time since the
 episode started and the joint angle it started from (``episode_start`` resets it), so
-time-dependent references work inside ``evaluate_policy``; a controller that remembers more
-(an estimate made during the episode) has ``state_size > 2`` columns, NaN at the start,
-which its :meth:`Controller.control` reads and writes through :attr:`Controller.memory`. Only the shaped slews read it;
-the laws of the observation alone (feedback linearization, composite control, PD) say so
-with ``time_invariant = True``, and give the same actions with or without a state.
+time-dependent references work inside ``evaluate_policy``. The shaped slews and the
+optimal-control policies read it; the laws of the observation alone (feedback
+linearization, composite control, PD) say so with ``time_invariant = True``, and give the
+same actions with or without a state. A controller that remembers more (an estimate made
+during the episode) has ``state_size > 2`` columns, NaN at the start, which its
+:meth:`Controller.control` reads and writes through :attr:`Controller.memory`.
 
 Without a state (``action, _ = policy.predict(obs)``, the usual SB3 loop) a time-dependent
 controller keeps the state itself, per environment, as a recurrent SB3 policy would have

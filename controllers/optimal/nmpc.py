@@ -223,7 +223,7 @@ class NonlinearMPC(TimeOptimalTracking):
             return super().control(t, theta, theta_dot, q, q_dot, target, initial_angle)
         sign = math.copysign(1.0, step)
         x = sign * np.concatenate([[theta - initial_angle], q, [theta_dot], q_dot])
-        k = int(round(t / self.control_dt))
+        k = self.period(t)
         try:
             plan, j, xhat = self.estimate(abs(step), x, k)
         except Exception as e:  # a plan that cannot be solved: no reference, the safe torque is braking

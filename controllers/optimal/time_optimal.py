@@ -52,7 +52,7 @@ __all__ = ["TimeOptimalSlew", "InfeasibleSlewError", "SolveError", "solve_time_o
            "SOLVER_VERSION"]
 
 #: Bumped whenever a change of the algorithm changes its solutions (part of the cache key).
-SOLVER_VERSION = 3
+SOLVER_VERSION = 4
 _SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
@@ -230,6 +230,8 @@ def solve_time_optimal(step: float = math.pi / 2, max_torque: float = DEFAULT_MA
     SolveError
         IPOPT failed on a problem that is feasible.
     """
+    if not isinstance(params, ArmParameters):
+        raise ValueError(f"params must be ArmParameters, got {params!r}")
     step = real("step", step, -2 * math.pi, 2 * math.pi, unit="rad")
     if step == 0.0:
         raise ValueError("step must be nonzero: the target equals the initial angle, there is no slew to plan")
@@ -238,8 +240,6 @@ def solve_time_optimal(step: float = math.pi / 2, max_torque: float = DEFAULT_MA
         tip_bound = real("tip_bound", tip_bound, 0.0, 10.0 * params.length, low_open=True, unit="m")
     if control_dt is not None:
         control_dt = time_step(control_dt, "control_dt")
-    if not isinstance(params, ArmParameters):
-        raise ValueError(f"params must be ArmParameters, got {params!r}")
     basis = params if basis is None else basis
     if not isinstance(basis, ArmParameters) or basis.n_modes != params.n_modes:
         raise ValueError(f"basis must be ArmParameters with params' n_modes, got {basis!r}")
@@ -251,7 +251,7 @@ def solve_time_optimal(step: float = math.pi / 2, max_torque: float = DEFAULT_MA
     opening = tuple(sign * u for u in opening)  # solved for the positive step
     key = {"solver": SOLVER_VERSION, "step": abs(step), "max_torque": max_torque, "tip_bound": tip_bound,
            "control_dt": control_dt, "params": dataclasses.asdict(params), "linear": bool(linear),
-           "basis": [basis.payload_mass, basis.payload_inertia], "opening": list(opening),
+           "basis": dataclasses.asdict(basis), "opening": list(opening),
            "options": dataclasses.asdict(opts)}
     slew = solution_cache.load(key, TimeOptimalSlew.from_arrays, cache_dir) if cache else None
     if slew is None:
@@ -454,6 +454,47 @@ def _refine(model, step, max_torque, signs, durations, x_scale, iterations=40):
     return dv, X, float(np.abs(T).max())
 
 
+def _refine_from_fewer_modes(model, params, step, max_torque, linear, opts, basis, x_scale, tf_direct):
+    """Stage 2b, when the direct mesh hides the fast modes' arcs: start from the bang-bang
+    slew of the arm with two modes fewer (solved first, refined) and add the two missing
+    switch pairs by splitting one of its arcs and the arc mirroring it about t_f / 2 (the
+    antisymmetric structure of the linear theory), at a few places and widths; Newton from
+    each. The terminal conditions have several roots (other extremals): the shortest is
+    kept, and only if it is no longer than the direct solution, which bounds the optimum
+    from above. Returns (signs, (durations, states, peak tip)) or None."""
+    lower = dataclasses.replace(params, n_modes=params.n_modes - 2)
+    lower_basis = dataclasses.replace(basis if basis is not None else params, n_modes=params.n_modes - 2)
+    try:
+        coarse = solve_time_optimal(step, max_torque, lower, linear=linear, options=opts, cache=False,
+                                    basis=lower_basis)
+    except (SolveError, InfeasibleSlewError):
+        return None
+    if coarse.method != "bang-bang":
+        return None
+    d0, s0 = np.diff(coarse.edges), np.sign(coarse.torques)
+    f_max = model.frequencies[-1]
+    best = None
+    for i in range(s0.size // 2):
+        for frac in (0.2, 0.5, 0.8):
+            for eps in (0.1 / f_max, 0.3 / f_max):
+                sg, d = list(s0), list(d0)
+                if eps >= 0.4 * min(d[i], d[-1 - i]):
+                    continue
+                a = d[i] * frac
+                sg[i : i + 1], d[i : i + 1] = [sg[i], -sg[i], sg[i]], [a, eps, d[i] - a - eps]
+                j = len(sg) - 1 - i  # the mirror arc
+                b = d[j] * (1 - frac) - eps
+                sg[j : j + 1], d[j : j + 1] = [sg[j], -sg[j], sg[j]], [b, eps, d[j] - b - eps]
+                if min(d) <= 0:
+                    continue
+                r = _refine(model, step, max_torque, np.array(sg), np.array(d), x_scale)
+                if r is not None and (best is None or r[0].sum() < best[1][0].sum()):
+                    best = (np.array(sg), r)
+    if best is None or best[1][0].sum() > tf_direct * (1 + 1e-6):
+        return None
+    return best
+
+
 def _sampled(model, step, max_torque, tip_bound, dt, guess, opts, x_scale, opening=()):
     """Stage 3: the fewest periods of ``dt`` that reach rest at ``step``, least-squares torque,
     its first periods' torques fixed to ``opening``.
@@ -554,6 +595,10 @@ def _solve(step, max_torque, params, tip_bound, control_dt, linear, opts, basis=
             break
         signs, durations = _with_center_pairs(*_arcs(tf, U, max_torque), model.n_states, model.frequencies[-1])
         refined = _refine(model, step, max_torque, signs, durations, x_scale)
+        if refined is None and refinement == 0 and tip_bound is None and params.n_modes >= 3:
+            found = _refine_from_fewer_modes(model, params, step, max_torque, linear, opts, basis, x_scale, tf)
+            if found is not None:
+                signs, refined = found
         if refined is not None:
             d, Xr, peak_r = refined
             if abs(d.sum() - tf) < 0.01 * tf and (tip_bound is None or peak_r <= tip_bound * (1 + 1e-9)):

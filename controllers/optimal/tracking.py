@@ -375,6 +375,16 @@ class TimeOptimalTracking(Controller):
         K, _ = self.stationary_gain(j)
         return float(-K @ (xhat - plan.states[-1])) if self.feedback else 0.0
 
+    def period(self, t: float) -> int:
+        """The control period ``t`` [s] starts; ValueError if ``t`` is not a whole number of
+        periods (the plan, the filter and the identification are per period: run the law
+        with ``simulate(..., control_dt=controller.control_dt)``)."""
+        k = int(round(t / self.control_dt))
+        if abs(t - k * self.control_dt) > 1e-9 * max(1.0, abs(t)):
+            raise ValueError(f"{self.name} is sampled every control_dt = {self.control_dt:g} s, called at t = {t!r} s: "
+                             "run it with simulate(..., control_dt=controller.control_dt)")
+        return k
+
     def control(self, t, theta, theta_dot, q, q_dot, target, initial_angle) -> float:
         """Joint torque [N m] before saturation: the plan's torque plus the TV-LQR correction."""
         step = target - initial_angle
@@ -384,7 +394,7 @@ class TimeOptimalTracking(Controller):
             return float(-K @ x) if self.feedback else 0.0
         sign = math.copysign(1.0, step)
         x = sign * np.concatenate([[theta - initial_angle], q, [theta_dot], q_dot])
-        k = int(round(t / self.control_dt))
+        k = self.period(t)
         plan, j, xhat = self.estimate(abs(step), x, k)
         u = self.tracking_torque(plan, k, j, xhat)
         self.record(u)

@@ -94,6 +94,21 @@ def test_two_mode_slew_is_bang_bang_and_rests_on_the_multibody_model(cache):
     assert abs(check["angle_error"]) < 1e-5 and abs(check["peak_tip"] - s.peak_tip) < 1e-4
 
 
+@pytest.mark.slow
+def test_fast_modes_refined_from_the_arm_with_fewer_modes(cache):
+    """Three modes: the direct mesh hides the 85 Hz mode's arcs; the refinement starts from the
+    one-mode slew with a switch pair added about t_f / 2: 2n + 1 = 7 switches, t_f no longer
+    than the direct solution's and a few microseconds above the two-mode one (11 s)."""
+    p = ArmParameters(n_modes=3)
+    s = solve(cache, params=p)
+    assert s.method == "bang-bang" and s.switching_times.size == 7
+    two = solve(cache, params=ArmParameters(n_modes=2))
+    assert 0 < s.t_final - two.t_final < 1e-5
+    np.testing.assert_allclose(s.switching_times + s.switching_times[::-1], s.t_final, atol=2e-3)
+    check = verify_on_mbd(s, p, dt=1e-4)
+    assert check["residual_tip"] < 5e-5 and check["rest_ratio"] <= 1.01
+
+
 def test_negative_step_mirrors_the_solution(cache):
     a, b = solve(cache, step=STEP), solve(cache, step=-STEP)
     assert b.t_final == a.t_final and np.array_equal(b.torques, -a.torques) and b.step == -STEP
@@ -260,6 +275,17 @@ def test_nmpc_rejects_bad_settings():
         TimeOptimalTracking(payloads=(0.2, 0.1))
     with pytest.raises(ValueError, match="env observes 4"):
         TimeOptimalTracking.for_env(gym.make("FlexArm-v0", n_modes=4))
+
+
+def test_torque_law_runs_in_simulate_at_its_period_only():
+    from flexarm_env.simulation import simulate
+
+    law = TimeOptimalTracking(payloads=None)
+    r = simulate(law, 1.0, control_dt=law.control_dt)
+    m = step_metrics(r.t, r.theta, r.tip_deflection, r.torque, STEP, 0.0, 20.0)
+    assert m["settling_time"] <= 0.60 and m["peak_tip_deflection"] <= 0.060
+    with pytest.raises(ValueError, match="sampled every control_dt = 0.005 s"):
+        simulate(law, 0.1, control_dt=0.001)
     with pytest.raises(ValueError, match="tip_limit"):
         NonlinearMPC(tip_limit=-1.0)
     with pytest.raises(ValueError, match="torque_margin"):
