@@ -13,8 +13,8 @@ runs code from the file.
 
 The optimal-control baselines (``time_optimal``, ``nmpc``; CasADi, the ``optimal`` extra)
 solve their plans on first use and cache them; NMPC runs env by env (its warm start is one
-environment's), and a control step whose solve failed (it then applies the TV-LQR torque)
-is counted in ``solver_fallbacks``.
+environment's), and a control step whose solve failed (NMPC then applies the TV-LQR torque;
+without a plan either applies the stationary LQR) is counted in ``solver_fallbacks``.
 
 Cases (every policy, deterministic, the same seeds):
 
@@ -89,7 +89,8 @@ def rollout(policy, env, seed=0, options=None) -> dict:
     done = False
     while not done:
         action, state = policy.predict(obs, state=state, episode_start=start, deterministic=True)
-        fallbacks += bool(getattr(policy, "last_info", {}).get("nmpc_fallback", False))
+        info = getattr(policy, "last_info", {})
+        fallbacks += bool(info.get("nmpc_fallback", False) or info.get("plan_fallback", False))
         start = np.zeros(1, dtype=bool)
         obs, r, terminated, truncated, info = env.step(action)
         t.append(info["time"])

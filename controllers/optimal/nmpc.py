@@ -226,12 +226,10 @@ class NonlinearMPC(TimeOptimalTracking):
         k = self.period(t)
         try:
             plan, j, xhat = self.estimate(abs(step), x, k)
-        except Exception as e:  # a plan that cannot be solved: no reference, the safe torque is braking
-            K, _ = self.stationary_gain()
-            self.last_info = {"nmpc_status": f"no plan: {type(e).__name__}: {e}", "nmpc_fallback": True,
-                              "nmpc_solve_time": 0.0}
-            u = float(-K @ (x - self.ocp.rest_state(abs(step))))
-            self.record(u)
+        except Exception as e:  # a plan that cannot be solved: no reference, the tracker's safe torque
+            u = self.without_plan(x, abs(step), e)
+            self.last_info |= {"nmpc_status": self.last_info["plan_status"], "nmpc_fallback": True,
+                               "nmpc_solve_time": 0.0}
             return sign * u
         if self.payloads and k < self.identify_index:  # the tracker's open-loop opening
             u = self.tracking_torque(plan, k, j, xhat)

@@ -167,6 +167,7 @@ class TimeOptimalTracking(Controller):
         self._kalman = {}
         self._predictors = {}
         self._blends = {}
+        self.last_info = {}
         self._sigma = (self.measurement_noise or 1.0) * self._measurement_scales()
         # policy state: time, initial angle, candidate, last torque, estimate (nx), evidence (one per candidate)
         self.state_size = 4 + self.ocp.n_states + len(self.payloads)
@@ -395,7 +396,21 @@ class TimeOptimalTracking(Controller):
         sign = math.copysign(1.0, step)
         x = sign * np.concatenate([[theta - initial_angle], q, [theta_dot], q_dot])
         k = self.period(t)
-        plan, j, xhat = self.estimate(abs(step), x, k)
+        try:
+            plan, j, xhat = self.estimate(abs(step), x, k)
+        except (SolveError, InfeasibleSlewError, RuntimeError) as e:
+            return sign * self.without_plan(x, abs(step), e)
         u = self.tracking_torque(plan, k, j, xhat)
+        self.last_info = {"plan_status": "ok", "plan_fallback": False}
         self.record(u)
         return sign * u
+
+    def without_plan(self, x, step, error) -> float:
+        """The documented safe torque [N m, the slew's sign] when no plan can be solved: the
+        stationary LQR toward the target at rest (a saturated regulator, no feedforward);
+        reported in :attr:`last_info` (``plan_status``, ``plan_fallback``), never raised."""
+        K, _ = self.stationary_gain()
+        self.last_info = {"plan_status": f"no plan: {type(error).__name__}: {error}", "plan_fallback": True}
+        u = float(-K @ (x - self.ocp.rest_state(step)))
+        self.record(u)
+        return u

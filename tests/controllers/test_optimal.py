@@ -260,6 +260,22 @@ def test_nmpc_falls_back_to_the_safe_torque_and_says_so(monkeypatch):
     env.close()
 
 
+def test_a_plan_that_cannot_be_solved_falls_back_without_raising(monkeypatch):
+    from controllers.optimal import tracking
+
+    def failing(*a, **k):
+        raise time_optimal_module.SolveError("IPOPT gave up", "Restoration_Failed")
+
+    monkeypatch.setattr(tracking, "solve_time_optimal", failing)
+    env = gym.make("FlexArm-v0")
+    for policy in (TimeOptimalTracking.for_env(env), NonlinearMPC.for_env(env)):
+        m, r = rollout_metrics(policy, env)
+        assert policy.last_info["plan_fallback"] and "IPOPT gave up" in policy.last_info["plan_status"]
+        assert r["solver_fallbacks"] == r["torque"].size - 1  # every step, counted
+        assert np.all(np.isfinite(r["torque"])) and np.abs(r["torque"]).max() <= 20.0
+    env.close()
+
+
 def test_nmpc_rejects_bad_settings():
     with pytest.raises(ValueError, match="horizon"):
         NonlinearMPC(horizon=0)
