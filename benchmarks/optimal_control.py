@@ -354,9 +354,9 @@ def main(argv=None):
         "those of the free-hub arm linearized at rest. `final_error` is the independent check: the torque "
         "integrated by `solve_ivp` (DOP853, rtol 1e-11) on the numpy Lagrange model, the largest terminal error "
         "of a state component relative to its scale (dimensionless; a mode's scale is its quasi-static "
-        "deflection under the full torque, 1 um for the 156 Hz mode, so 3.6e-2 of it is 0.04 um, the tip's "
-        "terminal error 8 nm). With 3 modes and more the refinement starts from the slew of the arm with two "
-        "modes fewer, a switch pair added in one of its arcs and its mirror. Solve time is the wall time of "
+        "deflection under the full torque, 49 mm for the first mode and 1 um for the 156 Hz one). With 3 "
+        "modes and more the refinement starts from the slew of the arm with two modes fewer, a switch pair "
+        "added in one of its arcs and its mirror. Solve time is the wall time of "
         "the solve; "
         "*this call* the time of the call in this run.\n")
     md.append(table(["n_modes", "frequencies [Hz]", "method", "t_f [s]", "switching times [s]", "peak tip [mm]",

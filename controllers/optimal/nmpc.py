@@ -85,8 +85,6 @@ class NonlinearMPC(TimeOptimalTracking):
     """
 
     name = "NMPC"
-    #: The warm start is one environment's: ``flexarm evaluate`` runs this policy env by env.
-    batched = False
 
     def __init__(self, *args, horizon: int = 10, tip_limit: float | None = 0.06, slack_weight: float = 1e6,
                  max_iterations: int | None = None, solver: str = "ipopt", **kwargs):
@@ -164,10 +162,9 @@ class NonlinearMPC(TimeOptimalTracking):
                 "ipopt.mu_init": 1e-4, "ipopt.linear_solver": "mumps"}
         if self.solver == "ipopt":
             solver = ca.nlpsol("nmpc", "ipopt", nlp, opts)
-        n_w = w.shape[0]
         lbw = np.concatenate([-np.inf * np.ones(nx * (H + 1)), -np.ones(H), np.zeros(H + 1)])
         ubw = np.concatenate([np.inf * np.ones(nx * (H + 1)), np.ones(H), np.inf * np.ones(H + 1)])
-        self._solvers[candidate] = (solver, n_w, lbw, ubw, np.concatenate(lbg), np.concatenate(ubg), scale)
+        self._solvers[candidate] = (solver, lbw, ubw, np.concatenate(lbg), np.concatenate(ubg), scale)
 
     def _references(self, plan, index):
         """Reference states (nx, H+1), torques (H,) and the terminal P for the window at ``index``."""
@@ -182,7 +179,7 @@ class NonlinearMPC(TimeOptimalTracking):
     def _solve(self, x, plan, index, candidate=None):
         if candidate not in self._solvers:
             self._build(candidate)
-        solver, n_w, lbw, ubw, lbg, ubg, scale = self._solvers[candidate]
+        solver, lbw, ubw, lbg, ubg, scale = self._solvers[candidate]
         nx, H = self.ocp.n_states, self.horizon
         Xr, Ur, P = self._references(plan, index)
         p = np.concatenate([x, Xr.T.ravel(), Ur, P.T.ravel()])

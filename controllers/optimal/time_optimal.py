@@ -52,7 +52,7 @@ __all__ = ["TimeOptimalSlew", "InfeasibleSlewError", "SolveError", "solve_time_o
            "SOLVER_VERSION"]
 
 #: Bumped whenever a change of the algorithm changes its solutions (part of the cache key).
-SOLVER_VERSION = 4
+SOLVER_VERSION = 5
 _SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
@@ -302,6 +302,26 @@ def _rigid_guess(t, step, max_torque, tf):
     return theta, rate, np.where(first, 1.0, -1.0)
 
 
+def _shooting(opti, model, F, N, h, step, max_torque, tip_bound, x_scale):
+    """The rest-to-rest multiple-shooting constraints shared by the transcriptions: scaled
+    states ``Xs`` (nx, N+1), torques ``U`` / max_torque (1, N), continuity through the mapped
+    RK4 step ``F`` over intervals ``h``, rest at 0 and at ``step``, |u| <= 1 and the tip bound
+    at every substep. Returns (Xs, U, X unscaled, tips)."""
+    ca = casadi()
+    Xs = opti.variable(model.n_states, N + 1)
+    U = opti.variable(1, N)
+    S = ca.DM(x_scale)
+    X = ca.diag(S) @ Xs
+    Xn, tips = F(X[:, :N], max_torque * U, h)
+    opti.subject_to(Xs[:, 1:] == ca.diag(1 / S) @ Xn)
+    opti.subject_to(Xs[:, 0] == model.rest_state(0.0) / x_scale)
+    opti.subject_to(Xs[:, N] == model.rest_state(step) / x_scale)
+    opti.subject_to(opti.bounded(-1, U, 1))
+    if tip_bound is not None:
+        opti.subject_to(opti.bounded(-1, tips / tip_bound, 1))
+    return Xs, U, X, tips
+
+
 def _direct(model, step, max_torque, tip_bound, opts, x_scale):
     """Stage 1: multiple shooting with free t_f. Returns (tf, U, X, peak_tip)."""
     ca = casadi()
@@ -326,21 +346,9 @@ def _direct(model, step, max_torque, tip_bound, opts, x_scale):
     sub = max(2, model.substeps(1.5 * min(tf0, tf_max) / N))
     F = model.step(sub).map(N)
     opti = ca.Opti()
-    Xs = opti.variable(nx, N + 1)  # scaled states
-    U = opti.variable(1, N)  # torque / max_torque
     tf = opti.variable()
-    S = ca.DM(x_scale)
-    X = ca.diag(S) @ Xs
-    Xn, tips = F(X[:, :N], max_torque * U, ca.repmat(tf / N, 1, N))
-    opti.subject_to(Xs[:, 1:] == ca.diag(1 / S) @ Xn)
-    x0 = model.rest_state(0.0)
-    xf = model.rest_state(step)
-    opti.subject_to(Xs[:, 0] == x0 / x_scale)
-    opti.subject_to(Xs[:, N] == xf / x_scale)
-    opti.subject_to(opti.bounded(-1, U, 1))
+    Xs, U, X, tips = _shooting(opti, model, F, N, ca.repmat(tf / N, 1, N), step, max_torque, tip_bound, x_scale)
     opti.subject_to(opti.bounded(0.9 * tr, tf, tf_max))
-    if tip_bound is not None:
-        opti.subject_to(opti.bounded(-1, tips / tip_bound, 1))
     opti.minimize(tf / tr)
     tg = np.linspace(0, tf0, N + 1)
     theta, rate, signs = _rigid_guess(tg, step, max_torque, tf0)
@@ -427,16 +435,31 @@ def _refine(model, step, max_torque, signs, durations, x_scale, iterations=40):
     ca = casadi()
     if signs.size != model.n_states:
         return None
-    d = ca.MX.sym("d", signs.size)
-    states, tips = _arc_states(model, signs, max_torque, durations, d)
-    r = (states[-1] - ca.DM(model.rest_state(step))) / ca.DM(x_scale)
-    f = ca.Function("terminal", [d], [r, ca.jacobian(r, d)])
     dv = np.array(durations, dtype=float)
+    for _ in range(3):  # the substeps follow the durations: rebuild if an arc outgrew its budget
+        budget = dv.copy()
+        d = ca.MX.sym("d", signs.size)
+        states, tips = _arc_states(model, signs, max_torque, budget, d)
+        r = (states[-1] - ca.DM(model.rest_state(step))) / ca.DM(x_scale)
+        f = ca.Function("terminal", [d], [r, ca.jacobian(r, d)])
+        dv = _newton(f, dv, iterations)
+        if dv is None:
+            return None
+        if np.all(dv <= 1.3 * np.maximum(budget, 1e-3)):  # every arc within _arc_states' substep budget
+            g = ca.Function("edges", [d], [ca.horzcat(*states).T, ca.horzcat(*tips)])
+            X, T = (np.asarray(v) for v in g(dv))
+            return dv, X, float(np.abs(T).max())
+    return None
+
+
+def _newton(f, dv, iterations):
+    """Newton's method on ``f(d) -> (r, dr/dd)`` from ``dv``, every duration kept positive;
+    the root, or None."""
     for _ in range(iterations):
         rv, Jv = (np.asarray(v) for v in f(dv))
         rv = rv.ravel()
         if np.abs(rv).max() < 1e-12:
-            break
+            return dv
         try:
             delta = np.linalg.solve(Jv, -rv)
         except np.linalg.LinAlgError:
@@ -447,11 +470,7 @@ def _refine(model, step, max_torque, signs, durations, x_scale, iterations=40):
         if np.any(dv + a * delta <= 0):
             return None  # an arc would vanish: the sign pattern is not this slew's
         dv = dv + a * delta
-    else:
-        return None
-    g = ca.Function("edges", [d], [ca.horzcat(*states).T, ca.horzcat(*tips)])
-    X, T = (np.asarray(v) for v in g(dv))
-    return dv, X, float(np.abs(T).max())
+    return None
 
 
 def _refine_from_fewer_modes(model, params, step, max_torque, linear, opts, basis, x_scale, tf_direct):
@@ -533,21 +552,10 @@ def _sampled(model, step, max_torque, tip_bound, dt, guess, opts, x_scale, openi
 def _sampled_attempt(model, step, max_torque, tip_bound, dt, guess, opts, x_scale, opening, N):
     """The sampled problem with ``N`` periods: (N, torques, states, peak tip), or IPOPT's status."""
     ca = casadi()
-    nx = model.n_states
     sub = sampled_substeps(model, dt)
     F = model.step(sub).map(N)
     opti = ca.Opti()
-    Xs = opti.variable(nx, N + 1)
-    U = opti.variable(1, N)
-    S = ca.DM(x_scale)
-    X = ca.diag(S) @ Xs
-    Xn, tips = F(X[:, :N], max_torque * U, dt)
-    opti.subject_to(Xs[:, 1:] == ca.diag(1 / S) @ Xn)
-    opti.subject_to(Xs[:, 0] == model.rest_state(0.0) / x_scale)
-    opti.subject_to(Xs[:, N] == model.rest_state(step) / x_scale)
-    opti.subject_to(opti.bounded(-1, U, 1))
-    if tip_bound is not None:
-        opti.subject_to(opti.bounded(-1, tips / tip_bound, 1))
+    Xs, U, X, tips = _shooting(opti, model, F, N, dt, step, max_torque, tip_bound, x_scale)
     for k, u in enumerate(opening):
         opti.subject_to(U[k] == u / max_torque)
     opti.minimize(ca.sumsqr(U) / N)
@@ -601,7 +609,8 @@ def _solve(step, max_torque, params, tip_bound, control_dt, linear, opts, basis=
                 signs, refined = found
         if refined is not None:
             d, Xr, peak_r = refined
-            if abs(d.sum() - tf) < 0.01 * tf and (tip_bound is None or peak_r <= tip_bound * (1 + 1e-9)):
+            # the direct solution is feasible for the same problem: a longer root is another extremal
+            if d.sum() <= tf * (1 + 1e-6) and (tip_bound is None or peak_r <= tip_bound * (1 + 1e-9)):
                 method, torques, states, peak = "bang-bang", signs * max_torque, Xr, peak_r
                 edges = np.concatenate([[0.0], np.cumsum(d)])
                 break

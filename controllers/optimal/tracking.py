@@ -117,6 +117,9 @@ class TimeOptimalTracking(Controller):
     """
 
     name = "time-optimal + TV-LQR"
+    #: ``last_info`` (and NMPC's warm start) is one environment's: ``flexarm evaluate`` runs
+    #: this policy env by env, so that every fallback is counted.
+    batched = False
 
     def __init__(self, *args, tip_bound: float | None = 0.05, torque_margin: float = 0.9, feedback: bool = True,
                  payloads=DEFAULT_PAYLOADS, identify_time: float = 0.025, measurement_noise: float | None = 0.003,

@@ -152,9 +152,10 @@ def test_bad_inputs_are_named(cache):
 
 
 def test_infeasible_tip_bound_reported_by_the_solver(cache):
-    """A bound the quick estimate lets through but no slew within the time limit meets."""
+    """A bound the quick estimate lets through (it asks 0.531 s of the 0.555 s allowed) but no
+    slew within the time limit meets (40 mm takes 0.588 s): IPOPT finds the problem infeasible."""
     with pytest.raises(InfeasibleSlewError, match="tip_bound"):
-        solve(cache, tip_bound=0.004, options=SolverOptions(max_time_factor=1.5))
+        solve(cache, tip_bound=0.04, options=SolverOptions(max_time_factor=1.15))
 
 
 # -- the cache --------------------------------------------------------------------------------------------------
