@@ -7,13 +7,21 @@ iteration this way). So every flexarm kernel caches into a directory named after
 all the package's sources: any change to any of them recompiles everything, once. A cache
 directory set by the user (``NUMBA_CACHE_DIR``) is left alone. Entries that do not load
 (a corrupt or empty file) are discarded and recompiled by :mod:`flexarm_env._jit`.
+
+Concurrent processes (the workers of a sweep on one node) share the folder. Numba writes each
+entry through a temporary file and a rename, so a reader never sees half an entry, but two
+processes that miss at once both compile (about 17 s each, on cores a sweep wants for
+training). :func:`compile_lock` serialises the warm-up (``flexarm_env.warmup.warm``): the
+first process compiles and saves, the others wait on the lock and then load.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 import pathlib
+import time
 
 
 def source_hash(package_dir: pathlib.Path) -> str:
@@ -41,3 +49,51 @@ def configure() -> None:
         config.CACHE_DIR = str(target)
     except ImportError:  # pragma: no cover
         pass
+
+
+def cache_folder() -> pathlib.Path | None:
+    """The folder numba caches flexarm's kernels in (``NUMBA_CACHE_DIR``), or None (numba's default)."""
+    folder = os.environ.get("NUMBA_CACHE_DIR")
+    return pathlib.Path(folder) if folder else None
+
+
+@contextlib.contextmanager
+def compile_lock(timeout: float = 600.0):
+    """Hold an exclusive lock on the cache folder (``.compile.lock``, ``fcntl.flock``).
+
+    The lock is released when the block ends or the process dies (the kernel drops it), so a
+    killed worker never leaves it held. Yields the seconds spent waiting. Raises
+    ``TimeoutError`` after ``timeout`` seconds of waiting. Without a cache folder, or on a file
+    system that refuses locks, the block runs unlocked (numba's writes stay atomic).
+    """
+    folder = cache_folder()
+    if folder is None:
+        yield 0.0
+        return
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        yield 0.0
+        return
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fh = open(folder / ".compile.lock", "a+")
+    except OSError:  # pragma: no cover - read-only cache folder
+        yield 0.0
+        return
+    t0 = time.monotonic()
+    try:
+        while True:
+            try:
+                fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                if time.monotonic() - t0 > timeout:
+                    raise TimeoutError(f"waited {timeout:.0f} s for the numba compile lock {folder / '.compile.lock'}"
+                                       " (another process compiling?)") from None
+                time.sleep(0.1)
+            except OSError:  # pragma: no cover - e.g. NFS without locks
+                break
+        yield time.monotonic() - t0
+    finally:
+        fh.close()  # drops the lock

@@ -27,7 +27,7 @@ from __future__ import annotations
 import argparse
 import time
 
-__all__ = ["main", "TARGETS", "DEFAULT_TARGETS"]
+__all__ = ["main", "warm", "TARGETS", "DEFAULT_TARGETS"]
 
 INTEGRATORS = ("hht", "newmark", "generalized-alpha")
 
@@ -101,6 +101,37 @@ TARGETS = {
 DEFAULT_TARGETS = ("env", "vector", "simulate")
 
 
+def warm(names=DEFAULT_TARGETS, report=None) -> dict:
+    """Run the warm-up targets ``names`` under the cache folder's compile lock.
+
+    Concurrent processes on one machine (sweep workers, parallel test runs) compile once: the
+    first holds :func:`flexarm_env._numba_cache.compile_lock` while it compiles and saves, the
+    others wait and then load the saved kernels. ``report(name, description, seconds,
+    compiled, loaded, note)`` is called after each target. Returns ``{"waited_s", "compiled",
+    "loaded"}``.
+    """
+    from ._jit import compile_counts
+    from ._numba_cache import compile_lock
+
+    unknown = [t for t in names if t not in TARGETS]
+    if unknown:
+        raise ValueError(f"unknown warm-up target(s) {', '.join(map(repr, unknown))}; choose from {', '.join(TARGETS)}")
+    compiled_total = loaded_total = 0
+    with compile_lock() as waited:
+        for name in names:
+            runner, description = TARGETS[name]
+            compiled0, loaded0 = compile_counts()
+            t0 = time.perf_counter()
+            note = runner()
+            compiled1, loaded1 = compile_counts()
+            compiled, loaded = compiled1 - compiled0, loaded1 - loaded0
+            compiled_total += compiled
+            loaded_total += loaded
+            if report is not None:
+                report(name, description, time.perf_counter() - t0, compiled, loaded, note)
+    return {"waited_s": waited, "compiled": compiled_total, "loaded": loaded_total}
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="flexarm warmup",
@@ -138,21 +169,19 @@ def main(argv=None) -> int:
 
     from numba.core import config
 
-    from ._jit import compile_counts, silence_compile_notice
+    from ._jit import silence_compile_notice
 
     silence_compile_notice()  # the lines below say what compiles
     print(f"flexarm warmup: numba cache {config.CACHE_DIR or '(numba default: __pycache__ folders)'}")
     start = time.perf_counter()
-    for name in names:
-        runner, description = TARGETS[name]
-        print(f"  {name:10s} {description} ...", end="", flush=True)
-        compiled0, loaded0 = compile_counts()
-        t0 = time.perf_counter()
-        note = runner()
-        compiled1, loaded1 = compile_counts()
-        compiled, loaded = compiled1 - compiled0, loaded1 - loaded0
-        print(f" {time.perf_counter() - t0:6.1f} s  compiled {compiled}, loaded {loaded} ({note})", flush=True)
-    print(f"flexarm warmup: done in {time.perf_counter() - start:.1f} s")
+
+    def report(name, description, seconds, compiled, loaded, note):
+        print(f"  {name:10s} {description} {seconds:6.1f} s  compiled {compiled}, loaded {loaded} ({note})",
+              flush=True)
+
+    done = warm(names, report)
+    waited = f" (waited {done['waited_s']:.1f} s for another process compiling)" if done["waited_s"] > 0.5 else ""
+    print(f"flexarm warmup: done in {time.perf_counter() - start:.1f} s{waited}")
     return 0
 
 
