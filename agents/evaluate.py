@@ -3,7 +3,7 @@
     flexarm evaluate [--pretrained] [--agent [algo=]path.zip[@env_id] ...]
                      [--controllers fl composite pd zv zvd time_optimal nmpc]
                      [--cases nominal payload noise targets]
-                     [--out out/evaluate] [--trust-model-file]
+                     [--out out/evaluate] [--address ADDRESS] [--trust-model-file]
 
 An agent's algorithm and env (FlexArm-v0 or FlexArmResidual-v0) are read from the model file
 (its flexarm.json), its run's config.yml or the shipped agents' manifest; an algo or env id
@@ -15,6 +15,10 @@ The optimal-control baselines (``time_optimal``, ``nmpc``; CasADi, the ``optimal
 solve their plans on first use and cache them; NMPC runs env by env (its warm start is one
 environment's), and a control step whose solve failed (NMPC then applies the TV-LQR torque;
 without a plan either applies the stationary LQR) is counted in ``solver_fallbacks``.
+
+With ``--address`` the (policy, case group) pairs run as Ray tasks, on an embedded Ray
+(``local``) or a cluster (the ``sweep`` extra); every episode is deterministic, so the
+numbers are those of the local run.
 
 Cases (every policy, deterministic, the same seeds):
 
@@ -152,15 +156,9 @@ def rollout_batch(policy, env_kwargs: dict, options: list[dict], seeds: list[int
     return runs
 
 
-def evaluate(specs, cases, max_torque=DEFAULT_MAX_TORQUE, batched=True):
-    """Every policy on every case: (rows of metrics, {case: {variant: {policy: series}}}).
-
-    Policies on FlexArm-v0 run each group of variants sharing env kwargs as one batched
-    rollout (``batched``); residual agents, whose env wraps a controller, run one by one.
-    """
-    from controllers.metrics import step_metrics
-
-    rows, series = [], {}
+def _groups(cases) -> tuple[dict, list]:
+    """({case: {variant label: {}}}, [(case, env_kwargs, [(label, options, seed), ...]), ...])."""
+    series, tasks = {}, []
     for case in cases:
         series[case] = {}
         groups = {}
@@ -169,25 +167,88 @@ def evaluate(specs, cases, max_torque=DEFAULT_MAX_TORQUE, batched=True):
             series[case][label] = {}
             for seed in seeds:
                 groups.setdefault(tuple(sorted(env_kwargs.items())), []).append((label, options, seed))
-        for spec in specs:
-            for kw, episodes in groups.items():
-                env_kwargs = dict(kw)
-                env = make_env(spec, env_kwargs)
-                policy = spec.build(env)
-                if batched and spec.env_id == "FlexArm-v0" and getattr(policy, "batched", True):
-                    runs = rollout_batch(policy, env_kwargs, [o for _, o, _ in episodes], [s for _, _, s in episodes])
-                else:
-                    runs = [rollout(policy, env, seed, options) for _, options, seed in episodes]
-                env.close()
-                for (label, _, seed), run in zip(episodes, runs):
-                    m = step_metrics(run["t"], run["theta"], run["tip_deflection"], run["torque"], run["target"],
-                                     0.0, max_torque, run["rewards"])
-                    rows.append({"policy": spec.name, "case": case, "variant": label, "seed": seed,
-                                 "terminated": run["terminated"], **m,
-                                 "solver_fallbacks": run.get("solver_fallbacks", 0)})
-                    if label not in series[case] or spec.name not in series[case][label]:
-                        series[case][label][spec.name] = run
+        tasks += [(case, dict(kw), episodes) for kw, episodes in groups.items()]
+    return series, tasks
+
+
+def evaluate_group(spec: PolicySpec, case: str, env_kwargs: dict, episodes, max_torque=DEFAULT_MAX_TORQUE,
+                   batched=True) -> tuple[list[dict], list[dict]]:
+    """One policy on the episodes of one case that share env kwargs: (metric rows, runs)."""
+    from controllers.metrics import step_metrics
+
+    env = make_env(spec, env_kwargs)
+    policy = spec.build(env)
+    if batched and spec.env_id == "FlexArm-v0" and getattr(policy, "batched", True):
+        runs = rollout_batch(policy, env_kwargs, [o for _, o, _ in episodes], [s for _, _, s in episodes])
+    else:
+        runs = [rollout(policy, env, seed, options) for _, options, seed in episodes]
+    env.close()
+    rows = []
+    for (label, _, seed), run in zip(episodes, runs):
+        m = step_metrics(run["t"], run["theta"], run["tip_deflection"], run["torque"], run["target"],
+                         0.0, max_torque, run["rewards"])
+        rows.append({"policy": spec.name, "case": case, "variant": label, "seed": seed,
+                     "terminated": run["terminated"], **m, "solver_fallbacks": run.get("solver_fallbacks", 0)})
+    return rows, runs
+
+
+def _remote_group(spec: PolicySpec, model_bytes, case, env_kwargs, episodes, max_torque, batched):
+    """:func:`evaluate_group` on a Ray worker: an agent's file travels with the task (its path
+    need not exist on the worker's node)."""
+    import dataclasses
+    import tempfile
+
+    import agents  # noqa: F401  (registers the envs in this worker)
+    import flexarm_env  # noqa: F401
+
+    if model_bytes is None:
+        return evaluate_group(spec, case, env_kwargs, episodes, max_torque, batched)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = pathlib.Path(tmp) / pathlib.Path(spec.path).name
+        path.write_bytes(model_bytes)
+        return evaluate_group(dataclasses.replace(spec, path=str(path)), case, env_kwargs, episodes, max_torque,
+                              batched)
+
+
+def evaluate(specs, cases, max_torque=DEFAULT_MAX_TORQUE, batched=True, address=None):
+    """Every policy on every case: (rows of metrics, {case: {variant: {policy: series}}}).
+
+    Policies on FlexArm-v0 run each group of variants sharing env kwargs as one batched
+    rollout (``batched``); residual agents, whose env wraps a controller, run one by one.
+    With ``address`` (``local`` for an embedded Ray, ``auto``, ``host:port``) each (policy,
+    group) is a Ray task; the rows are the same, in the same order, as without.
+    """
+    series, tasks = _groups(cases)
+    jobs = [(spec, case, kw, episodes) for spec in specs for case, kw, episodes in tasks]
+    if address is None:
+        outputs = [evaluate_group(spec, case, kw, episodes, max_torque, batched) for spec, case, kw, episodes in jobs]
+    else:
+        outputs = _run_on_ray(jobs, address, max_torque, batched)
+    rows = []
+    for (spec, case, _, episodes), (group_rows, runs) in zip(jobs, outputs):
+        rows += group_rows
+        for (label, _, _), run in zip(episodes, runs):
+            series[case][label].setdefault(spec.name, run)
+    # the rows in the order of the case loop (case, then policy), as the table has always been
+    order = {case: i for i, case in enumerate(cases)}
+    rows.sort(key=lambda r: order[r["case"]])
     return rows, series
+
+
+def _run_on_ray(jobs, address, max_torque, batched):
+    import ray
+
+    from .sweep.engine import check_address, connect
+
+    connect(check_address(address))
+    task = ray.remote(num_cpus=1)(_remote_group)
+    blobs = {}
+    for spec, *_ in jobs:
+        if spec.kind == "agent" and spec.path not in blobs:
+            blobs[spec.path] = ray.put(pathlib.Path(spec.path).read_bytes())
+    refs = [task.remote(spec, blobs.get(spec.path) if spec.kind == "agent" else None, case, kw, episodes, max_torque,
+                        batched) for spec, case, kw, episodes in jobs]
+    return ray.get(refs)
 
 
 def summarize(rows) -> list[dict]:
@@ -314,6 +375,10 @@ def main(argv=None) -> int:
     parser.add_argument("--cases", nargs="*", default=list(CASES), choices=list(CASES),
                         help=f"cases (default: {' '.join(CASES)})")
     parser.add_argument("--out", default="out/evaluate", help="output folder (default: out/evaluate)")
+    parser.add_argument("--address", default=None,
+                        help="run each (policy, case group) as a task on Ray: 'local' (an embedded Ray), 'auto', "
+                             "host:port or ray://host:port (a cluster; agent files travel with the tasks); the "
+                             "results are those of the local run (default: no Ray)")
     parser.add_argument("--trust-model-file", action="store_true",
                         help="load agent files with SB3's full loader, which runs code in them (default: safe load)")
     args = parser.parse_args(argv)
@@ -327,7 +392,7 @@ def main(argv=None) -> int:
         if not specs:
             raise ConfigError("nothing to evaluate: give --controllers, --agent or --pretrained")
         check_writable(out)  # before the evaluation, not after it
-        rows, series = evaluate(specs, args.cases)
+        rows, series = evaluate(specs, args.cases, address=args.address)
     except (ConfigError, ValueError, OSError) as e:
         print(f"flexarm evaluate: error: {e}", file=sys.stderr)
         return 2
