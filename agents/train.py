@@ -193,11 +193,15 @@ def _checked_arguments(eval_freq, threads, timesteps, keep_buffers, seed, env_kw
     return eval_freq, threads, timesteps, seed
 
 
-def _plan_run(algo, env_id, timesteps, seed, env_kwargs, out, resume, hyperparams_file, run_name, trust) -> _Plan:
+def _plan_run(algo, env_id, timesteps, seed, env_kwargs, out, resume, hyperparams_file, run_name, trust,
+              overrides=None) -> _Plan:
     """The run folder and settings: the resumed run's (see :func:`_plan_resume`) or a new one's."""
     if resume is not None:
         if run_name is not None:
             raise ConfigError("--name cannot be given with --resume: a resumed run continues in its own folder")
+        if overrides:
+            raise ConfigError("hyperparameter overrides cannot change a resumed run: its hyperparameters are in its "
+                              "config.yml")
         return _plan_resume(resume, algo, env_id, seed, env_kwargs, hyperparams_file, timesteps, _off_policy, trust)
     if algo not in ALGOS:
         raise ConfigError(f"unknown algorithm {algo!r}; choose from {', '.join(ALGOS)}")
@@ -205,6 +209,10 @@ def _plan_run(algo, env_id, timesteps, seed, env_kwargs, out, resume, hyperparam
     seed = 0 if seed is None else seed
     env_id = ENV_ID if env_id is None else env_id
     hyper = load_hyperparams(algo, env_id, hyperparams_file)
+    if overrides is not None:
+        if not isinstance(overrides, dict):
+            raise ConfigError(f"hyperparameter overrides must be a mapping, got {overrides!r}")
+        hyper.update(overrides)
     name = validate_run_name(run_name if run_name is not None else f"{algo}_{env_id}_{seed}")
     run_path = check_writable(out) / name
     if run_path.exists():
@@ -411,7 +419,7 @@ def _save_final(model, session: _Session, points, meta: dict, venv, eval_env) ->
 
 def train(algo=None, env_id=None, timesteps=None, seed=None, env_kwargs=None, out="runs", eval_freq=10000,
           tensorboard=False, resume=None, threads=1, progress=True, hyperparams_file=None, command=None,
-          run_name=None, keep_buffers=KEEP_BUFFERS, trust_model_file=False, printer=print):
+          run_name=None, keep_buffers=KEEP_BUFFERS, trust_model_file=False, printer=print, hyperparams=None):
     """Train (or, with ``resume``, continue) a run; returns (run folder, config).
 
     With ``resume`` (a run folder or a resume checkpoint in one) the algorithm, env, seed,
@@ -419,7 +427,8 @@ def train(algo=None, env_id=None, timesteps=None, seed=None, env_kwargs=None, ou
     ``seed``, ``env_kwargs`` given as None mean "the run's"; a different value is refused) and
     ``timesteps`` is the total over all sessions. Raises :class:`ConfigError` for anything
     that cannot be used, before any file is written, and :class:`TrainingInterrupted` after
-    SIGINT/SIGTERM, once a resume point is saved.
+    SIGINT/SIGTERM, once a resume point is saved. ``hyperparams`` (a new run only) overrides
+    entries of the hyperparameter file; the run's config.yml records the merged set.
     """
     import torch
 
@@ -427,7 +436,7 @@ def train(algo=None, env_id=None, timesteps=None, seed=None, env_kwargs=None, ou
     eval_freq, threads, timesteps, seed = _checked_arguments(eval_freq, threads, timesteps, keep_buffers, seed,
                                                              env_kwargs)
     plan = _plan_run(algo, env_id, timesteps, seed, env_kwargs, out, resume, hyperparams_file, run_name,
-                     trust_model_file)
+                     trust_model_file, hyperparams)
     trainer, kwargs, off_policy = _resolve_config(plan, timesteps, eval_freq)
     torch.set_num_threads(threads)
     eval_env, venv, venv_seed = _make_envs(plan, trainer)
