@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed
 #   make demo TORCH_INDEX=https://download.pytorch.org/whl/cpu
 TORCH_INDEX ?=
 
-.PHONY: demo test test-fast lint warmup bench clean
+.PHONY: demo test test-fast lint warmup bench sweep clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -17,7 +17,7 @@ $(PY):
 
 $(STAMP): $(PY) pyproject.toml
 	$(PIP) install "torch==2.13.0" $(if $(TORCH_INDEX),--index-url $(TORCH_INDEX))
-	$(PIP) install -e ".[rl,test,optimal]"
+	$(PIP) install -e ".[rl,test,optimal,sweep,zoo]"
 	touch $(STAMP)
 
 # Compile (or load) the simulator kernels once, with a message, before the jobs that use them.
@@ -29,13 +29,19 @@ demo: warmup
 	$(VENV)/bin/flexarm compare --out out/compare
 	$(VENV)/bin/flexarm evaluate --pretrained --controllers fl composite pd zv zvd time_optimal --out out/evaluate
 
-# The whole suite, slow tests included (what CI runs).
+# The whole suite, slow tests included (what CI runs), on both cores (pytest-xdist; the Ray
+# tests form one group on one worker).
 test: warmup
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n 2 --dist loadgroup
 
 # For development: everything but the tests marked slow (CLI subprocesses, long rollouts).
 test-fast: warmup
-	$(PY) -m pytest -q -m "not slow"
+	$(PY) -m pytest -q -n 2 --dist loadgroup -m "not slow"
+
+# The sweep of the README: SAC and TD3 x 3 seeds at a small budget on an embedded Ray (about
+# 2 min here); its table and plots land in runs/sweeps/smoke/. Re-running continues it.
+sweep: warmup
+	$(VENV)/bin/flexarm sweep agents/sweep/configs/smoke.yml --out runs/sweeps $(if $(wildcard runs/sweeps/smoke/sweep.yml),--resume)
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

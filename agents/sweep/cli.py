@@ -1,0 +1,109 @@
+"""flexarm sweep: seeds, algorithms and hyperparameters on Ray Tune, reported over seeds.
+
+    flexarm sweep CONFIG.yml [--out runs/sweeps] [--resume] [--address ADDRESS] [--dry-run]
+
+Without --address (and without RAY_ADDRESS) an embedded Ray starts on this machine: one CPU
+and one torch thread per trial. --address host:port (or ray://host:port, or auto) runs the
+same sweep on an existing Ray cluster; its workers get this checkout as their working
+directory (add packages with --runtime-env FILE.yml, a Ray runtime_env mapping).
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import sys
+
+EPILOG = """\
+files:
+  <out>/<name>/ holds sweep.yml, runs/<run>/ (flexarm train run folders with sweep_result.json),
+  ray/ (Ray Tune's state), runs.csv, results.csv, results.md, learning_curves.png and, with
+  rliable, rliable.png / rliable.csv. A sweep folder is never overwritten.
+
+interruption:
+  Ctrl-C stops the sweep (Ray Tune saves its state; a training run keeps its resume points).
+  'flexarm sweep CONFIG.yml --resume' continues it: finished runs are not trained again,
+  unfinished ones continue from their newest resume point, failed ones are retried.
+
+exit status:
+  0 every trial finished, 1 some trial failed (the others ran; see runs.csv), 2 a bad config
+  or option (nothing started), 130 interrupted (unfinished trials: resume).
+
+security:
+  Model (.zip) and replay-buffer (.pkl) files can hold code; a sweep loads only the files its
+  own runs wrote (buffers signed by this user's flexarm key, see 'flexarm train --help').
+"""
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="flexarm sweep", description=__doc__.split("\n\n")[0],
+                                     epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("config", metavar="CONFIG.yml", help="the sweep (see agents/sweep/configs/)")
+    parser.add_argument("--out", default="runs/sweeps", help="folder of the sweep folders (default: runs/sweeps)")
+    parser.add_argument("--resume", action="store_true", help="continue the sweep of CONFIG in --out")
+    parser.add_argument("--address", default=None,
+                        help="a Ray cluster: host:port, ray://host:port or auto; 'local' forces an embedded Ray "
+                             "(default: $RAY_ADDRESS, else local)")
+    parser.add_argument("--num-cpus", type=int, default=None,
+                        help="CPUs of the embedded local Ray (default: all of this machine's)")
+    parser.add_argument("--runtime-env", default=None, metavar="FILE.yml",
+                        help="a Ray runtime_env mapping merged into the workers' (e.g. pip: [...]) ")
+    parser.add_argument("--dry-run", action="store_true", help="validate the config, list the runs, start nothing")
+    args = parser.parse_args(argv)
+
+    from ..config import ConfigError
+
+    def fail(message) -> int:
+        print(f"flexarm sweep: error: {message}", file=sys.stderr)
+        return 2
+
+    try:
+        import yaml
+
+        from .config import load_sweep_config
+
+        config = load_sweep_config(args.config)
+        if args.num_cpus is not None and args.num_cpus < 1:
+            raise ConfigError(f"--num-cpus must be a positive integer, got {args.num_cpus}")
+        runtime_env = None
+        if args.runtime_env is not None:
+            try:
+                runtime_env = yaml.safe_load(open(args.runtime_env, encoding="utf-8"))
+            except (OSError, yaml.YAMLError) as e:
+                raise ConfigError(f"--runtime-env {args.runtime_env!r}: {e}") from None
+            if not isinstance(runtime_env, dict):
+                raise ConfigError(f"--runtime-env {args.runtime_env!r} must hold a mapping")
+        if args.dry_run:
+            from .engine import check_address
+            from .preflight import preflight
+
+            check_address(args.address)
+            preflight(config)
+            if config.search is None:
+                for r in config.runs():
+                    print(f"{r.name:40s} {r.configuration} seed {r.seed}")
+            print(f"{config.n_trials()} trials; config valid")
+            return 0
+        from .engine import run_sweep
+
+        done = run_sweep(config, args.out, args.resume, args.address, args.num_cpus, runtime_env,
+                         printer=lambda line: print(line, flush=True))
+    except ConfigError as e:
+        return fail(e)
+    except KeyboardInterrupt:
+        print(f"flexarm sweep: interrupted; continue with: flexarm sweep {shlex.quote(args.config)} --resume"
+              + (f" --out {shlex.quote(args.out)}" if args.out != "runs/sweeps" else ""), file=sys.stderr)
+        return 130
+    out = done["sweep_dir"]
+    for f in done["failed"]:
+        print(f"flexarm sweep: run {f['spec']['name']} failed: {f['error']}", file=sys.stderr)
+    if (out / "results.md").is_file():
+        print((out / "results.md").read_text())
+    print(f"flexarm sweep: {done['finished']} runs finished, {len(done['failed'])} failed, {done['unfinished']} "
+          f"trials unfinished, in {done['wall_s']:.0f} s; wrote {', '.join(p.name for p in done['files']) or 'nothing'}"
+          f" to {out}")
+    if done["unfinished"]:
+        print(f"flexarm sweep: interrupted; continue with: flexarm sweep {shlex.quote(args.config)} --resume"
+              + (f" --out {shlex.quote(args.out)}" if args.out != "runs/sweeps" else ""), file=sys.stderr)
+        return 130
+    return 1 if done["failed"] else 0

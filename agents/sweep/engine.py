@@ -1,0 +1,322 @@
+"""Ray: connecting (an embedded local instance, or a cluster by address) and running a sweep on Tune.
+
+The sweep folder ``<out>/<name>/``::
+
+    sweep.yml         the config as given, the flexarm version, when it started (--resume checks it)
+    runs/<run>/       one flexarm train run folder per (configuration, seed), plus sweep_result.json
+    ray/tune/         Ray Tune's experiment state (what --resume restores)
+    controllers.json  the classical controllers' evaluation (computed once)
+    runs.csv, results.csv, results.md, learning_curves.png, rliable.png, rliable.csv: the report
+
+Grid sweeps hand Tune the list of runs (``tune.grid_search``), one run per trial; a search gives
+Tune the distributions and ``OptunaSearch``, and each sampled trial trains every seed. Trials
+are idempotent (:mod:`agents.sweep.trial`), so a restored experiment, a retried trial
+(``max_failures``, for a worker that died) or a re-launched sweep never trains a finished run
+again and continues an unfinished one from its resume point.
+
+On a cluster, the sweep folder must be on storage every node sees (NFS, like Ray Tune's own
+``storage_path`` on multi-node clusters); the tables are built from what the trials report to
+Tune, so they need only the driver's disk.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pathlib
+import re
+import socket
+import time
+
+import yaml
+
+from ..config import ConfigError
+from .config import SEARCH_METRICS, SweepConfig, load_sweep_config, parse_sweep_config
+
+__all__ = ["run_sweep", "check_address", "connect", "default_runtime_env", "evaluate_controllers", "SWEEP_FILE"]
+
+SWEEP_FILE = "sweep.yml"
+PROJECT_ROOT = pathlib.Path(__file__).resolve().parents[2]
+EXCLUDES = [".venv", ".git", "runs", "out", "*.egg-info", "__pycache__", ".pytest_cache", ".ruff_cache"]
+
+
+def check_address(address: str | None) -> str | None:
+    """``None``/``local``: an embedded Ray; ``auto``; ``host:port`` or ``ray://host:port``, which
+    must answer a TCP connection within 5 s (a clear error instead of Ray's minute of retries)."""
+    if address in (None, "", "local"):
+        return None
+    if address == "auto":
+        return address
+    m = re.fullmatch(r"(ray://)?(\[[0-9a-fA-F:]+\]|[A-Za-z0-9_.-]+):(\d{1,5})", address)
+    if not m:
+        raise ConfigError(f"--address {address!r}: give host:port (a cluster's GCS, e.g. 10.0.0.5:6379), "
+                          "ray://host:port (Ray Client), auto, or local")
+    host, port = m.group(2).strip("[]"), int(m.group(3))
+    try:
+        socket.create_connection((host, port), timeout=5).close()
+    except OSError as e:
+        raise ConfigError(f"no Ray cluster answers at {address!r}: {e.strerror or e} (start one with "
+                          "'ray start --head', or run without --address for a local Ray)") from None
+    return address
+
+
+def default_runtime_env(extra: dict | None = None) -> dict:
+    """What a cluster's workers need: this checkout as their working directory (so they run the
+    driver's flexarm), one thread per library; ``extra`` (e.g. ``pip``) merged in."""
+    env = {"env_vars": {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "PYTHONHASHSEED": "0"}}
+    if (PROJECT_ROOT / "pyproject.toml").is_file() and (PROJECT_ROOT / "agents").is_dir():
+        env["working_dir"] = str(PROJECT_ROOT)
+        env["excludes"] = list(EXCLUDES)
+    for k, v in (extra or {}).items():
+        if k == "env_vars":
+            env["env_vars"].update(v)
+        else:
+            env[k] = v
+    return env
+
+
+def connect(address: str | None, num_cpus: int | None = None, runtime_env: dict | None = None) -> dict:
+    """Start (or join) Ray; returns its resources. ``address`` as :func:`check_address` returns it."""
+    import logging
+
+    try:
+        import ray
+    except ImportError:
+        raise ConfigError('Ray is not installed: pip install "flexarm[sweep]" (Ray Tune, Optuna, rliable)') from None
+    if ray.is_initialized():
+        return ray.cluster_resources()
+    if address is None:
+        os.environ.pop("RAY_ADDRESS", None)  # "local" means local, whatever the shell says
+        os.environ.setdefault("OMP_NUM_THREADS", "1")  # inherited by the local workers
+        env = {"env_vars": {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}}
+        if runtime_env:
+            env.update(runtime_env)
+        ray.init(num_cpus=num_cpus or os.cpu_count(), include_dashboard=False, logging_level=logging.WARNING,
+                 runtime_env=env)
+    else:
+        try:
+            ray.init(address=address, runtime_env=default_runtime_env(runtime_env), logging_level=logging.WARNING)
+        except (ConnectionError, RuntimeError, ValueError) as e:
+            raise ConfigError(f"cannot join the Ray cluster at {address!r}: {e}") from None
+    return ray.cluster_resources()
+
+
+# -- the sweep folder -----------------------------------------------------------------------
+def _open_folder(config: SweepConfig, out, resume: bool, printer) -> pathlib.Path:
+    import flexarm_env
+
+    from ..run_folder import check_writable
+
+    sweep_dir = check_writable(out) / config.name
+    stored = sweep_dir / SWEEP_FILE
+    if resume:
+        if not stored.is_file():
+            raise ConfigError(f"--resume: {str(sweep_dir)!r} holds no sweep ({SWEEP_FILE} missing); start it "
+                              "without --resume")
+        saved = yaml.safe_load(stored.read_text())
+        if not isinstance(saved, dict) or saved.get("config") != config.raw:
+            raise ConfigError(f"--resume: the sweep in {str(sweep_dir)!r} was started with another config "
+                              f"(see its {SWEEP_FILE}); resume it with that config, or give the new one another name")
+        saved.setdefault("sessions", []).append({"started": _now(), "kind": "resume"})
+    else:
+        if sweep_dir.exists():
+            raise ConfigError(f"sweep folder {str(sweep_dir)!r} exists: continue it with --resume, or give the "
+                              "config another name (a sweep folder is never overwritten)")
+        sweep_dir.mkdir()
+        saved = {"config": config.raw, "flexarm": flexarm_env.__version__,
+                 "sessions": [{"started": _now(), "kind": "start"}]}
+    tmp = sweep_dir / f".{SWEEP_FILE}.tmp"
+    tmp.write_text(yaml.safe_dump(saved, sort_keys=False))
+    tmp.replace(stored)
+    (sweep_dir / "runs").mkdir(exist_ok=True)
+    return sweep_dir
+
+
+def _now() -> str:
+    from ..run_folder import utc_now
+
+    return utc_now()
+
+
+# -- trials ---------------------------------------------------------------------------------
+def _trial_payload(config: SweepConfig, sweep_dir: pathlib.Path, runs) -> dict:
+    return {"runs": [r.to_dict() for r in runs], "sweep_dir": str(sweep_dir), "cases": list(config.cases),
+            "evaluate_model": config.evaluate_model, "keep_buffers": config.keep_buffers}
+
+
+def _search_runs(config: SweepConfig, sampled: dict):
+    algo, env_id = config.algos[0], config.env_ids[0]
+    hyper = {k: v for k, v in config.hyperparams.get(algo, {}).items()}
+    env_kwargs = dict(config.env_kwargs)
+    for key, value in sampled.items():
+        table, name = key.split("__", 1)
+        (hyper if table == "hp" else env_kwargs)[name] = value
+    hyper = {k: (v.item() if hasattr(v, "item") else v) for k, v in hyper.items()}
+    env_kwargs = {k: (v.item() if hasattr(v, "item") else v) for k, v in env_kwargs.items()}
+    return [config.run_spec(algo, env_id, seed, hyper, env_kwargs) for seed in config.seeds]
+
+
+def _make_trainable(trial_fn, raw: dict, sweep_dir: str):
+    """The Tune function trainable (a closure: Ray ships it to the workers by value)."""
+
+    def trainable(tune_config: dict):
+        from ray import tune
+
+        from agents.sweep.config import parse_sweep_config as parse
+
+        if "trial" in tune_config:
+            payload = tune_config["trial"]
+        else:
+            cfg = parse(raw)
+            payload = _trial_payload(cfg, pathlib.Path(sweep_dir), _search_runs(cfg, tune_config))
+        out = trial_fn(payload)
+        # Tune sees the finite metrics (a search's objective; its loggers warn on inf), the table
+        # is built from the runs' own results
+        finite = {k: float(out["metrics"][k]) for k in (*SEARCH_METRICS, "settled_fraction")}
+        tune.report({**finite, "runs_json": json.dumps(out["runs"])})
+
+    return trainable
+
+
+def _param_space(config: SweepConfig, sweep_dir: pathlib.Path):
+    from ray import tune
+
+    if config.search is None:
+        return {"trial": tune.grid_search([_trial_payload(config, sweep_dir, [r]) for r in config.runs()])}
+    space = {}
+    dists = {"loguniform": tune.loguniform, "uniform": tune.uniform, "randint": tune.randint, "choice": tune.choice}
+    for prefix, table in (("hp", config.hyperparams.get(config.algos[0], {})), ("env", config.env_kwargs)):
+        for k, v in table.items():
+            if isinstance(v, dict) and len(v) == 1 and next(iter(v)) in dists:
+                kind, arg = next(iter(v.items()))
+                space[f"{prefix}__{k}"] = dists[kind](arg) if kind == "choice" else dists[kind](*arg)
+    if not space:
+        raise ConfigError("search: no hyperparameter or env kwarg has a distribution to sample")
+    return space
+
+
+def _tune_config(config: SweepConfig):
+    from ray import tune
+
+    def name(trial):
+        t = trial.config.get("trial")
+        return t["runs"][0]["name"] if t else f"sample_{trial.trial_id}"
+
+    kwargs = {"trial_name_creator": name, "trial_dirname_creator": name, "reuse_actors": True,
+              "max_concurrent_trials": config.max_concurrent}
+    if config.search is not None:
+        from ray.tune.search.optuna import OptunaSearch
+
+        s = config.search
+        metric = s.metric
+        kwargs.update(search_alg=OptunaSearch(metric=metric, mode=s.mode, seed=s.seed), num_samples=s.num_samples)
+    return tune.TuneConfig(**kwargs)
+
+
+def _tuner(config: SweepConfig, sweep_dir: pathlib.Path, trainable, resume: bool, verbose: int):
+    from ray import tune
+
+    resources = tune.with_resources(trainable, {"cpu": config.cpus_per_trial})
+    experiment = sweep_dir / "ray" / "tune"
+    if resume and tune.Tuner.can_restore(str(experiment)):
+        return tune.Tuner.restore(str(experiment), trainable=resources, resume_unfinished=True, resume_errored=True,
+                                  restart_errored=False)
+    run_config = tune.RunConfig(name="tune", storage_path=str(sweep_dir / "ray"), verbose=verbose,
+                                failure_config=tune.FailureConfig(max_failures=config.max_failures))
+    return tune.Tuner(resources, param_space=_param_space(config, sweep_dir), tune_config=_tune_config(config),
+                      run_config=run_config)
+
+
+def _error_line(error) -> str:
+    text = str(error).strip().splitlines()
+    lines = [ln for ln in text if ln.strip() and not ln.startswith(" ")]
+    return (lines[-1] if lines else (text[-1] if text else repr(error)))[:500]
+
+
+def _collect(grid, config: SweepConfig, sweep_dir: pathlib.Path):
+    """(finished run results, failed runs, unfinished trial count) from Tune's result grid.
+
+    Trials Tune never started (pending when the sweep was interrupted) are not in the grid:
+    they count as unfinished too."""
+    results, failed, done = [], [], 0
+    for res in grid:
+        metrics = res.metrics or {}
+        if res.error is None and "runs_json" in metrics:
+            results += json.loads(metrics["runs_json"])
+            done += 1
+            continue
+        if res.error is not None:
+            cfg = res.config or {}
+            specs = cfg["trial"]["runs"] if "trial" in cfg else [r.to_dict() for r in _search_runs(config, cfg)]
+            failed += [{"spec": s, "error": _error_line(res.error)} for s in specs]
+            done += 1
+    return results, failed, config.n_trials() - done
+
+
+def evaluate_controllers(config: SweepConfig, sweep_dir: pathlib.Path) -> dict:
+    """The classical rows: each controller on the sweep's cases, once (kept in controllers.json)."""
+    from ..evaluate import evaluate
+    from ..policies import PolicySpec
+    from .trial import _plain
+
+    path = sweep_dir / "controllers.json"
+    cached = {}
+    if path.is_file():
+        try:
+            cached = json.loads(path.read_text())
+        except ValueError:
+            cached = {}
+    key = list(config.cases)
+    out = {}
+    for name in config.controllers:
+        entry = cached.get(name)
+        if entry is None or entry.get("cases") != key:
+            rows, _ = evaluate([PolicySpec(name, "controller")], key)
+            entry = {"cases": key, "rows": _plain(rows)}
+            cached[name] = entry
+            tmp = path.with_name(".controllers.json.tmp")
+            tmp.write_text(json.dumps(cached, allow_nan=True))
+            tmp.replace(path)
+        out[name] = entry["rows"]
+    return out
+
+
+def run_sweep(config, out="runs/sweeps", resume: bool = False, address: str | None = None,
+              num_cpus: int | None = None, runtime_env: dict | None = None, trial_fn=None, verbose: int = 1,
+              printer=print) -> dict:
+    """Run (or, with ``resume``, continue) a sweep; returns a summary dict.
+
+    ``config``: a path to a sweep YAML, a mapping, or a :class:`SweepConfig`. Everything is
+    validated, and ``address`` checked, before Ray starts. ``trial_fn`` replaces the trial
+    body (:func:`agents.sweep.trial.run_trial`; tests inject failures with it). Returns
+    ``{"sweep_dir", "finished", "failed", "unfinished", "files", "wall_s"}``: ``unfinished``
+    trials (an interrupted sweep) are continued by the same call with ``resume=True``.
+    """
+    t0 = time.perf_counter()
+    if isinstance(config, (str, pathlib.Path)):
+        config = load_sweep_config(config)
+    elif isinstance(config, dict):
+        config = parse_sweep_config(config)
+    if address is None and os.environ.get("RAY_ADDRESS"):
+        address = os.environ["RAY_ADDRESS"]
+    address = check_address(address)
+    from .preflight import preflight
+
+    preflight(config)
+    sweep_dir = _open_folder(config, out, resume, printer).resolve()
+    if trial_fn is None:
+        from .trial import run_trial as trial_fn
+    resources = connect(address, num_cpus, runtime_env)
+    printer(f"flexarm sweep: {config.n_trials()} trials in {sweep_dir} on Ray "
+            f"({resources.get('CPU', 0):g} CPUs, {'local' if address is None else address})")
+    tuner = _tuner(config, sweep_dir, _make_trainable(trial_fn, config.raw, str(sweep_dir)), resume, verbose)
+    grid = tuner.fit()
+    results, failed, unfinished = _collect(grid, config, sweep_dir)
+    files = []
+    if results or failed:
+        from .report import write_report
+
+        controllers = evaluate_controllers(config, sweep_dir) if results else {}
+        files = write_report(sweep_dir, results, failed, controllers, config.cases, f"Sweep {config.name}")
+    return {"sweep_dir": sweep_dir, "finished": len(results), "failed": failed, "unfinished": unfinished,
+            "files": files, "wall_s": time.perf_counter() - t0}

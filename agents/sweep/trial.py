@@ -1,0 +1,237 @@
+"""One sweep trial: train its run(s) with ``flexarm train``'s code, evaluate, record, on any worker.
+
+A run's results live in its run folder ``<sweep>/runs/<name>/`` (the ``flexarm train``
+layout, see :mod:`agents.run_folder`) plus ``sweep_result.json``, written last and atomically.
+A run is therefore *idempotent*: started again (a resumed sweep, a retried trial after a worker
+died) it
+
+* returns the recorded result when ``sweep_result.json`` exists (never trains again);
+* evaluates a finished run that has no result yet;
+* continues an unfinished run from its newest resume point (``flexarm train --resume``:
+  history extended, what a killed session wrote past that point set aside, not deleted);
+* moves a run folder with no resume point (killed in its first minutes) to
+  ``<sweep>/runs/.abandoned/`` and starts the run again.
+
+One process at a time works on a run (:func:`run_lock`): the worker of an interrupted sweep
+may outlive its driver by a few seconds, and a resumed sweep waits for it.
+
+Everything a worker needs is set up here, not inherited from the driver: the envs are
+registered by importing :mod:`flexarm_env` and :mod:`agents`, torch uses one thread, and the
+numba kernels are compiled once per node under the cache's compile lock
+(:func:`flexarm_env.warmup.warm`).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+import pathlib
+import time
+
+import numpy as np
+
+from ..config import ConfigError
+from .config import RunSpec
+
+__all__ = ["prepare_worker", "run_one", "run_trial", "run_lock", "RESULT_FILE", "summarize_runs", "score"]
+
+RESULT_FILE = "sweep_result.json"
+EPISODE_S = 3.0  # FlexArm-v0's episode: an unsettled step scores 2 x this in a search
+
+
+def prepare_worker(env_ids=("FlexArm-v0",), threads: int = 1) -> dict:
+    """Register the envs, pin torch to ``threads`` and compile or load the kernels (locked)."""
+    os.environ.setdefault("OMP_NUM_THREADS", str(threads))
+    import torch
+
+    torch.set_num_threads(threads)
+    import agents  # noqa: F401  (registers FlexArmResidual-v0)
+    import flexarm_env  # noqa: F401  (registers FlexArm-v0)
+    from flexarm_env._jit import silence_compile_notice
+    from flexarm_env.warmup import warm
+
+    silence_compile_notice()
+    targets = ["env", "vector"] + (["model"] if "FlexArmResidual-v0" in env_ids else [])  # vector: evaluation
+    return warm(targets)
+
+
+@contextlib.contextmanager
+def run_lock(runs_dir: pathlib.Path, name: str, log=print, timeout: float = 900.0):
+    """Hold ``<runs>/.<name>.lock`` (``fcntl.flock``; it holds the owner's pid and host) while a
+    process works on the run: a resumed sweep waits for the worker of an interrupted one, which
+    may still be finishing (or dying), instead of writing into the same run folder with it."""
+    import fcntl
+
+    path = runs_dir / f".{name}.lock"
+    fh = open(path, "a+")
+    t0 = time.monotonic()
+    said = False
+    try:
+        while True:
+            try:
+                fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+                break
+            except BlockingIOError:
+                if not said:
+                    fh.seek(0)
+                    log(f"{name}: waiting for the process working on it ({fh.read().strip() or 'unknown'}) to end")
+                    said = True
+                if time.monotonic() - t0 > timeout:
+                    raise TimeoutError(f"run {name}: another process held {path} for {timeout:.0f} s") from None
+                time.sleep(0.2)
+        fh.seek(0)
+        fh.truncate()
+        fh.write(f"{os.getpid()} {os.uname().nodename}\n")
+        fh.flush()
+        yield
+    finally:
+        fh.close()
+
+
+def _write_json(path: pathlib.Path, data) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps(data, indent=1, sort_keys=True, allow_nan=True))
+    os.replace(tmp, path)
+
+
+def _read_result(path: pathlib.Path, spec: RunSpec) -> dict | None:
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None  # unreadable (a torn write cannot happen: replaced atomically), recomputed
+    if not isinstance(data, dict) or data.get("spec") != spec.to_dict():
+        raise ConfigError(f"{str(path)!r} records another run than {spec.name!r} (the sweep's config changed?)")
+    return data
+
+
+def _set_aside(run_path: pathlib.Path) -> pathlib.Path:
+    stamp = time.strftime("%Y%m%dT%H%M%S")
+    dest = run_path.parent / ".abandoned" / f"{run_path.name}-{stamp}"
+    dest.parent.mkdir(exist_ok=True)
+    os.replace(run_path, dest)
+    return dest
+
+
+def _train(spec: RunSpec, runs_dir: pathlib.Path, keep_buffers: int, log) -> dict:
+    """Train (new, or continued) to the run's total; returns the run's config.yml."""
+    from ..run_folder import RunFolder
+    from ..train import train
+
+    run_path = runs_dir / spec.name
+    if (run_path / "config.yml").is_file() and not RunFolder(run_path).listed("resume"):
+        moved = _set_aside(run_path)
+        log(f"{spec.name}: no resume point (killed early); moved the folder to {moved} and starting again")
+    if (run_path / "config.yml").is_file():
+        config = RunFolder(run_path).read_config()
+        if config.get("status") == "finished" and (run_path / "model.zip").is_file() and (
+                spec.timesteps is None or int(config.get("timesteps", 0)) >= spec.timesteps):
+            return config
+        try:
+            log(f"{spec.name}: continuing from its newest resume point")
+            _, config = train(resume=run_path, timesteps=spec.timesteps, eval_freq=spec.eval_freq, progress=False,
+                              keep_buffers=keep_buffers, command=f"flexarm sweep (run {spec.name}, resumed)",
+                              printer=log)
+            return config
+        except ConfigError as e:
+            if "no resume point" not in str(e):  # a resume point without its replay buffer
+                raise
+            moved = _set_aside(run_path)
+            log(f"{spec.name}: no usable resume point ({e}); moved the folder to {moved} and starting again")
+    elif run_path.exists():
+        moved = _set_aside(run_path)
+        log(f"{spec.name}: {run_path} had no config.yml; moved it to {moved}")
+    _, config = train(spec.algo, spec.env_id, spec.timesteps, spec.seed, spec.env_kwargs or None, runs_dir,
+                      spec.eval_freq, progress=False, keep_buffers=keep_buffers, run_name=spec.name,
+                      command=f"flexarm sweep (run {spec.name})", printer=log, hyperparams=spec.hyperparams or None)
+    return config
+
+
+def score(rows: list[dict]) -> dict:
+    """The run's metrics from ``agents.evaluate.evaluate`` rows (see :data:`RUN_METRICS`)."""
+    nominal = next(r for r in rows if r["case"] == "nominal")
+    settling = [r["settling_time"] for r in rows]
+    out = {"settling_time": nominal["settling_time"], "peak_tip_deflection": nominal["peak_tip_deflection"],
+           "return": nominal["episode_return"], "settled": bool(math.isfinite(nominal["settling_time"])),
+           "torque_chatter": nominal["torque_chatter"], "worst_settling_time": max(settling),
+           "settled_fraction": float(np.mean([math.isfinite(s) for s in settling]))}
+    cap = 2 * EPISODE_S
+    out["settling_score"] = out["settling_time"] if out["settled"] else cap
+    out["worst_settling_score"] = out["worst_settling_time"] if math.isfinite(out["worst_settling_time"]) else cap
+    return out
+
+
+def _evaluate(spec: RunSpec, run_path: pathlib.Path, cases, evaluate_model: str) -> tuple[dict, list]:
+    from ..evaluate import evaluate
+    from ..policies import agent_spec
+
+    file = run_path / ("model.zip" if evaluate_model == "final" else "best_model.zip")
+    if not file.is_file():
+        raise ConfigError(f"{str(file)!r} is missing: the run has no {evaluate_model} model to evaluate")
+    policy = agent_spec(file, spec.algo, spec.env_id, name=spec.configuration)
+    rows, _ = evaluate([policy], list(cases))
+    return score(rows), rows
+
+
+def run_one(spec: RunSpec, sweep_dir, cases=("nominal",), evaluate_model="final", keep_buffers=1,
+            log=print) -> dict:
+    """Train and evaluate one run (idempotent, see the module docstring); returns its result."""
+    runs_dir = pathlib.Path(sweep_dir) / "runs"
+    runs_dir.mkdir(parents=True, exist_ok=True)
+    with run_lock(runs_dir, spec.name, log):
+        return _run_locked(spec, runs_dir, cases, evaluate_model, keep_buffers, log)
+
+
+def _run_locked(spec: RunSpec, runs_dir: pathlib.Path, cases, evaluate_model, keep_buffers, log) -> dict:
+    from ..callbacks import load_history
+    from ..run_folder import RunFolder
+
+    run_path = runs_dir / spec.name
+    result_path = run_path / RESULT_FILE
+    if result_path.is_file():
+        recorded = _read_result(result_path, spec)
+        if recorded is not None:
+            log(f"{spec.name}: finished in an earlier session, result kept")
+            return recorded
+    t0, started = time.perf_counter(), time.time()
+    config = _train(spec, runs_dir, keep_buffers, log)
+    t1 = time.perf_counter()
+    metrics, rows = _evaluate(spec, run_path, cases, evaluate_model)
+    history = load_history(RunFolder(run_path))
+    result = {"spec": spec.to_dict(), "metrics": metrics, "rows": _plain(rows),
+              "history": {k: history[k] for k in ("timesteps", "results", "settling_time", "peak_tip_deflection")},
+              "timesteps": int(config.get("timesteps", 0)), "train_wall_time_s": config.get("train_wall_time_s"),
+              "session_wall_time_s": round(t1 - t0, 1), "eval_wall_time_s": round(time.perf_counter() - t1, 1),
+              "sessions": len(config.get("sessions", [])), "evaluated": evaluate_model, "host": os.uname().nodename,
+              "started_at": started, "ended_at": time.time()}
+    _write_json(result_path, result)
+    log(f"{spec.name}: nominal step settles in {metrics['settling_time']:.3f} s, peak tip "
+        f"{1e3 * metrics['peak_tip_deflection']:.1f} mm, return {metrics['return']:.1f}")
+    return result
+
+
+def _plain(rows: list[dict]) -> list[dict]:
+    return [{k: (v.item() if isinstance(v, np.generic) else v) for k, v in r.items()} for r in rows]
+
+
+def summarize_runs(results: list[dict]) -> dict:
+    """A trial's metrics: the run's own, or the median over a search trial's seeds."""
+    if len(results) == 1:
+        return dict(results[0]["metrics"])
+    keys = results[0]["metrics"]
+    return {k: float(np.median([float(r["metrics"][k]) for r in results])) for k in keys}
+
+
+def run_trial(trial: dict) -> dict:
+    """The trial body: ``trial`` holds ``runs`` (RunSpec dicts), ``sweep_dir``, ``cases``,
+    ``evaluate_model``, ``keep_buffers``. Returns ``{"metrics", "runs"}``."""
+    specs = [RunSpec.from_dict(r) for r in trial["runs"]]
+    prepare_worker(tuple({s.env_id for s in specs}))
+
+    def log(line):
+        print(line, flush=True)
+
+    results = [run_one(s, trial["sweep_dir"], trial["cases"], trial["evaluate_model"], trial["keep_buffers"], log)
+               for s in specs]
+    return {"metrics": summarize_runs(results), "runs": results}
