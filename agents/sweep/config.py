@@ -17,6 +17,9 @@ grid sweep (or a grid in a search). Layout (``agents/sweep/configs/`` has exampl
     cases: [nominal, targets]    # flexarm evaluate's cases, run on each final model
     controllers: [composite, zvd]  # classical rows of the same table
     evaluate_model: final        # final (model.zip) or best (best_model.zip, chosen on the nominal step)
+    bootstrap_samples: 2000      # resamples of the report's intervals (ours and rliable's)
+    max_concurrent: null         # trials at once (default: as many as the CPUs allow); cpus_per_trial: 1
+    max_failures: 1              # retries of a trial whose worker died; keep_buffers: 1 (replay buffers kept)
 
 A value ``{grid: [...]}`` is a grid axis. With ``search:`` the sweep is a search instead
 (Ray Tune's Optuna searcher): one algorithm and env id, values ``{loguniform: [lo, hi]}``,
@@ -50,7 +53,7 @@ ENV_IDS = ("FlexArm-v0", "FlexArmResidual-v0")
 ENV_SHORT = {"FlexArm-v0": "scratch", "FlexArmResidual-v0": "residual"}
 KEYS = ("name", "algos", "seeds", "env_ids", "timesteps", "eval_freq", "hyperparams", "env_kwargs", "cases",
         "controllers", "evaluate_model", "search", "max_concurrent", "cpus_per_trial", "max_failures",
-        "keep_buffers")
+        "keep_buffers", "bootstrap_samples")
 GRID = "grid"
 DISTRIBUTIONS = ("loguniform", "uniform", "randint", "choice")
 SEARCH_KEYS = ("algorithm", "num_samples", "metric", "mode", "seed")
@@ -110,6 +113,7 @@ class SweepConfig:
     cpus_per_trial: float
     max_failures: int
     keep_buffers: int
+    bootstrap_samples: int  # resamples of every interval of the report
     raw: dict  # the mapping as read, kept to recognise the same sweep on --resume
 
     # -- expansion -------------------------------------------------------------------------
@@ -353,7 +357,9 @@ def parse_sweep_config(raw, source: str = "<config>") -> SweepConfig:
         controllers=tuple(controllers), evaluate_model=evaluate_model, search=search,
         max_concurrent=_positive_int("max_concurrent", raw.get("max_concurrent"), allow_none=True),
         cpus_per_trial=float(cpus), max_failures=_positive_int("max_failures", raw.get("max_failures", 1), zero=True),
-        keep_buffers=_positive_int("keep_buffers", raw.get("keep_buffers", 1), zero=True), raw=copy.deepcopy(raw))
+        keep_buffers=_positive_int("keep_buffers", raw.get("keep_buffers", 1), zero=True),
+        bootstrap_samples=_positive_int("bootstrap_samples", raw.get("bootstrap_samples", 2000)),
+        raw=copy.deepcopy(raw))
     if config.timesteps is not None and config.eval_freq > config.timesteps:
         raise ConfigError(f"eval_freq {config.eval_freq} is more than timesteps {config.timesteps}: the runs would "
                           "have no evaluation (no learning curve)")

@@ -87,6 +87,7 @@ def connect(address: str | None, num_cpus: int | None = None, runtime_env: dict 
         return ray.cluster_resources()
     if address is None:
         os.environ.pop("RAY_ADDRESS", None)  # "local" means local, whatever the shell says
+        os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")  # an embedded Ray reports nowhere
         os.environ.setdefault("OMP_NUM_THREADS", "1")  # inherited by the local workers
         env = {"env_vars": {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}}
         if runtime_env:
@@ -156,16 +157,17 @@ def _search_runs(config: SweepConfig, sampled: dict):
     return [config.run_spec(algo, env_id, seed, hyper, env_kwargs) for seed in config.seeds]
 
 
-def _make_trainable(trial_fn, raw: dict, sweep_dir: str):
-    """The Tune function trainable (a closure: Ray ships it to the workers by value)."""
+def _make_trainable(trial_fn, raw: dict, sweep_dir: str, payloads: dict):
+    """The Tune function trainable (a closure: Ray ships it, with the grid's ``payloads`` keyed by
+    run name, to the workers by value; Tune's own config holds only the run name)."""
 
     def trainable(tune_config: dict):
         from ray import tune
 
         from agents.sweep.config import parse_sweep_config as parse
 
-        if "trial" in tune_config:
-            payload = tune_config["trial"]
+        if "run" in tune_config:
+            payload = payloads[tune_config["run"]]
         else:
             cfg = parse(raw)
             payload = _trial_payload(cfg, pathlib.Path(sweep_dir), _search_runs(cfg, tune_config))
@@ -178,11 +180,18 @@ def _make_trainable(trial_fn, raw: dict, sweep_dir: str):
     return trainable
 
 
+def _payloads(config: SweepConfig, sweep_dir: pathlib.Path) -> dict:
+    """A grid sweep's trials: run name -> what the trial body gets (empty for a search)."""
+    if config.search is not None:
+        return {}
+    return {r.name: _trial_payload(config, sweep_dir, [r]) for r in config.runs()}
+
+
 def _param_space(config: SweepConfig, sweep_dir: pathlib.Path):
     from ray import tune
 
     if config.search is None:
-        return {"trial": tune.grid_search([_trial_payload(config, sweep_dir, [r]) for r in config.runs()])}
+        return {"run": tune.grid_search([r.name for r in config.runs()])}
     space = {}
     dists = {"loguniform": tune.loguniform, "uniform": tune.uniform, "randint": tune.randint, "choice": tune.choice}
     for prefix, table in (("hp", config.hyperparams.get(config.algos[0], {})), ("env", config.env_kwargs)):
@@ -199,8 +208,7 @@ def _tune_config(config: SweepConfig):
     from ray import tune
 
     def name(trial):
-        t = trial.config.get("trial")
-        return t["runs"][0]["name"] if t else f"sample_{trial.trial_id}"
+        return trial.config.get("run") or f"sample_{trial.trial_id}"
 
     kwargs = {"trial_name_creator": name, "trial_dirname_creator": name, "reuse_actors": True,
               "max_concurrent_trials": config.max_concurrent}
@@ -233,7 +241,7 @@ def _error_line(error) -> str:
     return (lines[-1] if lines else (text[-1] if text else repr(error)))[:500]
 
 
-def _collect(grid, config: SweepConfig, sweep_dir: pathlib.Path):
+def _collect(grid, config: SweepConfig, payloads: dict):
     """(finished run results, failed runs, unfinished trial count) from Tune's result grid.
 
     Trials Tune never started (pending when the sweep was interrupted) are not in the grid:
@@ -247,7 +255,7 @@ def _collect(grid, config: SweepConfig, sweep_dir: pathlib.Path):
             continue
         if res.error is not None:
             cfg = res.config or {}
-            specs = cfg["trial"]["runs"] if "trial" in cfg else [r.to_dict() for r in _search_runs(config, cfg)]
+            specs = payloads[cfg["run"]]["runs"] if "run" in cfg else [r.to_dict() for r in _search_runs(config, cfg)]
             failed += [{"spec": s, "error": _error_line(res.error)} for s in specs]
             done += 1
     return results, failed, config.n_trials() - done
@@ -309,14 +317,17 @@ def run_sweep(config, out="runs/sweeps", resume: bool = False, address: str | No
     resources = connect(address, num_cpus, runtime_env)
     printer(f"flexarm sweep: {config.n_trials()} trials in {sweep_dir} on Ray "
             f"({resources.get('CPU', 0):g} CPUs, {'local' if address is None else address})")
-    tuner = _tuner(config, sweep_dir, _make_trainable(trial_fn, config.raw, str(sweep_dir)), resume, verbose)
+    payloads = _payloads(config, sweep_dir)
+    tuner = _tuner(config, sweep_dir, _make_trainable(trial_fn, config.raw, str(sweep_dir), payloads), resume,
+                   verbose)
     grid = tuner.fit()
-    results, failed, unfinished = _collect(grid, config, sweep_dir)
+    results, failed, unfinished = _collect(grid, config, payloads)
     files = []
     if results or failed:
         from .report import write_report
 
         controllers = evaluate_controllers(config, sweep_dir) if results else {}
-        files = write_report(sweep_dir, results, failed, controllers, config.cases, f"Sweep {config.name}")
+        files = write_report(sweep_dir, results, failed, controllers, config.cases, f"Sweep {config.name}",
+                             config.bootstrap_samples)
     return {"sweep_dir": sweep_dir, "finished": len(results), "failed": failed, "unfinished": unfinished,
             "files": files, "wall_s": time.perf_counter() - t0}

@@ -30,7 +30,7 @@ import pathlib
 
 import numpy as np
 
-from .stats import aggregate, bootstrap_ci
+from .stats import N_BOOTSTRAP, aggregate, bootstrap_ci
 
 __all__ = ["write_report", "table_rows", "format_markdown"]
 
@@ -46,7 +46,7 @@ def _num(v, digits=3):
     return f"{v:.{digits}f}"
 
 
-def table_rows(results: list[dict], controllers: dict, failed: list[dict] = ()) -> list[dict]:
+def table_rows(results: list[dict], controllers: dict, failed: list[dict] = (), reps: int = N_BOOTSTRAP) -> list[dict]:
     """One row per configuration (agents over their seeds, then the classical controllers)."""
     groups: dict[str, list[dict]] = {}
     for r in results:
@@ -62,11 +62,11 @@ def table_rows(results: list[dict], controllers: dict, failed: list[dict] = ()) 
         row = {"configuration": name, "kind": "agent", "seeds": len(runs), "failed": failures.get(name, 0)}
         if runs:
             for key, _, _ in STATS:
-                agg = aggregate([float(r["metrics"][key]) for r in runs])
+                agg = aggregate([float(r["metrics"][key]) for r in runs], n_bootstrap=reps)
                 row.update({f"{key}_{k}": v for k, v in agg.items() if k != "n"})
             settled = [float(r["metrics"]["settled"]) for r in runs]
             row["settled_fraction"] = float(np.mean(settled))
-            row["settled_fraction_lo"], row["settled_fraction_hi"] = bootstrap_ci(settled, np.mean)
+            row["settled_fraction_lo"], row["settled_fraction_hi"] = bootstrap_ci(settled, np.mean, reps)
             row["worst_settling_time_median"] = float(np.median([r["metrics"]["worst_settling_time"] for r in runs]))
             row["steps"] = int(np.median([r["timesteps"] for r in runs]))
             row["train_wall_time_s"] = float(np.median([r["train_wall_time_s"] or math.nan for r in runs]))
@@ -160,7 +160,7 @@ def _curves(results: list[dict]) -> dict:
     return out
 
 
-def plot_learning_curves(path: pathlib.Path, results: list[dict], controllers: dict) -> bool:
+def plot_learning_curves(path: pathlib.Path, results: list[dict], controllers: dict, reps: int = N_BOOTSTRAP) -> bool:
     curves = _curves(results)
     if not curves:
         return False
@@ -177,7 +177,7 @@ def plot_learning_curves(path: pathlib.Path, results: list[dict], controllers: d
         color = f"C{k % 10}"
         for ax, data in ((a1, ret), (a2, np.minimum(st, cap))):
             mid = np.array([iqm(data[:, j]) for j in range(data.shape[1])])
-            band = np.array([bootstrap_ci(data[:, j], iqm) for j in range(data.shape[1])])
+            band = np.array([bootstrap_ci(data[:, j], iqm, reps) for j in range(data.shape[1])])
             ax.plot(t, mid, color=color, lw=1.5, label=f"{name} ({data.shape[0]} seeds)")
             ax.fill_between(t, band[:, 0], band[:, 1], color=color, alpha=0.2, lw=0)
     for k, (name, m) in enumerate(controllers.items()):
@@ -219,7 +219,7 @@ def rliable_scores(results: list[dict], controller_rows: dict) -> dict:
     return {k: np.array(v) for k, v in groups.items() if len(v) >= 2} if tasks else {}
 
 
-def write_rliable(out: pathlib.Path, results: list[dict], controller_rows: dict) -> bool:
+def write_rliable(out: pathlib.Path, results: list[dict], controller_rows: dict, reps: int = N_BOOTSTRAP) -> bool:
     scores = rliable_scores(results, controller_rows)
     if not scores:
         return False
@@ -251,13 +251,13 @@ def write_rliable(out: pathlib.Path, results: list[dict], controller_rows: dict)
         try:
             np.random.seed(0)
             point, interval = rly.get_interval_estimates(finite, lambda x: np.array([metrics.aggregate_iqm(x)]),
-                                                         reps=2000, random_state=np.random.RandomState(0))
+                                                         reps=reps, random_state=np.random.RandomState(0))
             np.random.seed(1)
-            profiles, profile_cis = rly.create_performance_profile(finite, taus, reps=2000)
+            profiles, profile_cis = rly.create_performance_profile(finite, taus, reps=reps)
             if pairs:
                 np.random.seed(2)
                 p_point, p_interval = rly.get_interval_estimates(pairs, metrics.probability_of_improvement,
-                                                                 reps=2000, random_state=np.random.RandomState(2))
+                                                                 reps=reps, random_state=np.random.RandomState(2))
         finally:
             np.random.set_state(saved)
     rows = [{"what": "IQM score", "configuration": k, "value": float(point[k][0]),
@@ -300,13 +300,15 @@ def write_rliable(out: pathlib.Path, results: list[dict], controller_rows: dict)
     return True
 
 
-def write_report(out, results: list[dict], failed: list[dict], controller_rows: dict, cases, title: str) -> list:
-    """Write every file of the module docstring into ``out``; returns the paths written."""
+def write_report(out, results: list[dict], failed: list[dict], controller_rows: dict, cases, title: str,
+                 reps: int = N_BOOTSTRAP) -> list:
+    """Write every file of the module docstring into ``out``; returns the paths written.
+    ``reps``: bootstrap resamples of every interval (ours and rliable's)."""
     from .trial import score
 
     out = pathlib.Path(out)
     controllers = {name: score(rows) for name, rows in controller_rows.items()}
-    rows = table_rows(results, controllers, failed)
+    rows = table_rows(results, controllers, failed, reps)
     written = []
     _write_csv(out / "runs.csv", run_rows(results, failed))
     written.append(out / "runs.csv")
@@ -315,8 +317,8 @@ def write_report(out, results: list[dict], failed: list[dict], controller_rows: 
     tmp.write_text(format_markdown(rows, cases, title))
     tmp.replace(out / "results.md")
     written += [out / "results.csv", out / "results.md"]
-    if plot_learning_curves(out / "learning_curves.png", results, controllers):
+    if plot_learning_curves(out / "learning_curves.png", results, controllers, reps):
         written.append(out / "learning_curves.png")
-    if write_rliable(out, results, controller_rows):
+    if write_rliable(out, results, controller_rows, reps):
         written += [out / "rliable.png", out / "rliable.csv"]
     return written

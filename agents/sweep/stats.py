@@ -52,10 +52,10 @@ def bootstrap_ci(values, statistic, n_bootstrap: int = N_BOOTSTRAP, confidence: 
     return float(lo), float(hi)
 
 
-def aggregate(values, seed: int = 0) -> dict:
+def aggregate(values, seed: int = 0, n_bootstrap: int = N_BOOTSTRAP) -> dict:
     """``{"n", "median", "median_lo", "median_hi", "iqm", "iqm_lo", "iqm_hi"}`` of ``values``."""
     v = np.asarray(values, dtype=float).ravel()
     out = {"n": int(v.size), "median": median(v), "iqm": iqm(v)}
-    out["median_lo"], out["median_hi"] = bootstrap_ci(v, np.median, seed=seed)
-    out["iqm_lo"], out["iqm_hi"] = bootstrap_ci(v, iqm, seed=seed)
+    out["median_lo"], out["median_hi"] = bootstrap_ci(v, np.median, n_bootstrap, seed=seed)
+    out["iqm_lo"], out["iqm_hi"] = bootstrap_ci(v, iqm, n_bootstrap, seed=seed)
     return out

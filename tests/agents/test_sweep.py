@@ -423,10 +423,10 @@ def test_evaluate_on_ray_gives_the_local_results(local_ray):
 def test_an_optuna_search_samples_its_space_and_trains_every_seed(tmp_path, local_ray):
     from agents.sweep.engine import run_sweep
 
-    config = {"name": "search", "algos": ["sac"], "seeds": [0, 1], "timesteps": 128, "eval_freq": 64,
+    config = {"name": "search", "algos": ["sac"], "seeds": [0, 1], "timesteps": 64, "eval_freq": 32,
               "controllers": [],
               "hyperparams": {"sac": {"learning_rate": {"loguniform": [1e-4, 1e-3]}, "batch_size": {"choice": [16, 32]},
-                                      "learning_starts": 32, "buffer_size": 500, "policy_kwargs": {"net_arch": [8]}}},
+                                      "learning_starts": 16, "buffer_size": 500, "policy_kwargs": {"net_arch": [8]}}},
               "search": {"algorithm": "optuna", "num_samples": 2, "metric": "return", "mode": "max", "seed": 3}}
     done = run_sweep(config, tmp_path, verbose=0, printer=lambda line: None)
     assert done["finished"] == 4 and not done["failed"] and done["unfinished"] == 0  # 2 samples x 2 seeds
@@ -465,7 +465,7 @@ def test_the_report_is_reproduced_exactly(tmp_path, rng):
     for k in range(2):
         out = tmp_path / str(k)
         out.mkdir()
-        files = write_report(out, results, [], controllers, ("nominal", "targets"), "t")
+        files = write_report(out, results, [], controllers, ("nominal", "targets"), "t", reps=300)
         assert {f.name for f in files} >= {"results.md", "rliable.csv", "rliable.png", "learning_curves.png"}
         texts.append(((out / "rliable.csv").read_text(), (out / "results.csv").read_text()))
     assert texts[0] == texts[1]

@@ -9,3 +9,4 @@ hyperparams:
   ppo: {n_envs: 2, n_steps: 64, batch_size: 64, n_epochs: 1, policy_kwargs: {net_arch: [32, 32]}}
 cases: [nominal]
 controllers: [composite]
+bootstrap_samples: 200  # the intervals' resamples: enough for a test
