@@ -16,7 +16,7 @@ import pathlib
 import yaml
 
 __all__ = ["ALGOS", "HYPERPARAMS_DIR", "ConfigError", "algo_class", "load_hyperparams", "parse_env_kwargs",
-           "sb3_arguments"]
+           "read_yaml", "sb3_arguments"]
 
 HYPERPARAMS_DIR = pathlib.Path(__file__).parent / "hyperparams"
 ALGOS = ("sac", "td3", "ppo")
@@ -36,20 +36,27 @@ class ConfigError(ValueError):
     """A hyperparameter file or command-line setting that cannot be used."""
 
 
+def read_yaml(path, kind: str):
+    """The YAML document in ``path`` (safe loader); a missing, unreadable, binary or malformed
+    file is a :class:`ConfigError` naming ``kind`` and the path."""
+    path = pathlib.Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{kind} {str(path)!r} not found")
+    try:
+        return yaml.safe_load(path.read_text(encoding="utf-8"))
+    except UnicodeDecodeError:
+        raise ConfigError(f"{kind} {str(path)!r} is not UTF-8 text (a binary file?)") from None
+    except OSError as e:
+        raise ConfigError(f"{kind} {str(path)!r} cannot be read: {e.strerror or e}") from None
+    except yaml.YAMLError as e:
+        raise ConfigError(f"malformed YAML in {str(path)!r}: {e}") from None
+
+
 def load_hyperparams(algo: str, env_id: str, path: str | pathlib.Path | None = None) -> dict:
     if algo not in ALGOS:
         raise ConfigError(f"unknown algorithm {algo!r}; choose from {', '.join(ALGOS)}")
     path = pathlib.Path(path) if path is not None else HYPERPARAMS_DIR / f"{algo}.yml"
-    if not path.is_file():
-        raise ConfigError(f"hyperparameter file {str(path)!r} not found")
-    try:
-        table = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except UnicodeDecodeError:
-        raise ConfigError(f"hyperparameter file {str(path)!r} is not UTF-8 text (a binary file?)") from None
-    except OSError as e:
-        raise ConfigError(f"hyperparameter file {str(path)!r} cannot be read: {e.strerror or e}") from None
-    except yaml.YAMLError as e:
-        raise ConfigError(f"malformed YAML in {str(path)!r}: {e}") from None
+    table = read_yaml(path, "hyperparameter file")
     if not isinstance(table, dict):
         raise ConfigError(f"{str(path)!r} must map env ids to hyperparameters")
     if env_id not in table or not isinstance(table[env_id], dict):

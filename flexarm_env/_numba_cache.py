@@ -21,7 +21,6 @@ import contextlib
 import hashlib
 import os
 import pathlib
-import time
 
 
 def source_hash(package_dir: pathlib.Path) -> str:
@@ -59,41 +58,25 @@ def cache_folder() -> pathlib.Path | None:
 
 @contextlib.contextmanager
 def compile_lock(timeout: float = 600.0):
-    """Hold an exclusive lock on the cache folder (``.compile.lock``, ``fcntl.flock``).
+    """Hold an exclusive lock on the cache folder (``.compile.lock``, see
+    :func:`flexarm_env.file_lock.exclusive_lock`); yields the seconds spent waiting.
 
-    The lock is released when the block ends or the process dies (the kernel drops it), so a
-    killed worker never leaves it held. Yields the seconds spent waiting. Raises
-    ``TimeoutError`` after ``timeout`` seconds of waiting. Without a cache folder, or on a file
-    system that refuses locks, the block runs unlocked (numba's writes stay atomic).
+    A killed holder never leaves it held (the kernel drops it). Raises ``TimeoutError``
+    after ``timeout`` seconds of waiting. Without a cache folder, on a file system that
+    refuses locks or where the folder cannot be written, the block runs unlocked (numba's
+    writes stay atomic: the worst case is a second compile, not a corrupt entry).
     """
+    from .file_lock import exclusive_lock
+
     folder = cache_folder()
-    if folder is None:
-        yield 0.0
-        return
-    try:
-        import fcntl
-    except ImportError:  # pragma: no cover - not POSIX
-        yield 0.0
-        return
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        fh = open(folder / ".compile.lock", "a+")
-    except OSError:  # pragma: no cover - read-only cache folder
-        yield 0.0
-        return
-    t0 = time.monotonic()
-    try:
-        while True:
+    with contextlib.ExitStack() as stack:
+        waited = 0.0
+        if folder is not None:
             try:
-                fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-                break
-            except BlockingIOError:
-                if time.monotonic() - t0 > timeout:
-                    raise TimeoutError(f"waited {timeout:.0f} s for the numba compile lock {folder / '.compile.lock'}"
-                                       " (another process compiling?)") from None
-                time.sleep(0.1)
-            except OSError:  # pragma: no cover - e.g. NFS without locks
-                break
-        yield time.monotonic() - t0
-    finally:
-        fh.close()  # drops the lock
+                folder.mkdir(parents=True, exist_ok=True)
+                waited = stack.enter_context(exclusive_lock(folder / ".compile.lock", timeout))
+            except TimeoutError:
+                raise
+            except (OSError, ImportError):  # pragma: no cover - read-only folder, NFS without locks, not POSIX
+                waited = 0.0
+        yield waited

@@ -42,9 +42,7 @@ import math
 import numbers
 import pathlib
 
-import yaml
-
-from ..config import ALGOS, TRAINER_KEYS, ConfigError
+from ..config import ALGOS, TRAINER_KEYS, ConfigError, read_yaml
 
 __all__ = ["SweepConfig", "RunSpec", "SearchSpec", "load_sweep_config", "parse_sweep_config", "RUN_METRICS",
            "SEARCH_METRICS", "ENV_IDS"]
@@ -369,13 +367,5 @@ def parse_sweep_config(raw, source: str = "<config>") -> SweepConfig:
 
 
 def load_sweep_config(path) -> SweepConfig:
-    path = pathlib.Path(path)
-    if not path.is_file():
-        raise ConfigError(f"sweep config {str(path)!r} not found")
-    try:
-        raw = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except UnicodeDecodeError:
-        raise ConfigError(f"sweep config {str(path)!r} is not UTF-8 text") from None
-    except yaml.YAMLError as e:
-        raise ConfigError(f"malformed YAML in {str(path)!r}: {e}") from None
-    return parse_sweep_config(raw, str(path))
+    """Read and validate a sweep's YAML file (see :func:`parse_sweep_config`)."""
+    return parse_sweep_config(read_yaml(path, "sweep config"), str(path))

@@ -23,7 +23,6 @@ numba kernels are compiled once per node under the cache's compile lock
 
 from __future__ import annotations
 
-import contextlib
 import json
 import math
 import os
@@ -57,37 +56,16 @@ def prepare_worker(env_ids=("FlexArm-v0",), threads: int = 1) -> dict:
     return warm(targets)
 
 
-@contextlib.contextmanager
 def run_lock(runs_dir: pathlib.Path, name: str, log=print, timeout: float = 900.0):
-    """Hold ``<runs>/.<name>.lock`` (``fcntl.flock``; it holds the owner's pid and host) while a
-    process works on the run: a resumed sweep waits for the worker of an interrupted one, which
-    may still be finishing (or dying), instead of writing into the same run folder with it."""
-    import fcntl
+    """Hold ``<runs>/.<name>.lock`` (it holds the owner's pid and host) while a process works on
+    the run: a resumed sweep waits for the worker of an interrupted one, which may still be
+    finishing (or dying), instead of writing into the same run folder with it."""
+    from flexarm_env.file_lock import exclusive_lock
 
-    path = runs_dir / f".{name}.lock"
-    fh = open(path, "a+")
-    t0 = time.monotonic()
-    said = False
-    try:
-        while True:
-            try:
-                fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-                break
-            except BlockingIOError:
-                if not said:
-                    fh.seek(0)
-                    log(f"{name}: waiting for the process working on it ({fh.read().strip() or 'unknown'}) to end")
-                    said = True
-                if time.monotonic() - t0 > timeout:
-                    raise TimeoutError(f"run {name}: another process held {path} for {timeout:.0f} s") from None
-                time.sleep(0.2)
-        fh.seek(0)
-        fh.truncate()
-        fh.write(f"{os.getpid()} {os.uname().nodename}\n")
-        fh.flush()
-        yield
-    finally:
-        fh.close()
+    def waiting(holder):
+        log(f"{name}: waiting for the process working on it ({holder}) to end")
+
+    return exclusive_lock(runs_dir / f".{name}.lock", timeout, on_wait=waiting, poll=0.2)
 
 
 def _write_json(path: pathlib.Path, data) -> None:
