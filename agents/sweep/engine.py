@@ -103,26 +103,37 @@ def connect(address: str | None, num_cpus: int | None = None, runtime_env: dict 
 
 
 # -- the sweep folder -----------------------------------------------------------------------
-def _open_folder(config: SweepConfig, out, resume: bool, printer) -> pathlib.Path:
-    import flexarm_env
-
+def _check_folder(config: SweepConfig, out, resume: bool) -> dict | None:
+    """Refuse a folder that exists (a new sweep) or holds another sweep (--resume); nothing is
+    written. Returns the stored sweep.yml of a resumed sweep."""
     from ..run_folder import check_writable
 
     sweep_dir = check_writable(out) / config.name
     stored = sweep_dir / SWEEP_FILE
-    if resume:
-        if not stored.is_file():
-            raise ConfigError(f"--resume: {str(sweep_dir)!r} holds no sweep ({SWEEP_FILE} missing); start it "
-                              "without --resume")
-        saved = yaml.safe_load(stored.read_text())
-        if not isinstance(saved, dict) or saved.get("config") != config.raw:
-            raise ConfigError(f"--resume: the sweep in {str(sweep_dir)!r} was started with another config "
-                              f"(see its {SWEEP_FILE}); resume it with that config, or give the new one another name")
-        saved.setdefault("sessions", []).append({"started": _now(), "kind": "resume"})
-    else:
+    if not resume:
         if sweep_dir.exists():
             raise ConfigError(f"sweep folder {str(sweep_dir)!r} exists: continue it with --resume, or give the "
                               "config another name (a sweep folder is never overwritten)")
+        return None
+    if not stored.is_file():
+        raise ConfigError(f"--resume: {str(sweep_dir)!r} holds no sweep ({SWEEP_FILE} missing); start it "
+                          "without --resume")
+    saved = yaml.safe_load(stored.read_text())
+    if not isinstance(saved, dict) or saved.get("config") != config.raw:
+        raise ConfigError(f"--resume: the sweep in {str(sweep_dir)!r} was started with another config "
+                          f"(see its {SWEEP_FILE}); resume it with that config, or give the new one another name")
+    return saved
+
+
+def _open_folder(config: SweepConfig, out, resume: bool, printer) -> pathlib.Path:
+    import flexarm_env
+
+    saved = _check_folder(config, out, resume)
+    sweep_dir = pathlib.Path(out) / config.name
+    stored = sweep_dir / SWEEP_FILE
+    if resume:
+        saved.setdefault("sessions", []).append({"started": _now(), "kind": "resume"})
+    else:
         sweep_dir.mkdir()
         saved = {"config": config.raw, "flexarm": flexarm_env.__version__,
                  "sessions": [{"started": _now(), "kind": "start"}]}
@@ -308,6 +319,7 @@ def run_sweep(config, out="runs/sweeps", resume: bool = False, address: str | No
     if address is None and os.environ.get("RAY_ADDRESS"):
         address = os.environ["RAY_ADDRESS"]
     address = check_address(address)
+    _check_folder(config, out, resume)  # the cheap refusals first, then the checks that build models
     from .preflight import preflight
 
     preflight(config)
