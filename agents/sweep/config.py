@@ -24,7 +24,9 @@ grid sweep (or a grid in a search). Layout (``agents/sweep/configs/`` has exampl
 A value ``{grid: [...]}`` is a grid axis. With ``search:`` the sweep is a search instead
 (Ray Tune's Optuna searcher): one algorithm and env id, values ``{loguniform: [lo, hi]}``,
 ``{uniform: [lo, hi]}``, ``{randint: [lo, hi]}`` or ``{choice: [...]}``, and every sampled
-configuration is trained on every seed (inside one trial) and scored by the median over them::
+configuration is trained on every seed (inside one trial) and scored by the median over them
+(reproduced exactly with ``max_concurrent: 1``; with more trials at once the sampler's
+proposals depend on the order in which results arrive)::
 
     search: {algorithm: optuna, num_samples: 16, metric: return, mode: max, seed: 0}
 """
