@@ -73,6 +73,8 @@ def main(argv=None) -> int:
                 raise ConfigError(f"--runtime-env {args.runtime_env!r}: {e}") from None
             if not isinstance(runtime_env, dict):
                 raise ConfigError(f"--runtime-env {args.runtime_env!r} must hold a mapping")
+            if not isinstance(runtime_env.get("env_vars", {}), dict):
+                raise ConfigError(f"--runtime-env {args.runtime_env!r}: env_vars must map names to strings")
         if args.dry_run:
             from .engine import check_address
             from .preflight import preflight

@@ -90,8 +90,11 @@ def connect(address: str | None, num_cpus: int | None = None, runtime_env: dict 
         os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")  # an embedded Ray reports nowhere
         os.environ.setdefault("OMP_NUM_THREADS", "1")  # inherited by the local workers
         env = {"env_vars": {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}}
-        if runtime_env:
-            env.update(runtime_env)
+        for k, v in (runtime_env or {}).items():  # the user's env_vars are added to ours, not in their place
+            if k == "env_vars":
+                env["env_vars"].update(v)
+            else:
+                env[k] = v
         ray.init(num_cpus=num_cpus or os.cpu_count(), include_dashboard=False, logging_level=logging.WARNING,
                  runtime_env=env)
     else:
