@@ -16,7 +16,7 @@ import pathlib
 import yaml
 
 __all__ = ["ALGOS", "HYPERPARAMS_DIR", "ConfigError", "algo_class", "load_hyperparams", "parse_env_kwargs",
-           "read_yaml", "sb3_arguments"]
+           "positive_int", "read_yaml", "sb3_arguments"]
 
 HYPERPARAMS_DIR = pathlib.Path(__file__).parent / "hyperparams"
 ALGOS = ("sac", "td3", "ppo")
@@ -34,6 +34,21 @@ def algo_class(algo: str):
 
 class ConfigError(ValueError):
     """A hyperparameter file or command-line setting that cannot be used."""
+
+
+def positive_int(name: str, value, allow_none: bool = False, upper=None, minimum: int = 1):
+    """``value`` as an int >= ``minimum`` (1, or 0) and <= ``upper``; a bool, a float or a
+    smaller number is a :class:`ConfigError` naming ``name``."""
+    import numbers
+
+    if value is None and allow_none:
+        return None
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
+        kind = "positive" if minimum >= 1 else "non-negative"
+        raise ConfigError(f"{name} must be a {kind} integer, got {value!r}")
+    if upper is not None and value > upper:
+        raise ConfigError(f"{name} must be at most {upper}, got {value!r}")
+    return int(value)
 
 
 def read_yaml(path, kind: str):

@@ -35,7 +35,7 @@ import yaml
 
 from .config import ConfigError
 
-__all__ = ["RunFolder", "validate_run_name", "check_writable", "utc_now", "CHECKPOINT_RE"]
+__all__ = ["RunFolder", "validate_run_name", "check_writable", "utc_now", "atomic_write", "CHECKPOINT_RE"]
 
 CHECKPOINT_RE = re.compile(r"^(rl_model|resume)_(\d+)_steps\.zip$")
 
@@ -92,7 +92,9 @@ def _digest(path: pathlib.Path) -> str:
     return mac.hexdigest()
 
 
-def _atomic_write(path: pathlib.Path, text: str) -> None:
+def atomic_write(path: pathlib.Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file and a rename: a reader sees the old
+    file or the new one, never half of one."""
     tmp = path.with_name(f".{path.name}.tmp")
     tmp.write_text(text)
     tmp.replace(path)
@@ -154,7 +156,7 @@ class RunFolder:
         return config
 
     def write_config(self, config: dict) -> None:
-        _atomic_write(self.path / "config.yml", yaml.safe_dump(config, sort_keys=False))
+        atomic_write(self.path / "config.yml", yaml.safe_dump(config, sort_keys=False))
 
     def append_command(self, command: str, when: str) -> None:
         with open(self.path / "command.txt", "a") as fh:
@@ -249,7 +251,7 @@ class RunFolder:
     def sign(self, file: pathlib.Path) -> None:
         table = self._signatures()
         table[file.name] = _digest(file)
-        _atomic_write(self.path / "signatures.json", json.dumps(table, indent=1, sort_keys=True))
+        atomic_write(self.path / "signatures.json", json.dumps(table, indent=1, sort_keys=True))
 
     def verify(self, file: pathlib.Path) -> None:
         """Raise unless ``file`` carries this user's signature, made when this tool wrote it."""
@@ -262,7 +264,7 @@ class RunFolder:
     def forget(self, file: pathlib.Path) -> None:
         table = self._signatures()
         if table.pop(file.name, None) is not None:
-            _atomic_write(self.path / "signatures.json", json.dumps(table, indent=1, sort_keys=True))
+            atomic_write(self.path / "signatures.json", json.dumps(table, indent=1, sort_keys=True))
 
     def prune_buffers(self, keep: int) -> list[pathlib.Path]:
         """Delete all but the newest ``keep`` replay buffers (0: keep all); the policy zips stay."""

@@ -21,7 +21,7 @@ import sys
 import time
 import warnings
 
-from .config import ALGOS, ConfigError, algo_class, load_hyperparams, parse_env_kwargs, sb3_arguments
+from .config import ALGOS, ConfigError, algo_class, load_hyperparams, parse_env_kwargs, positive_int, sb3_arguments
 from .run_folder import CHECKPOINT_RE, RunFolder, check_writable, utc_now, validate_run_name
 
 __all__ = ["main", "train", "TrainingInterrupted", "ENV_IDS_BY_FLAG"]
@@ -46,18 +46,6 @@ def make_env_fn(env_id: str, env_kwargs: dict):
     """A module-qualified id for worker processes (Gymnasium's registry does not cross them)."""
     qualified = {ENV_ID: "flexarm_env:FlexArm-v0", RESIDUAL_ID: "agents.residual:FlexArmResidual-v0"}
     return qualified.get(env_id, env_id), env_kwargs
-
-
-def _positive_int(name: str, value, allow_none=False, upper=None):
-    if value is None and allow_none:
-        return None
-    import numbers
-
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
-        raise ConfigError(f"{name} must be a positive integer, got {value!r}")
-    if upper is not None and value > upper:
-        raise ConfigError(f"{name} must be at most {upper}, got {value!r}")
-    return int(value)
 
 
 @dataclasses.dataclass
@@ -177,9 +165,9 @@ def _off_policy(algo: str) -> bool:
 
 def _checked_arguments(eval_freq, threads, timesteps, keep_buffers, seed, env_kwargs):
     """The numeric arguments validated: (eval_freq, threads, timesteps, seed)."""
-    eval_freq = _positive_int("--eval-freq", eval_freq)
-    threads = _positive_int("--threads", threads, upper=MAX_THREADS)
-    timesteps = _positive_int("--timesteps", timesteps, allow_none=True)
+    eval_freq = positive_int("--eval-freq", eval_freq)
+    threads = positive_int("--threads", threads, upper=MAX_THREADS)
+    timesteps = positive_int("--timesteps", timesteps, allow_none=True)
     if isinstance(keep_buffers, bool) or not isinstance(keep_buffers, int) or keep_buffers < 0:
         raise ConfigError(f"--keep-buffers must be 0 (keep all) or a positive integer, got {keep_buffers!r}")
     import numbers
@@ -225,7 +213,7 @@ def _resolve_config(plan: _Plan, timesteps, eval_freq: int):
     """SB3's arguments of the plan's hyperparameters: (trainer, kwargs, off_policy); sets a new run's total."""
     trainer, kwargs = sb3_arguments(plan.algo, plan.hyper)
     if plan.new_run:
-        plan.total = timesteps if timesteps is not None else _positive_int("n_timesteps", trainer["n_timesteps"])
+        plan.total = timesteps if timesteps is not None else positive_int("n_timesteps", trainer["n_timesteps"])
     off_policy = _off_policy(plan.algo)
     # stacklevel 3: the warnings point at train()'s caller
     if off_policy:

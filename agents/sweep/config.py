@@ -44,12 +44,11 @@ import math
 import numbers
 import pathlib
 
-from ..config import ALGOS, TRAINER_KEYS, ConfigError, read_yaml
+from ..config import ALGOS, TRAINER_KEYS, ConfigError, positive_int, read_yaml
+from ..model_files import ENV_IDS
 
-__all__ = ["SweepConfig", "RunSpec", "SearchSpec", "load_sweep_config", "parse_sweep_config", "RUN_METRICS",
-           "SEARCH_METRICS", "ENV_IDS"]
+__all__ = ["SweepConfig", "RunSpec", "SearchSpec", "load_sweep_config", "parse_sweep_config", "SEARCH_METRICS"]
 
-ENV_IDS = ("FlexArm-v0", "FlexArmResidual-v0")
 ENV_SHORT = {"FlexArm-v0": "scratch", "FlexArmResidual-v0": "residual"}
 KEYS = ("name", "algos", "seeds", "env_ids", "timesteps", "eval_freq", "hyperparams", "env_kwargs", "cases",
         "controllers", "evaluate_model", "search", "max_concurrent", "cpus_per_trial", "max_failures",
@@ -57,9 +56,6 @@ KEYS = ("name", "algos", "seeds", "env_ids", "timesteps", "eval_freq", "hyperpar
 GRID = "grid"
 DISTRIBUTIONS = ("loguniform", "uniform", "randint", "choice")
 SEARCH_KEYS = ("algorithm", "num_samples", "metric", "mode", "seed")
-#: Per-run metrics (the nominal step unless named otherwise); ``worst_*`` over every case's variants.
-RUN_METRICS = ("settling_time", "peak_tip_deflection", "return", "settled", "worst_settling_time",
-               "settled_fraction", "torque_chatter")
 #: Metrics a search may optimise (finite by construction: an unsettled step scores 2 x the episode).
 SEARCH_METRICS = ("return", "settling_score", "peak_tip_deflection", "worst_settling_score")
 
@@ -194,14 +190,6 @@ def _list(raw: dict, key: str, default=None) -> list:
     return value
 
 
-def _positive_int(key, value, allow_none=False, zero=False):
-    if value is None and allow_none:
-        return None
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < (0 if zero else 1):
-        raise ConfigError(f"{key!r} must be a {'non-negative' if zero else 'positive'} integer, got {value!r}")
-    return int(value)
-
-
 def _check_finite(where: str, value) -> None:
     if isinstance(value, float) and not math.isfinite(value):
         raise ConfigError(f"{where} is {value!r}: not a finite number")
@@ -277,7 +265,7 @@ def _parse_search(raw, algos, env_ids) -> SearchSpec | None:
     seed = search.get("seed", 0)
     if isinstance(seed, bool) or not isinstance(seed, numbers.Integral):
         raise ConfigError(f"search.seed must be an integer, got {seed!r}")
-    return SearchSpec(algorithm, _positive_int("search.num_samples", search.get("num_samples")), metric, mode,
+    return SearchSpec(algorithm, positive_int("search.num_samples", search.get("num_samples")), metric, mode,
                       int(seed))
 
 
@@ -351,14 +339,14 @@ def parse_sweep_config(raw, source: str = "<config>") -> SweepConfig:
         raise ConfigError(f"cpus_per_trial must be a number in (0, 256], got {cpus!r}")
     config = SweepConfig(
         name=name, algos=tuple(algos), seeds=tuple(int(s) for s in seeds), env_ids=tuple(env_ids),
-        timesteps=_positive_int("timesteps", raw.get("timesteps"), allow_none=True),
-        eval_freq=_positive_int("eval_freq", raw.get("eval_freq", 10000)),
+        timesteps=positive_int("timesteps", raw.get("timesteps"), allow_none=True),
+        eval_freq=positive_int("eval_freq", raw.get("eval_freq", 10000)),
         hyperparams=copy.deepcopy(hyper), env_kwargs=copy.deepcopy(env_kwargs), cases=tuple(cases),
         controllers=tuple(controllers), evaluate_model=evaluate_model, search=search,
-        max_concurrent=_positive_int("max_concurrent", raw.get("max_concurrent"), allow_none=True),
-        cpus_per_trial=float(cpus), max_failures=_positive_int("max_failures", raw.get("max_failures", 1), zero=True),
-        keep_buffers=_positive_int("keep_buffers", raw.get("keep_buffers", 1), zero=True),
-        bootstrap_samples=_positive_int("bootstrap_samples", raw.get("bootstrap_samples", 2000)),
+        max_concurrent=positive_int("max_concurrent", raw.get("max_concurrent"), allow_none=True),
+        cpus_per_trial=float(cpus), max_failures=positive_int("max_failures", raw.get("max_failures", 1), minimum=0),
+        keep_buffers=positive_int("keep_buffers", raw.get("keep_buffers", 1), minimum=0),
+        bootstrap_samples=positive_int("bootstrap_samples", raw.get("bootstrap_samples", 2000)),
         raw=copy.deepcopy(raw))
     if config.timesteps is not None and config.eval_freq > config.timesteps:
         raise ConfigError(f"eval_freq {config.eval_freq} is more than timesteps {config.timesteps}: the runs would "

@@ -31,7 +31,8 @@ import time
 import yaml
 
 from ..config import ConfigError
-from .config import SEARCH_METRICS, SweepConfig, load_sweep_config, parse_sweep_config
+from ..run_folder import atomic_write
+from .config import SEARCH_METRICS, SweepConfig, _is_spec, load_sweep_config, parse_sweep_config
 
 __all__ = ["run_sweep", "check_address", "connect", "default_runtime_env", "evaluate_controllers", "SWEEP_FILE"]
 
@@ -60,6 +61,16 @@ def check_address(address: str | None) -> str | None:
     return address
 
 
+def _merged(env: dict, extra: dict | None) -> dict:
+    """``env`` with ``extra``'s entries; its ``env_vars`` are added to ``env``'s, not put in their place."""
+    for k, v in (extra or {}).items():
+        if k == "env_vars":
+            env["env_vars"].update(v)
+        else:
+            env[k] = v
+    return env
+
+
 def default_runtime_env(extra: dict | None = None) -> dict:
     """What a cluster's workers need: this checkout as their working directory (so they run the
     driver's flexarm), one thread per library; ``extra`` (e.g. ``pip``) merged in."""
@@ -67,12 +78,7 @@ def default_runtime_env(extra: dict | None = None) -> dict:
     if (PROJECT_ROOT / "pyproject.toml").is_file() and (PROJECT_ROOT / "agents").is_dir():
         env["working_dir"] = str(PROJECT_ROOT)
         env["excludes"] = list(EXCLUDES)
-    for k, v in (extra or {}).items():
-        if k == "env_vars":
-            env["env_vars"].update(v)
-        else:
-            env[k] = v
-    return env
+    return _merged(env, extra)
 
 
 def connect(address: str | None, num_cpus: int | None = None, runtime_env: dict | None = None) -> dict:
@@ -89,12 +95,7 @@ def connect(address: str | None, num_cpus: int | None = None, runtime_env: dict 
         os.environ.pop("RAY_ADDRESS", None)  # "local" means local, whatever the shell says
         os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")  # an embedded Ray reports nowhere
         os.environ.setdefault("OMP_NUM_THREADS", "1")  # inherited by the local workers
-        env = {"env_vars": {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}}
-        for k, v in (runtime_env or {}).items():  # the user's env_vars are added to ours, not in their place
-            if k == "env_vars":
-                env["env_vars"].update(v)
-            else:
-                env[k] = v
+        env = _merged({"env_vars": {"OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}}, runtime_env)
         ray.init(num_cpus=num_cpus or os.cpu_count(), include_dashboard=False, logging_level=logging.WARNING,
                  runtime_env=env)
     else:
@@ -128,10 +129,11 @@ def _check_folder(config: SweepConfig, out, resume: bool) -> dict | None:
     return saved
 
 
-def _open_folder(config: SweepConfig, out, resume: bool, printer) -> pathlib.Path:
+def _open_folder(config: SweepConfig, out, saved: dict | None) -> pathlib.Path:
+    """Create the sweep folder (``saved`` None) or add a session to a resumed one's sweep.yml."""
     import flexarm_env
 
-    saved = _check_folder(config, out, resume)
+    resume = saved is not None
     sweep_dir = pathlib.Path(out) / config.name
     stored = sweep_dir / SWEEP_FILE
     if resume:
@@ -140,9 +142,7 @@ def _open_folder(config: SweepConfig, out, resume: bool, printer) -> pathlib.Pat
         sweep_dir.mkdir()
         saved = {"config": config.raw, "flexarm": flexarm_env.__version__,
                  "sessions": [{"started": _now(), "kind": "start"}]}
-    tmp = sweep_dir / f".{SWEEP_FILE}.tmp"
-    tmp.write_text(yaml.safe_dump(saved, sort_keys=False))
-    tmp.replace(stored)
+    atomic_write(stored, yaml.safe_dump(saved, sort_keys=False))
     (sweep_dir / "runs").mkdir(exist_ok=True)
     return sweep_dir
 
@@ -161,7 +161,7 @@ def _trial_payload(config: SweepConfig, sweep_dir: pathlib.Path, runs) -> dict:
 
 def _search_runs(config: SweepConfig, sampled: dict):
     algo, env_id = config.algos[0], config.env_ids[0]
-    hyper = {k: v for k, v in config.hyperparams.get(algo, {}).items()}
+    hyper = dict(config.hyperparams.get(algo, {}))
     env_kwargs = dict(config.env_kwargs)
     for key, value in sampled.items():
         table, name = key.split("__", 1)
@@ -210,7 +210,7 @@ def _param_space(config: SweepConfig, sweep_dir: pathlib.Path):
     dists = {"loguniform": tune.loguniform, "uniform": tune.uniform, "randint": tune.randint, "choice": tune.choice}
     for prefix, table in (("hp", config.hyperparams.get(config.algos[0], {})), ("env", config.env_kwargs)):
         for k, v in table.items():
-            if isinstance(v, dict) and len(v) == 1 and next(iter(v)) in dists:
+            if _is_spec(v):  # a search has no grid specs (refused by the config): each is a distribution
                 kind, arg = next(iter(v.items()))
                 space[f"{prefix}__{k}"] = dists[kind](arg) if kind == "choice" else dists[kind](*arg)
     if not space:
@@ -230,8 +230,7 @@ def _tune_config(config: SweepConfig):
         from ray.tune.search.optuna import OptunaSearch
 
         s = config.search
-        metric = s.metric
-        kwargs.update(search_alg=OptunaSearch(metric=metric, mode=s.mode, seed=s.seed), num_samples=s.num_samples)
+        kwargs.update(search_alg=OptunaSearch(metric=s.metric, mode=s.mode, seed=s.seed), num_samples=s.num_samples)
     return tune.TuneConfig(**kwargs)
 
 
@@ -279,7 +278,7 @@ def evaluate_controllers(config: SweepConfig, sweep_dir: pathlib.Path) -> dict:
     """The classical rows: each controller on the sweep's cases, once (kept in controllers.json)."""
     from ..evaluate import evaluate
     from ..policies import PolicySpec
-    from .trial import _plain
+    from .trial import plain_rows
 
     path = sweep_dir / "controllers.json"
     cached = {}
@@ -294,11 +293,9 @@ def evaluate_controllers(config: SweepConfig, sweep_dir: pathlib.Path) -> dict:
         entry = cached.get(name)
         if entry is None or entry.get("cases") != key:
             rows, _ = evaluate([PolicySpec(name, "controller")], key)
-            entry = {"cases": key, "rows": _plain(rows)}
+            entry = {"cases": key, "rows": plain_rows(rows)}
             cached[name] = entry
-            tmp = path.with_name(".controllers.json.tmp")
-            tmp.write_text(json.dumps(cached, allow_nan=True))
-            tmp.replace(path)
+            atomic_write(path, json.dumps(cached, allow_nan=True))
         out[name] = entry["rows"]
     return out
 
@@ -322,11 +319,11 @@ def run_sweep(config, out="runs/sweeps", resume: bool = False, address: str | No
     if address is None and os.environ.get("RAY_ADDRESS"):
         address = os.environ["RAY_ADDRESS"]
     address = check_address(address)
-    _check_folder(config, out, resume)  # the cheap refusals first, then the checks that build models
+    saved = _check_folder(config, out, resume)  # the cheap refusals first, then the checks that build models
     from .preflight import preflight
 
     preflight(config)
-    sweep_dir = _open_folder(config, out, resume, printer).resolve()
+    sweep_dir = _open_folder(config, out, saved).resolve()
     if trial_fn is None:
         from .trial import run_trial as trial_fn
     resources = connect(address, num_cpus, runtime_env)

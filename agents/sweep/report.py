@@ -25,11 +25,13 @@ Written into the sweep folder:
 from __future__ import annotations
 
 import csv
+import io
 import math
 import pathlib
 
 import numpy as np
 
+from ..run_folder import atomic_write
 from .stats import N_BOOTSTRAP, aggregate, bootstrap_ci
 
 __all__ = ["write_report", "table_rows", "format_markdown"]
@@ -119,13 +121,11 @@ def format_markdown(rows: list[dict], cases, title: str) -> str:
 
 
 def _write_csv(path: pathlib.Path, rows: list[dict]) -> None:
-    keys = list(dict.fromkeys(k for r in rows for k in r))
-    tmp = path.with_name(f".{path.name}.tmp")
-    with open(tmp, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=keys)
-        w.writeheader()
-        w.writerows(rows)
-    tmp.replace(path)
+    text = io.StringIO(newline="")
+    w = csv.DictWriter(text, fieldnames=list(dict.fromkeys(k for r in rows for k in r)))
+    w.writeheader()
+    w.writerows(rows)
+    atomic_write(path, text.getvalue())
 
 
 def run_rows(results: list[dict], failed: list[dict]) -> list[dict]:
@@ -172,7 +172,9 @@ def plot_learning_curves(path: pathlib.Path, results: list[dict], controllers: d
     from .stats import iqm
 
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4), dpi=100)
-    cap = 6.0
+    from .trial import UNSETTLED_SCORE
+
+    cap = UNSETTLED_SCORE
     for k, (name, (t, ret, st)) in enumerate(curves.items()):
         color = f"C{k % 10}"
         for ax, data in ((a1, ret), (a2, np.minimum(st, cap))):
@@ -313,9 +315,7 @@ def write_report(out, results: list[dict], failed: list[dict], controller_rows: 
     _write_csv(out / "runs.csv", run_rows(results, failed))
     written.append(out / "runs.csv")
     _write_csv(out / "results.csv", rows)
-    tmp = out / ".results.md.tmp"
-    tmp.write_text(format_markdown(rows, cases, title))
-    tmp.replace(out / "results.md")
+    atomic_write(out / "results.md", format_markdown(rows, cases, title))
     written += [out / "results.csv", out / "results.md"]
     if plot_learning_curves(out / "learning_curves.png", results, controllers, reps):
         written.append(out / "learning_curves.png")

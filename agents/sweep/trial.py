@@ -31,13 +31,17 @@ import time
 
 import numpy as np
 
+from flexarm_env.envs.task import DEFAULT_HORIZON
+
 from ..config import ConfigError
+from ..run_folder import atomic_write
 from .config import RunSpec
 
-__all__ = ["prepare_worker", "run_one", "run_trial", "run_lock", "RESULT_FILE", "summarize_runs", "score"]
+__all__ = ["prepare_worker", "run_one", "run_trial", "run_lock", "RESULT_FILE", "UNSETTLED_SCORE", "summarize_runs",
+           "score", "plain_rows"]
 
 RESULT_FILE = "sweep_result.json"
-EPISODE_S = 3.0  # FlexArm-v0's episode: an unsettled step scores 2 x this in a search
+UNSETTLED_SCORE = 2 * DEFAULT_HORIZON  # the settling "time" of a step that never settles, where it must be finite
 
 
 def prepare_worker(env_ids=("FlexArm-v0",), threads: int = 1) -> dict:
@@ -66,12 +70,6 @@ def run_lock(runs_dir: pathlib.Path, name: str, log=print, timeout: float = 900.
         log(f"{name}: waiting for the process working on it ({holder}) to end")
 
     return exclusive_lock(runs_dir / f".{name}.lock", timeout, on_wait=waiting, poll=0.2)
-
-
-def _write_json(path: pathlib.Path, data) -> None:
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(data, indent=1, sort_keys=True, allow_nan=True))
-    os.replace(tmp, path)
 
 
 def _read_result(path: pathlib.Path, spec: RunSpec) -> dict | None:
@@ -127,14 +125,17 @@ def _train(spec: RunSpec, runs_dir: pathlib.Path, keep_buffers: int, log) -> dic
 
 
 def score(rows: list[dict]) -> dict:
-    """The run's metrics from ``agents.evaluate.evaluate`` rows (see :data:`RUN_METRICS`)."""
+    """The run's metrics from ``agents.evaluate.evaluate`` rows: the nominal step's settling time,
+    peak tip, return, ``settled`` and chatter; the worst settling time and the fraction settled
+    over every case's variants; ``*_score``: the settling times with :data:`UNSETTLED_SCORE`
+    for inf (what Tune and Optuna see)."""
     nominal = next(r for r in rows if r["case"] == "nominal")
     settling = [r["settling_time"] for r in rows]
     out = {"settling_time": nominal["settling_time"], "peak_tip_deflection": nominal["peak_tip_deflection"],
            "return": nominal["episode_return"], "settled": bool(math.isfinite(nominal["settling_time"])),
            "torque_chatter": nominal["torque_chatter"], "worst_settling_time": max(settling),
            "settled_fraction": float(np.mean([math.isfinite(s) for s in settling]))}
-    cap = 2 * EPISODE_S
+    cap = UNSETTLED_SCORE
     out["settling_score"] = out["settling_time"] if out["settled"] else cap
     out["worst_settling_score"] = out["worst_settling_time"] if math.isfinite(out["worst_settling_time"]) else cap
     return out
@@ -177,19 +178,20 @@ def _run_locked(spec: RunSpec, runs_dir: pathlib.Path, cases, evaluate_model, ke
     t1 = time.perf_counter()
     metrics, rows = _evaluate(spec, run_path, cases, evaluate_model)
     history = load_history(RunFolder(run_path))
-    result = {"spec": spec.to_dict(), "metrics": metrics, "rows": _plain(rows),
+    result = {"spec": spec.to_dict(), "metrics": metrics, "rows": plain_rows(rows),
               "history": {k: history[k] for k in ("timesteps", "results", "settling_time", "peak_tip_deflection")},
               "timesteps": int(config.get("timesteps", 0)), "train_wall_time_s": config.get("train_wall_time_s"),
               "session_wall_time_s": round(t1 - t0, 1), "eval_wall_time_s": round(time.perf_counter() - t1, 1),
               "sessions": len(config.get("sessions", [])), "evaluated": evaluate_model, "host": os.uname().nodename,
               "started_at": started, "ended_at": time.time()}
-    _write_json(result_path, result)
+    atomic_write(result_path, json.dumps(result, indent=1, sort_keys=True, allow_nan=True))
     log(f"{spec.name}: nominal step settles in {metrics['settling_time']:.3f} s, peak tip "
         f"{1e3 * metrics['peak_tip_deflection']:.1f} mm, return {metrics['return']:.1f}")
     return result
 
 
-def _plain(rows: list[dict]) -> list[dict]:
+def plain_rows(rows: list[dict]) -> list[dict]:
+    """``evaluate`` rows with numpy scalars as Python numbers (for JSON)."""
     return [{k: (v.item() if isinstance(v, np.generic) else v) for k, v in r.items()} for r in rows]
 
 
