@@ -198,7 +198,8 @@ class ResumePoints(BaseCallback):
         path = self.run.checkpoint_path("resume", steps)
         if self.saved_at == steps:
             return path
-        save_model(self.model, path, self.meta)
+        # the buffer (written and signed) first, the model last: a resume point's zip is its commit
+        # mark, so a process killed between the two leaves no zip without its buffer
         if self.off_policy:
             buffer = self.run.buffer_path(steps)
             if not buffer.exists():
@@ -206,6 +207,8 @@ class ResumePoints(BaseCallback):
                 self.model.save_replay_buffer(tmp)
                 os.replace(tmp, buffer)
                 self.run.sign(buffer)
+        save_model(self.model, path, self.meta)
+        if self.off_policy:
             self.run.prune_buffers(self.keep_buffers)
         self.saved_at = steps
         return path

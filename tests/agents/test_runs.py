@@ -109,6 +109,25 @@ def test_every_run_ends_resumable_and_buffers_are_pruned(tmp_path, hyper):
     assert set(pathlib.Path(tempfile.gettempdir()).glob("SB3-*")) == sb3_logs  # no log folders left in /tmp
 
 
+def test_a_resume_points_zip_is_written_after_its_signed_buffer(tmp_path, hyper, monkeypatch):
+    """The zip is a resume point's commit mark: a process killed before it leaves no zip without
+    its buffer (a sweep's retried trial would otherwise find no usable point and start again)."""
+    import agents.callbacks as callbacks
+
+    seen, save = [], callbacks.save_model
+
+    def recording(model, path, meta, replace=False):
+        if path.name.startswith("resume_"):
+            run = RunFolder(path.parent.parent)
+            buffer = run.buffer_path(int(path.name.split("_")[1]))
+            seen.append(buffer.is_file() and buffer.name in run._signatures())
+        return save(model, path, meta, replace)
+
+    monkeypatch.setattr(callbacks, "save_model", recording)
+    train("sac", timesteps=100, out=tmp_path, eval_freq=50, progress=False, hyperparams_file=hyper)
+    assert seen and all(seen)
+
+
 def test_a_buffer_from_elsewhere_is_not_loaded(tmp_path, hyper):
     run, _ = train("sac", timesteps=60, out=tmp_path, eval_freq=1000, progress=False, hyperparams_file=hyper)
     buffer = run / "checkpoints" / "resume_replay_buffer_60_steps.pkl"
