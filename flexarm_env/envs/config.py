@@ -17,7 +17,7 @@ import numpy as np
 
 from ..model.parameters import PARAMETER_RANGES, ArmParameters
 from ..simulation import ODE_METHODS, make_integrator
-from ..validation import MAX_DURATION, MAX_STEP, MAX_SUBSTEPS, MIN_STEP, duration, real, steps_in, time_step
+from ..validation import MAX_DURATION, MAX_STEP, MAX_SUBSTEPS, MIN_STEP, duration, integer, real, steps_in, time_step
 from .task import ANGLE_ERROR_BOUND, DEFAULT_CONTROL_DT, DEFAULT_HORIZON, DEFAULT_MAX_TORQUE
 
 __all__ = ["FlexArmConfig", "RESET_OPTIONS", "TORQUE_RANGE", "MAX_WEIGHT", "MAX_NOISE", "MAX_EXAGGERATION"]
@@ -32,6 +32,8 @@ MAX_NOISE = 1e3
 #: render_exaggeration: 1e4 draws a 10 um vibration 10 cm tall.
 MAX_EXAGGERATION = 1e4
 RESET_OPTIONS = ("target", "initial_angle", "payload_mass", "payload_inertia")
+#: step_sign: the direction of the slew target - initial_angle.
+STEP_SIGNS = ("positive", "negative", "either")
 WEIGHTS = ("angle_weight", "tip_weight", "rate_weight", "torque_weight", "settle_weight")
 
 
@@ -53,6 +55,18 @@ def payload_range(name, value, field):
     if isinstance(value, (str, bytes)) or np.ndim(value) != 1 or len(value) != 2:
         raise ValueError(f"{name} must be None or a (low, high) pair, got {value!r}")
     lo, hi = (payload(f"{name}[{i}]", v, field) for i, v in enumerate(value))
+    if hi < lo:
+        raise ValueError(f"{name} must be a (low, high) pair with low <= high, got {value!r}")
+    return lo, hi
+
+
+def angle_range(name, value, low_bound, high_bound):
+    """None or a checked (low, high) pair of angles [rad] in [low_bound, high_bound]."""
+    if value is None:
+        return None
+    if isinstance(value, (str, bytes)) or np.ndim(value) != 1 or len(value) != 2:
+        raise ValueError(f"{name} must be None or a (low, high) pair [rad], got {value!r}")
+    lo, hi = (real(f"{name}[{i}]", v, low_bound, high_bound, unit="rad") for i, v in enumerate(value))
     if hi < lo:
         raise ValueError(f"{name} must be a (low, high) pair with low <= high, got {value!r}")
     return lo, hi
@@ -89,6 +103,15 @@ class FlexArmConfig:
     observation_noise: float = _field(0.0, f"std of Gaussian noise on the state observation, in observation units "
                                            f"(at most {MAX_NOISE:g})")
     sensor_noise: float = _field(1.0, f"multiplier of the sensor noise standard deviations (at most {MAX_NOISE:g})")
+    initial_angle_range: tuple[float, float] | None = _field(
+        None, "None or (low, high) [rad], within +-pi: the initial angle drawn at every reset")
+    step_range: tuple[float, float] | None = _field(
+        None, "None or (low, high) [rad], within [0, pi]: the slew |target - initial_angle| drawn at every reset "
+              "(None: the step of target and initial_angle)")
+    step_sign: str | None = _field(None, 'None (the direction of target - initial_angle; positive with step_range), '
+                                         '"positive", "negative" or "either" (drawn at every reset)')
+    observed_modes: int | None = _field(None, "modes in the state observation, at most n_modes (None: all); fewer "
+                                              "simulate dynamics the policy does not observe")
     payload_mass_range: tuple[float, float] | None = _field(
         None, "None or (low, high) [kg]: payload mass drawn at every reset (bounds as ArmParameters')")
     payload_inertia_range: tuple[float, float] | None = _field(
@@ -145,6 +168,25 @@ class FlexArmConfig:
             raise ValueError(f"observation must be 'state' or 'sensors', got {self.observation!r}")
         put("observation_noise", real("observation_noise", self.observation_noise, 0.0, MAX_NOISE))
         put("sensor_noise", real("sensor_noise", self.sensor_noise, 0.0, MAX_NOISE))
+        put("initial_angle_range", angle_range("initial_angle_range", self.initial_angle_range, -math.pi, math.pi))
+        put("step_range", angle_range("step_range", self.step_range, 0.0, math.pi))
+        if self.step_sign is not None and self.step_sign not in STEP_SIGNS:
+            raise ValueError(f"step_sign must be None or one of {STEP_SIGNS}, got {self.step_sign!r}")
+        starts = self.initial_angle_range or (self.initial_angle, self.initial_angle)
+        if self.step_range is not None or self.step_sign is not None:  # target = initial angle + signed step
+            largest = self.step_range[1] if self.step_range else abs(self.target - self.initial_angle)
+            reach = max(abs(a) for a in starts) + largest
+            if reach > ANGLE_ERROR_BOUND:
+                raise ValueError(f"initial angles in {starts} and steps up to {largest:g} rad reach targets beyond "
+                                 f"2 pi ({reach:g} rad)")
+        else:  # the target stays
+            for start in starts:
+                check_step_size(self.target, start)
+        if self.observed_modes is not None:
+            put("observed_modes", integer("observed_modes", self.observed_modes, 1, params.n_modes))
+            if self.observation != "state":
+                raise ValueError("observed_modes applies to the state observation (observation='state'); the sensors "
+                                 "observe the whole beam")
         put("payload_mass_range", payload_range("payload_mass_range", self.payload_mass_range, "payload_mass"))
         put("payload_inertia_range",
             payload_range("payload_inertia_range", self.payload_inertia_range, "payload_inertia"))
@@ -163,6 +205,11 @@ class FlexArmConfig:
     def horizon_steps(self) -> int:
         """Control steps per episode."""
         return self._horizon_steps
+
+    @property
+    def observed_mode_count(self) -> int:
+        """Modes in the state observation (``observed_modes``, or every simulated one)."""
+        return self.params.n_modes if self.observed_modes is None else self.observed_modes
 
     @property
     def weights(self) -> dict:

@@ -79,7 +79,13 @@ class FlexArmEnv(gym.Env):
     = 0.25 m sqrt(K_11 / K_ii). ``env.unwrapped.observation_spec.decode(obs)`` gives the
     physical values back, so a controller can act on observations alone.
     ``observation_noise`` adds Gaussian noise of that standard deviation (in observation
-    units) to every entry but the target.
+    units) to every entry but the target. With ``observed_modes`` m < ``n_modes`` the arm
+    is simulated with all ``n_modes`` and the observation holds the first m modes only
+    (n = m in the table; the tip deflection is still the whole beam's): a plant richer
+    than the observation, for training and testing against unmodelled dynamics
+    (``FlexArmUnmodelled-v0``: 4 simulated, 2 observed). Clamped-mass modes do not depend
+    on how many are kept, so the observation means and scales exactly what the m-mode
+    arm's does.
 
     With ``observation="sensors"``, what a laboratory arm measures, each channel with
     Gaussian noise (standard deviations times ``sensor_noise``):
@@ -119,9 +125,19 @@ class FlexArmEnv(gym.Env):
     ``payload_mass`` [kg] and ``payload_inertia`` [kg m^2] (in the ranges of
     ``ArmParameters``), all checked before anything changes. With ``payload_mass_range`` or
     ``payload_inertia_range`` the payload is drawn uniformly from them at every reset
-    (domain randomisation, off by default). All randomness comes from ``self.np_random``.
-    The clamped-mass modes stay those of the nominal payload, so observations mean the
-    same for every payload.
+    (domain randomisation, off by default). The task family: ``initial_angle_range`` draws
+    the start, ``step_range`` the slew |theta* - theta_0| and ``step_sign="either"`` its
+    direction; with ``step_range`` or ``step_sign`` the target is the start plus the signed
+    step, otherwise it stays ``target``. Draws come in a fixed order (payload mass, payload
+    inertia, start, step, sign), every reset, from ``self.np_random`` only; reset options
+    then replace what they name (a pinned ``initial_angle`` keeps the drawn step). The
+    clamped-mass modes stay those of the nominal payload, so observations mean the same
+    for every payload.
+
+    Registered variants (``flexarm_env.envs.VARIANTS``): ``FlexArmTargets-v0``, slews of 15
+    to 180 degrees either way from a start anywhere in +-180 degrees, payload 0 to 0.3 kg;
+    ``FlexArmUnmodelled-v0``, the nominal task on 4 simulated modes, 2 observed;
+    ``FlexArmTargetsUnmodelled-v0``, both.
 
     ## Episode End
 
@@ -283,7 +299,7 @@ class FlexArmEnv(gym.Env):
     def _observe(self) -> np.ndarray:
         c = self.config
         if c.observation == "state":
-            obs = self._obs
+            obs = self.task.observed(self._obs)
             if c.observation_noise > 0:
                 obs = obs.copy()
                 obs[:-1] += self.np_random.normal(0.0, c.observation_noise, obs.size - 1)

@@ -72,7 +72,9 @@ class SlewTask:
     Attributes
     ----------
     weights : :class:`~flexarm_env.envs.task.RewardWeights`.
-    observation_spec : scales and bounds of the full-state observation.
+    full_observation_spec : scales and bounds of the state of every simulated mode.
+    observation_spec : the same of the observed modes (``observed_modes``; the observation).
+    observed_index : the indices of the observation's entries in the full state's (None: all).
     vector : the packed constants :func:`~flexarm_env.envs.task.evaluate_task` takes.
     sensors : the :class:`~flexarm_env.envs.sensors.SensorModel` (``observation="sensors"``) or None.
     observation_bounds : (dim,) bounds of the observation space [observation units].
@@ -81,8 +83,10 @@ class SlewTask:
     def __init__(self, config: FlexArmConfig, modes):
         self.config = config
         self.weights = RewardWeights(**config.weights)
-        self.observation_spec = ObservationSpec.for_arm(config.params, config.max_torque)
-        self.vector = self.weights.vector(self.observation_spec, config.max_torque, config.control_dt)
+        #: the state of every simulated mode, as evaluate_task writes it
+        self.full_observation_spec = ObservationSpec.for_arm(config.params, config.max_torque)
+        self.observation_spec, self.observed_index = self.full_observation_spec.observed(config.observed_mode_count)
+        self.vector = self.weights.vector(self.full_observation_spec, config.max_torque, config.control_dt)
         self.sensors: SensorModel | None = None
         if config.observation == "sensors":
             self.sensors = sensor_model(modes, config.params.length, self.observation_spec, config.sensor_noise,
@@ -93,8 +97,13 @@ class SlewTask:
 
     @property
     def observation_size(self) -> int:
-        """Entries of the full-state observation evaluate_task writes."""
-        return self.observation_spec.dim
+        """Entries of the full-state observation evaluate_task writes (every simulated mode)."""
+        return self.full_observation_spec.dim
+
+    def observed(self, full):
+        """The observation (last axis) of the state ``full`` evaluate_task wrote: the entries
+        of the observed modes (``observed_modes``), a new array; ``full`` itself if all are."""
+        return full if self.observed_index is None else full[..., self.observed_index]
 
     def max_cost_rate(self, band: float) -> float:
         """Cost per second at the state bounds [1/s] for the angle band ``band`` [rad]."""
@@ -103,8 +112,7 @@ class SlewTask:
     # -- episode start ----------------------------------------------------------------
     def episode_options(self, options) -> dict:
         """The reset ``options``, each checked (ValueError naming the option), as a dict of
-        floats with ``target`` and ``initial_angle`` always present; draws nothing."""
-        c = self.config
+        floats holding the options given; draws nothing."""
         if options is None:
             options = {}
         elif not isinstance(options, collections.abc.Mapping):
@@ -112,11 +120,12 @@ class SlewTask:
         unknown = set(options) - set(RESET_OPTIONS)
         if unknown:
             raise ValueError(f"unknown reset option(s) {sorted(unknown, key=str)}; use {', '.join(RESET_OPTIONS)}")
-        out = {
-            "target": angle("options['target']", options.get("target", c.target)),
-            "initial_angle": angle("options['initial_angle']", options.get("initial_angle", c.initial_angle)),
-        }
-        check_step_size(out["target"], out["initial_angle"])
+        out = {}
+        for name in ("target", "initial_angle"):
+            if name in options:
+                out[name] = angle(f"options[{name!r}]", options[name])
+        if "target" in out and "initial_angle" in out:
+            check_step_size(out["target"], out["initial_angle"])
         for name in ("payload_mass", "payload_inertia"):
             if name in options:
                 out[name] = payload(f"options[{name!r}]", options[name], name)
@@ -126,8 +135,12 @@ class SlewTask:
         """(target, initial angle, payload mass, payload inertia) of a new episode.
 
         Checks the options (:meth:`episode_options`, which its own result passes
-        unchanged), draws the randomised payload from ``rng`` (mass, then inertia), then
-        applies the options.
+        unchanged), then draws from ``rng``, in this order and whatever the options: the
+        payload mass, the payload inertia (each where its range is set), the initial angle
+        (``initial_angle_range``), the step (``step_range``) and its sign (``step_sign``
+        "either"). Options then replace what they name. The target is the configured one
+        unless the step is drawn or signed (``step_range`` or ``step_sign`` set): then it is
+        the initial angle (an option's, if given) plus the signed step.
         """
         c = self.config
         options = self.episode_options(options)
@@ -136,9 +149,27 @@ class SlewTask:
             mass = float(rng.uniform(*c.payload_mass_range))
         if c.payload_inertia_range is not None:
             inertia = float(rng.uniform(*c.payload_inertia_range))
-        mass = options.get("payload_mass", mass)
-        inertia = options.get("payload_inertia", inertia)
-        return options["target"], options["initial_angle"], mass, inertia
+        initial = c.initial_angle
+        if c.initial_angle_range is not None:
+            initial = float(rng.uniform(*c.initial_angle_range))
+        step = c.target - c.initial_angle
+        if c.step_range is not None:
+            step = float(rng.uniform(*c.step_range))
+        if c.step_sign == "either":
+            step = abs(step) if rng.random() < 0.5 else -abs(step)
+        elif c.step_sign == "positive":
+            step = abs(step)
+        elif c.step_sign == "negative":
+            step = -abs(step)
+        initial = options.get("initial_angle", initial)
+        if "target" in options:
+            target = options["target"]
+        elif c.step_range is not None or c.step_sign is not None:
+            target = angle("the drawn target (initial angle + step)", initial + step)
+        else:
+            target = c.target
+        check_step_size(target, initial)
+        return (target, initial, options.get("payload_mass", mass), options.get("payload_inertia", inertia))
 
     @staticmethod
     def angle_band(target: float, initial_angle: float) -> float:

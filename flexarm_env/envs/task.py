@@ -98,6 +98,23 @@ class ObservationSpec:
     def dim(self) -> int:
         return len(self.scales)
 
+    def observed(self, n_observed: int) -> tuple[ObservationSpec, np.ndarray | None]:
+        """The spec of the observation that keeps the first ``n_observed`` modes, and the
+        indices of its entries in this one's (None: all kept).
+
+        Clamped-mass modes do not depend on how many are kept, so the kept entries mean
+        and scale exactly what they do in an arm simulated with ``n_observed`` modes.
+        """
+        n, m = self.n_modes, int(n_observed)
+        if not 1 <= m <= n:
+            raise ValueError(f"n_observed must be in [1, {n}], got {n_observed!r}")
+        if m == n:
+            return self, None
+        index = np.r_[0, 1, 2 : 2 + m, 2 + n : 2 + n + m, 2 + 2 * n, 3 + 2 * n]
+        spec = ObservationSpec(m, self.scales[index].copy(), self.bounds[index].copy(), self.q_bound[:m].copy(),
+                               self.qd_bound[:m].copy(), tuple(self.names[i] for i in index))
+        return spec, index
+
     def decode(self, obs) -> dict:
         """Physical values (SI) from an observation (or a batch of them, last axis)."""
         v = np.asarray(obs, dtype=float) * self.scales

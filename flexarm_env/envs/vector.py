@@ -207,7 +207,7 @@ class FlexArmVectorEnv(VectorEnv):
     def _observation(self, i: int) -> np.ndarray:
         if self._use_sensors:
             return self._out.sensor_obs[i].astype(np.float32)
-        obs = self._out.obs[i]
+        obs = self.task.observed(self._out.obs[i])
         sigma = self.config.observation_noise
         if sigma > 0:
             obs = obs.copy()
@@ -319,7 +319,7 @@ class FlexArmVectorEnv(VectorEnv):
         if self._use_sensors or c.observation_noise > 0:
             obs = np.stack([self._observation(i) for i in range(N)])
         else:  # no per-env randomness: one cast for the batch
-            obs = o.obs.astype(np.float32)
+            obs = self.task.observed(o.obs).astype(np.float32)
         infos = self._infos(np.ones(N, dtype=bool), penalty, errors)
         for i, t_good in sim_time.items():
             infos["time"][i] = t_good
