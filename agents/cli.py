@@ -1,4 +1,4 @@
-"""The flexarm command: compare (classical baselines), train, evaluate, select, sweep (agents), warmup.
+"""The flexarm command: compare (classical baselines), train, evaluate, select, sweep, ship (agents), warmup.
 
 Subcommands import their dependencies lazily: ``flexarm compare`` needs neither torch nor
 Stable-Baselines3.
@@ -8,13 +8,14 @@ from __future__ import annotations
 
 import sys
 
-USAGE = """usage: flexarm {compare,train,evaluate,select,sweep,warmup} [options]
+USAGE = """usage: flexarm {compare,train,evaluate,select,sweep,ship,warmup} [options]
 
   compare    the paper's example: both controllers on both formulations, metrics and figures
   train      train an SB3 agent (sac, td3, ppo) on FlexArm-v0 or FlexArmResidual-v0
-  evaluate   evaluate agents and classical controllers on the step, payload, noise, targets
+  evaluate   evaluate agents and classical controllers on the step, payload, noise, targets, unmodelled modes
   select     rank a training run's checkpoints on the nominal step by the bar
   sweep      algorithms x seeds x hyperparameters on Ray Tune (local, or a cluster), tables over seeds
+  ship       export one agent per family of a finished sweep, by a rule fixed in advance, with model cards
   warmup     compile the simulator kernels into numba's cache (the first run otherwise does)
 
 'flexarm <command> --help' for the options of a command.
@@ -38,6 +39,8 @@ def main(argv=None) -> int:
         from agents.select import main as run
     elif command == "sweep":
         from agents.sweep.cli import main as run
+    elif command == "ship":
+        from agents.sweep.ship import main as run
     elif command == "warmup":
         from flexarm_env.warmup import main as run
     else:

@@ -2,7 +2,7 @@
 
     flexarm evaluate [--pretrained] [--agent [algo=]path.zip[@env_id] ...]
                      [--controllers fl composite pd zv zvd time_optimal nmpc]
-                     [--cases nominal payload noise targets]
+                     [--cases nominal payload noise targets unmodelled]
                      [--out out/evaluate] [--address ADDRESS] [--trust-model-file]
 
 An agent's algorithm and env (FlexArm-v0 or FlexArmResidual-v0) are read from the model file
@@ -27,7 +27,14 @@ Cases (every policy, deterministic, the same seeds):
   keep their nominal models and observation scales);
 * ``noise``: Gaussian observation noise of standard deviation 0.001, 0.003, 0.01 (observation
   units), three seeds each, metrics averaged;
-* ``targets``: steps to 30, 60 and 120 degrees.
+* ``targets``: steps from 0 to 15, 30, 60, 120, 180 and -90 degrees;
+* ``unmodelled``: the nominal step on arms with 3 and 4 bending modes (the third at 85 Hz),
+  the policy observing the first two (``observed_modes=2``): dynamics it was not given.
+
+Every case pins the target, the start and the payload (reset options), and an agent keeps
+the interface of its training env (``observation``, ``observed_modes``, ``max_torque``,
+``control_dt``, a residual agent's ``base`` and ``residual_bound``; read from its model file),
+so an agent trained on the task family is scored on exactly these episodes.
 
 Writes ``metrics.csv`` (one row per policy, case, variant and seed, the metrics of
 :mod:`controllers.metrics`), ``summary.md`` (the table printed) and one figure per case,
@@ -56,13 +63,21 @@ from .run_folder import check_writable
 __all__ = ["CASES", "rollout", "evaluate", "main"]
 
 DEG = math.pi / 180
+#: Every case pins the whole task through reset options, so that a policy whose training env
+#: drew targets, starts or payloads (``step_range``, ...) is evaluated on exactly these.
+NOMINAL = {"target": 90 * DEG, "initial_angle": 0.0, "payload_mass": 0.1, "payload_inertia": 0.001}
+#: The slews of the targets case [deg] (from 0): both ends of the task family and a negative one.
+TARGETS = (15, 30, 60, 120, 180, -90)
+#: The unmodelled-modes case: 3 and 4 bending modes simulated, the two of the nominal model observed.
+UNMODELLED = (3, 4)
 CASES = {
-    "nominal": [({}, {}, [0])],
-    "payload": [({}, {"payload_mass": m}, [0]) for m in (0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3)],
-    "noise": [({"observation_noise": s}, {}, [0, 1, 2]) for s in (0.001, 0.003, 0.01)],
-    "targets": [({}, {"target": d * DEG}, [0]) for d in (30, 60, 120)],
+    "nominal": [({}, NOMINAL, [0])],
+    "payload": [({}, {**NOMINAL, "payload_mass": m}, [0]) for m in (0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3)],
+    "noise": [({"observation_noise": s}, NOMINAL, [0, 1, 2]) for s in (0.001, 0.003, 0.01)],
+    "targets": [({}, {**NOMINAL, "target": d * DEG}, [0]) for d in TARGETS],
+    "unmodelled": [({"n_modes": n, "observed_modes": 2}, NOMINAL, [0]) for n in UNMODELLED],
 }
-SHOWN = {"nominal": [0], "payload": [0, 2, 4, 6], "noise": [0, 1, 2], "targets": [0, 1, 2]}
+SHOWN = {"nominal": [0], "payload": [0, 2, 4, 6], "noise": [0, 1, 2], "targets": [0, 1, 3, 4, 5], "unmodelled": [0, 1]}
 
 
 def variant_label(case, env_kwargs, options):
@@ -72,16 +87,21 @@ def variant_label(case, env_kwargs, options):
         return f"noise {env_kwargs['observation_noise']:g}"
     if case == "targets":
         return f"target {round(options['target'] / DEG)} deg"
+    if case == "unmodelled":
+        return f"{env_kwargs['n_modes']} modes, {env_kwargs['observed_modes']} observed"
     return "90 deg, 0.1 kg"
 
 
 def make_env(spec: PolicySpec, env_kwargs: dict):
+    """The env of ``spec``'s policy for a case of ``env_kwargs``, with the policy's interface."""
     import gymnasium as gym
 
     import agents  # noqa: F401  (registers FlexArmResidual-v0)
     import flexarm_env  # noqa: F401
 
-    return gym.make(spec.env_id, **env_kwargs)
+    from .policies import case_env_kwargs
+
+    return gym.make(spec.env_id, **case_env_kwargs(spec.env_kwargs, env_kwargs))
 
 
 def rollout(policy, env, seed=0, options=None) -> dict:
@@ -176,6 +196,9 @@ def evaluate_group(spec: PolicySpec, case: str, env_kwargs: dict, episodes, max_
     """One policy on the episodes of one case that share env kwargs: (metric rows, runs)."""
     from controllers.metrics import step_metrics
 
+    from .policies import case_env_kwargs
+
+    env_kwargs = case_env_kwargs(spec.env_kwargs, env_kwargs)
     env = make_env(spec, env_kwargs)
     policy = spec.build(env)
     if batched and spec.env_id == "FlexArm-v0" and getattr(policy, "batched", True):

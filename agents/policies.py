@@ -18,11 +18,39 @@ from controllers import CONTROLLERS
 from .config import ALGOS, ConfigError
 from .model_files import ENV_IDS
 
-__all__ = ["PolicySpec", "PRETRAINED_DIR", "load_manifest", "parse_agent", "agent_spec", "pretrained_specs",
+__all__ = ["PolicySpec", "INTERFACE_KWARGS", "interface_kwargs", "case_env_kwargs",
+           "PRETRAINED_DIR", "load_manifest", "parse_agent", "agent_spec", "pretrained_specs",
            "CONTROLLER_NAMES", "export_for_shipping"]
 
 PRETRAINED_DIR = pathlib.Path(__file__).parent / "pretrained"
 CONTROLLER_NAMES = tuple(CONTROLLERS)  # fl, composite, pd, zv, zvd
+
+
+#: The training env kwargs that make a policy's interface: what it observes and what its
+#: action means. They go with the policy into every evaluation case; the others (the task,
+#: the plant: targets, payloads, modes simulated) are the case's.
+INTERFACE_KWARGS = ("observation", "observed_modes", "max_torque", "control_dt", "residual_bound", "base")
+
+
+def interface_kwargs(env_kwargs: dict | None) -> dict:
+    """The interface part of a policy's training env kwargs (see :data:`INTERFACE_KWARGS`):
+    ``observed_modes`` is the number of modes observed (``n_modes`` when it was not given)."""
+    env_kwargs = dict(env_kwargs or {})
+    out = {k: env_kwargs[k] for k in INTERFACE_KWARGS if env_kwargs.get(k) is not None}
+    if "observed_modes" not in out and env_kwargs.get("n_modes") is not None \
+            and env_kwargs.get("observation", "state") == "state":
+        out["observed_modes"] = env_kwargs["n_modes"]
+    return out
+
+
+def case_env_kwargs(interface: dict, case_kwargs: dict) -> dict:
+    """The env kwargs of an evaluation case for a policy of ``interface``: the case's plant
+    and task, the policy's interface; at least as many modes simulated as it observes."""
+    out = {**case_kwargs, **interface}
+    observed = out.get("observed_modes")
+    if observed is not None and int(observed) > int(out.get("n_modes") or 2):
+        out["n_modes"] = int(observed)
+    return out
 
 
 @dataclasses.dataclass(frozen=True)
@@ -33,6 +61,8 @@ class PolicySpec:
     algo: str | None = None
     path: str | None = None
     trust_model_file: bool = False  # load with SB3's full (code-running) loader
+    #: the interface kwargs of its training env (:func:`interface_kwargs`), in every case
+    env_kwargs: dict = dataclasses.field(default_factory=dict)
 
     def build(self, env):
         """The policy object (with ``predict``) for ``env`` (already wrapped for residual agents).
@@ -56,10 +86,13 @@ def agent_spec(path, algo: str | None = None, env_id: str | None = None, name: s
     from .model_files import describe
 
     path = pathlib.Path(path)
-    algo, env_id, _, _ = describe(path, algo, env_id, trust_model_file)
+    algo, env_id, meta, _ = describe(path, algo, env_id, trust_model_file)
     if name is None:
         name = f"{algo}:{path.stem}" + ("+residual" if env_id != "FlexArm-v0" and "resid" not in path.stem else "")
-    return PolicySpec(name, "agent", env_id, algo, str(path), trust_model_file)
+    kwargs = (meta or {}).get("env_kwargs")
+    if kwargs is not None and not isinstance(kwargs, dict):
+        raise ConfigError(f"{str(path)!r}: its metadata's env_kwargs is not a mapping ({kwargs!r})")
+    return PolicySpec(name, "agent", env_id, algo, str(path), trust_model_file, interface_kwargs(kwargs))
 
 
 def parse_agent(text: str, trust_model_file: bool = False) -> PolicySpec:

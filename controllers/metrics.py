@@ -21,6 +21,10 @@ All take time series sampled at times ``t`` (the torque at ``t[k]`` held until `
   chatter that has died out before the last second (a policy chattering during the slew
   only has ``torque_chatter`` 0 but not this);
 * ``episode_return``: the sum of the rewards, when given.
+
+:func:`torque_variation_floor` is the least total torque variation sum |T[k+1] - T[k]| with
+which an arm of rigid-body inertia J can settle a step by its settling time: the floor under
+``torque_chatter_episode`` times the number of steps, for any policy.
 """
 
 from __future__ import annotations
@@ -33,7 +37,7 @@ import numpy as np
 from flexarm_env.envs.task import ANGLE_BAND_FRACTION as ANGLE_BAND  # fraction of the step
 from flexarm_env.envs.task import TIP_BAND, angle_band  # [m]; band [rad] of a step
 
-__all__ = ["ANGLE_BAND", "METRIC_UNITS", "TIP_BAND", "step_metrics"]
+__all__ = ["ANGLE_BAND", "METRIC_UNITS", "TIP_BAND", "step_metrics", "torque_variation_floor"]
 
 METRIC_UNITS = {
     "rise_time": "s",
@@ -51,6 +55,30 @@ METRIC_UNITS = {
     "itae": "rad s^2",
     "episode_return": "-",
 }
+
+
+def torque_variation_floor(inertia: float, step: float, settling_time: float, band: float = ANGLE_BAND) -> float:
+    r"""The least total variation of the torque [N m] that settles a rest-to-rest step of
+    ``step`` [rad] by ``settling_time`` [s] on an arm of rigid-body inertia ``inertia`` [kg m^2].
+
+    .. math::  V = \sum_k |T_{k+1} - T_k| \ge 16 J (1 - b) |\Delta\theta| / t_s^2
+
+    The angular momentum about the hub obeys :math:`J \ddot\Phi = T` for the mean rotation
+    :math:`\Phi` (the joint angle plus the modal terms), whatever the modes. A torque that
+    starts at 0, peaks at a > 0 and at -c < 0 and ends at 0 varies by at least 2(a + c), and
+    moves :math:`\Phi` rest to rest in time t by at most :math:`a c t^2 / (2 J (a + c))`; by
+    the mean inequality :math:`ac/(a+c) \le (a+c)/4`, so :math:`V \ge 16 J \Delta\Phi / t^2`,
+    with equality for the rigid bang-bang slew. Settling needs :math:`\Delta\Phi` at least the
+    step less the band ``b`` (2 % of it) when the tip is at rest; the modes and a rate left at
+    the settling time make the bound an estimate there, not a theorem (every controller of
+    the project stays above it: ``tests/controllers/test_metrics.py``).
+    """
+    for name, v in (("inertia", inertia), ("settling_time", settling_time)):
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise ValueError(f"{name} must be a positive number, got {v!r}")
+    if not (isinstance(band, (int, float)) and 0 <= band < 1):
+        raise ValueError(f"band must be in [0, 1), got {band!r}")
+    return 16.0 * inertia * (1.0 - band) * abs(float(step)) / settling_time**2
 
 
 def _first_crossing(t, progress, level):

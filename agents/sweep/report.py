@@ -38,6 +38,10 @@ __all__ = ["write_report", "table_rows", "format_markdown"]
 
 STATS = (("settling_time", "settle [s]", 1.0), ("peak_tip_deflection", "peak tip [mm]", 1e3),
          ("return", "return", 1.0))
+#: Shown (median over seeds [95 % CI]) where the sweep's cases give them (NaN otherwise).
+CASE_STATS = (("worst_task_settling_time", "worst settle, nominal + payloads + targets [s]", 1.0),
+              ("torque_chatter_episode", "chatter, episode [N m]", 1.0),
+              ("unmodelled_chatter", "chatter, unmodelled plant [N m]", 1.0))
 
 
 def _num(v, digits=3):
@@ -70,6 +74,11 @@ def table_rows(results: list[dict], controllers: dict, failed: list[dict] = (), 
             row["settled_fraction"] = float(np.mean(settled))
             row["settled_fraction_lo"], row["settled_fraction_hi"] = bootstrap_ci(settled, np.mean, reps)
             row["worst_settling_time_median"] = float(np.median([r["metrics"]["worst_settling_time"] for r in runs]))
+            for key, _, _ in CASE_STATS:
+                values = [float(r["metrics"].get(key, math.nan)) for r in runs]
+                if not any(math.isnan(v) for v in values):
+                    row[f"{key}_median"] = float(np.median(values))
+                    row[f"{key}_median_lo"], row[f"{key}_median_hi"] = bootstrap_ci(values, np.median, reps)
             row["steps"] = int(np.median([r["timesteps"] for r in runs]))
             row["train_wall_time_s"] = float(np.median([r["train_wall_time_s"] or math.nan for r in runs]))
         rows.append(row)
@@ -80,6 +89,10 @@ def table_rows(results: list[dict], controllers: dict, failed: list[dict] = (), 
             row.update({f"{key}_{k}": v for k in ("median", "median_lo", "median_hi", "iqm", "iqm_lo", "iqm_hi")})
         row["settled_fraction"] = row["settled_fraction_lo"] = row["settled_fraction_hi"] = float(metrics["settled"])
         row["worst_settling_time_median"] = float(metrics["worst_settling_time"])
+        for key, _, _ in CASE_STATS:
+            v = float(metrics.get(key, math.nan))
+            if not math.isnan(v):
+                row[f"{key}_median"] = row[f"{key}_median_lo"] = row[f"{key}_median_hi"] = v
         rows.append(row)
     return rows
 
@@ -88,7 +101,9 @@ def format_markdown(rows: list[dict], cases, title: str) -> str:
     head = ["configuration", "seeds"]
     for _, label, _ in STATS:
         head += [f"{label} median [95% CI]", f"{label} IQM [95% CI]"]
-    head += ["settled", "worst settle [s]" if len(cases) > 1 else None, "steps", "train [s]"]
+    head += ["settled", "worst settle [s]" if len(cases) > 1 else None]
+    shown = [(key, label) for key, label, _ in CASE_STATS if any(f"{key}_median" in r for r in rows)]
+    head += [f"{label} median [95% CI]" for _, label in shown] + ["steps", "train [s]"]
     head = [h for h in head if h is not None]
     lines = [f"# {title}", "",
              "Over seeds: median and interquartile mean (IQM) with 95 % percentile-bootstrap intervals; "
@@ -115,6 +130,14 @@ def format_markdown(rows: list[dict], cases, title: str) -> str:
                      else f"{frac:.2f} [{r['settled_fraction_lo']:.2f}, {r['settled_fraction_hi']:.2f}]")
         if len(cases) > 1:
             cells.append(_num(r["worst_settling_time_median"]))
+        for key, _ in shown:
+            if f"{key}_median" not in r:
+                cells.append("")
+            elif r["kind"] == "controller":
+                cells.append(_num(r[f"{key}_median"]))
+            else:
+                cells.append(f"{_num(r[f'{key}_median'])} [{_num(r[f'{key}_median_lo'])}, "
+                             f"{_num(r[f'{key}_median_hi'])}]")
         cells += [str(r.get("steps", "")), _num(r.get("train_wall_time_s"), 0) if r.get("train_wall_time_s") else ""]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"

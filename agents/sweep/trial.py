@@ -124,17 +124,30 @@ def _train(spec: RunSpec, runs_dir: pathlib.Path, keep_buffers: int, log) -> dic
     return config
 
 
+#: The cases of the task (not of the sensor or the plant): what ``worst_task_settling_time`` covers.
+TASK_CASES = ("nominal", "payload", "targets")
+
+
 def score(rows: list[dict]) -> dict:
     """The run's metrics from ``agents.evaluate.evaluate`` rows: the nominal step's settling time,
-    peak tip, return, ``settled`` and chatter; the worst settling time and the fraction settled
-    over every case's variants; ``*_score``: the settling times with :data:`UNSETTLED_SCORE`
-    for inf (what Tune and Optuna see)."""
+    peak tip, return, ``settled`` and chatter (last second; ``torque_chatter_episode``: the
+    whole episode); the worst settling time and the fraction settled over every case's
+    variants; ``worst_task_settling_time`` over the task's cases (:data:`TASK_CASES`);
+    ``unmodelled_chatter`` / ``unmodelled_settling_time``: the worst episode chatter and
+    settling time of the unmodelled-modes case (NaN without it); ``*_score``: the settling
+    times with :data:`UNSETTLED_SCORE` for inf (what Tune and Optuna see)."""
     nominal = next(r for r in rows if r["case"] == "nominal")
     settling = [r["settling_time"] for r in rows]
     out = {"settling_time": nominal["settling_time"], "peak_tip_deflection": nominal["peak_tip_deflection"],
            "return": nominal["episode_return"], "settled": bool(math.isfinite(nominal["settling_time"])),
            "torque_chatter": nominal["torque_chatter"], "worst_settling_time": max(settling),
            "settled_fraction": float(np.mean([math.isfinite(s) for s in settling]))}
+    task = [r["settling_time"] for r in rows if r["case"] in TASK_CASES]
+    out["worst_task_settling_time"] = max(task) if task else math.nan
+    out["torque_chatter_episode"] = nominal.get("torque_chatter_episode", math.nan)
+    unmodelled = [r for r in rows if r["case"] == "unmodelled"]
+    out["unmodelled_chatter"] = max(r["torque_chatter_episode"] for r in unmodelled) if unmodelled else math.nan
+    out["unmodelled_settling_time"] = max(r["settling_time"] for r in unmodelled) if unmodelled else math.nan
     cap = UNSETTLED_SCORE
     out["settling_score"] = out["settling_time"] if out["settled"] else cap
     out["worst_settling_score"] = out["worst_settling_time"] if math.isfinite(out["worst_settling_time"]) else cap

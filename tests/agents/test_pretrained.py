@@ -5,7 +5,7 @@ import math
 import pytest
 
 from agents.evaluate import make_env, rollout
-from agents.policies import load_manifest, pretrained_specs
+from agents.policies import PRETRAINED_DIR, load_manifest, pretrained_specs
 from controllers.metrics import step_metrics
 
 SPECS = pretrained_specs()
@@ -13,7 +13,9 @@ SPECS = pretrained_specs()
 
 def test_manifest_records_how_each_agent_was_made():
     for entry in load_manifest():
-        assert entry["command"].startswith("flexarm train") and isinstance(entry["seed"], int)
+        assert entry["command"].startswith(("flexarm train", "flexarm sweep")) and isinstance(entry["seed"], int)
+        if entry["command"].startswith("flexarm sweep"):  # a sweep family's agent has its model card
+            assert (PRETRAINED_DIR / entry["card"]).is_file() and "selected_by" in entry
         assert entry["timesteps"] > 0 and entry["train_wall_time_s"] > 0
 
 

@@ -116,13 +116,13 @@ def test_bad_input_gives_a_message_and_no_traceback(args, message, tmp_path):
 
 
 def test_batched_evaluation_gives_the_single_env_numbers():
-    from agents.evaluate import evaluate
+    from agents.evaluate import TARGETS, evaluate
     from agents.policies import PolicySpec
 
     specs = [PolicySpec("fl", "controller"), PolicySpec("zvd", "controller")]
     rows_b, _ = evaluate(specs, ["targets"], batched=True)
     rows_s, _ = evaluate(specs, ["targets"], batched=False)
-    assert len(rows_b) == len(rows_s) == 6
+    assert len(rows_b) == len(rows_s) == 2 * len(TARGETS)
     for a, b in zip(rows_b, rows_s):
         assert (a["policy"], a["variant"]) == (b["policy"], b["variant"])
         for k in ("settling_time", "peak_tip_deflection", "itae", "episode_return", "control_energy"):

@@ -51,3 +51,34 @@ def test_chatter_over_the_episode_sees_what_the_last_second_misses():
     assert m["torque_chatter_episode"] == pytest.approx((5 + 59 * 10 + 5) / 599, rel=1e-12)
     steady = step_metrics(t, np.ones_like(t), 0 * t, np.full(601, 3.0), 1.0, 0.0)
     assert steady["torque_chatter_episode"] == 0.0
+
+
+def test_the_torque_variation_floor():
+    from controllers.metrics import torque_variation_floor
+
+    # equality for the rigid bang-bang slew: level A for t_f/2, then -A (Singh's rigid bound)
+    J, theta, A = 0.741, math.pi / 2, 20.0
+    t_f = 2 * math.sqrt(theta * J / A)
+    assert torque_variation_floor(J, theta, t_f, band=0.0) == pytest.approx(4 * A)  # 0 -> A -> -A -> 0
+    assert torque_variation_floor(J, -theta, t_f, band=0.0) == pytest.approx(4 * A)
+    for bad in ({"inertia": 0.0}, {"settling_time": math.inf}, {"band": 1.0}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            torque_variation_floor(**{"inertia": J, "step": theta, "settling_time": 0.5, **bad})
+
+
+def test_every_controller_varies_its_torque_more_than_the_floor():
+    from agents.evaluate import evaluate
+    from agents.policies import PolicySpec
+    from controllers.metrics import torque_variation_floor
+    from flexarm_env.model import ArmParameters
+
+    J = ArmParameters().rigid_inertia
+    rows, _ = evaluate([PolicySpec(n, "controller") for n in ("fl", "composite", "pd", "zv", "zvd")],
+                       ["nominal", "targets"])
+    for r in rows:
+        if not math.isfinite(r["settling_time"]):
+            continue
+        step = math.radians(90 if r["case"] == "nominal" else float(r["variant"].split()[1]))
+        variation = r["torque_chatter_episode"] * 599  # the mean over the 599 differences of 600 held torques
+        floor = torque_variation_floor(J, step, r["settling_time"])
+        assert variation >= floor, (r["policy"], r["variant"], variation, floor)
