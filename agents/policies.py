@@ -29,7 +29,8 @@ CONTROLLER_NAMES = tuple(CONTROLLERS)  # fl, composite, pd, zv, zvd
 #: The training env kwargs that make a policy's interface: what it observes and what its
 #: action means. They go with the policy into every evaluation case; the others (the task,
 #: the plant: targets, payloads, modes simulated) are the case's.
-INTERFACE_KWARGS = ("observation", "observed_modes", "max_torque", "control_dt", "residual_bound", "base")
+INTERFACE_KWARGS = ("observation", "observed_modes", "max_torque", "control_dt", "residual_bound", "base",
+                    "observe_base")
 
 
 def interface_kwargs(env_kwargs: dict | None) -> dict:

@@ -1,11 +1,12 @@
-"""Residual RL on top of composite control: the agent adds a bounded correction.
+"""Residual RL on top of a classical controller: the agent adds a bounded correction.
 
-``FlexArmResidual-v0`` is FlexArm-v0 whose action a in [-1, 1] is added to the composite
-controller's normalized torque after scaling by ``residual_bound``:
+``FlexArmResidual-v0`` is FlexArm-v0 whose action a in [-1, 1] is added to a base
+controller's normalized torque (``base``: composite control by default) after scaling by
+``residual_bound``:
 
-    torque = max_torque * clip(u_composite(obs) + residual_bound * a, -1, 1).
+    torque = max_torque * clip(u_base(obs) + residual_bound * a, -1, 1).
 
-At a = 0 the env behaves exactly like composite control, so learning starts from a policy
+At a = 0 the env behaves exactly like its base controller, so learning starts from a policy
 that already settles the slew and only has to find what improves it. The controller is
 built from its own nominal model, like every classical baseline.
 """
@@ -32,10 +33,15 @@ class ResidualComposite(gym.Wrapper):
     (``info["reward_action_rate"]``; a_{-1} = 0): it penalises the agent's own step-to-step
     change, not the base controller's planned switches. 0 (the default) leaves the reward
     the env's.
+
+    ``observe_base=True`` appends to the observation what the agent cannot otherwise know of a
+    time-varying base (a shaped slew, a tracked plan) once targets and starts vary: the base's
+    normalised torque for this step (in [-1, 1]) and the elapsed fraction of the horizon
+    (in [0, 1]), as residual policy learning does (Silver et al. 2018, Johannink et al. 2019).
     """
 
     def __init__(self, env: gym.Env, residual_bound: float = 0.25, controller: str = "composite",
-                 action_rate_weight: float = 0.0):
+                 action_rate_weight: float = 0.0, observe_base: bool = False):
         super().__init__(env)
         if isinstance(residual_bound, bool) or not isinstance(residual_bound, (int, float)) or not (
             math.isfinite(residual_bound) and 0 < residual_bound <= 2
@@ -45,36 +51,56 @@ class ResidualComposite(gym.Wrapper):
             math.isfinite(action_rate_weight) and 0 <= action_rate_weight <= 1e6
         ):
             raise ValueError(f"action_rate_weight must be in [0, 1e6], got {action_rate_weight!r}")
+        if not isinstance(observe_base, (bool, np.bool_)):
+            raise ValueError(f"observe_base must be True or False, got {observe_base!r}")
         self.residual_bound = float(residual_bound)
         self.action_rate_weight = float(action_rate_weight)
+        self.observe_base = bool(observe_base)
         self.controller = make_controller(controller, env)
-        self._obs = None
+        if self.observe_base:
+            inner = env.observation_space
+            self.observation_space = gym.spaces.Box(np.append(inner.low, [-1.0, 0.0]).astype(np.float32),
+                                                    np.append(inner.high, [1.0, 1.0]).astype(np.float32),
+                                                    dtype=np.float32)
+        self._horizon = float(env.unwrapped.config.horizon)
         self._state = None
-        self._start = np.ones(1, dtype=bool)
+        self._base = None
         self._last_action = 0.0
+
+    def _next_base(self, obs, start: bool):
+        """The base's action for the coming step (its policy state advanced), from ``obs``."""
+        base, self._state = self.controller.predict(obs, self._state, np.full(1, start))
+        self._base = np.asarray(base, dtype=np.float64).reshape(1)
+
+    def _observe(self, obs, time: float):
+        if not self.observe_base:
+            return obs
+        extra = np.array([min(max(self._base[0], -1.0), 1.0), min(time / self._horizon, 1.0)], dtype=np.float32)
+        return np.concatenate([obs, extra])
 
     def reset(self, **kwargs):
         obs, info = self.env.reset(**kwargs)
-        self._obs, self._state = obs, None
-        self._start = np.ones(1, dtype=bool)
+        self._state = None
         self._last_action = 0.0
-        return obs, info
+        self._next_base(obs, True)
+        return self._observe(obs, 0.0), info
 
     def step(self, action):
         a = np.asarray(action, dtype=np.float64).reshape(-1)
         if a.size != 1 or not np.all(np.isfinite(a)):
             raise ValueError(f"action must be one finite number, got {action!r}")
-        base, self._state = self.controller.predict(self._obs, self._state, self._start)
-        self._start = np.zeros(1, dtype=bool)
-        total = np.clip(base.astype(np.float64) + self.residual_bound * np.clip(a, -1.0, 1.0), -1.0, 1.0)
+        if self._base is None:
+            raise gym.error.ResetNeeded("call reset before step")
+        base = self._base
+        total = np.clip(base + self.residual_bound * np.clip(a, -1.0, 1.0), -1.0, 1.0)
         obs, reward, terminated, truncated, info = self.env.step(total.astype(np.float32))
         info["base_torque"] = float(base[0]) * self.controller.max_torque
         action = float(np.clip(a[0], -1.0, 1.0))
         rate = -self.action_rate_weight * (action - self._last_action) ** 2
         self._last_action = action
         info["reward_action_rate"] = rate
-        self._obs = obs
-        return obs, float(reward) + rate, terminated, truncated, info
+        self._next_base(obs, False)
+        return self._observe(obs, info["time"]), float(reward) + rate, terminated, truncated, info
 
 
 #: The classical controllers a residual agent can act on: cheap for any target (the
@@ -83,14 +109,15 @@ BASES = ("composite", "zvd", "zv", "fl", "pd", "time_optimal")
 
 
 def make_residual_env(residual_bound: float = 0.25, render_mode=None, base: str = "composite",
-                      action_rate_weight: float = 0.0, **kwargs) -> gym.Env:
+                      action_rate_weight: float = 0.0, observe_base: bool = False, **kwargs) -> gym.Env:
     """Entry point of FlexArmResidual-v0: the agent's action corrects ``base``'s torque
     (a classical controller's name, default composite control), with the smoothness term
-    ``action_rate_weight`` (:class:`ResidualComposite`); kwargs go to FlexArmEnv."""
+    ``action_rate_weight`` and the base in the observation with ``observe_base``
+    (:class:`ResidualComposite`); kwargs go to FlexArmEnv."""
     if base not in BASES:
         raise ValueError(f"base must be one of {', '.join(BASES)}, got {base!r}")
     return ResidualComposite(FlexArmEnv(render_mode=render_mode, **kwargs), residual_bound, controller=base,
-                             action_rate_weight=action_rate_weight)
+                             action_rate_weight=action_rate_weight, observe_base=observe_base)
 
 
 def register() -> None:

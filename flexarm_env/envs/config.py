@@ -108,6 +108,9 @@ class FlexArmConfig:
     step_range: tuple[float, float] | None = _field(
         None, "None or (low, high) [rad], within [0, pi]: the slew |target - initial_angle| drawn at every reset "
               "(None: the step of target and initial_angle)")
+    step_values: tuple[float, ...] | None = _field(
+        None, "None or slews [rad], each in (0, pi]: |target - initial_angle| drawn among them at every reset (a grid "
+              "family; exclusive with step_range)")
     step_sign: str | None = _field(None, 'None (the direction of target - initial_angle; positive with step_range), '
                                          '"positive", "negative" or "either" (drawn at every reset)')
     observed_modes: int | None = _field(None, "modes in the state observation, at most n_modes (None: all); fewer "
@@ -170,11 +173,23 @@ class FlexArmConfig:
         put("sensor_noise", real("sensor_noise", self.sensor_noise, 0.0, MAX_NOISE))
         put("initial_angle_range", angle_range("initial_angle_range", self.initial_angle_range, -math.pi, math.pi))
         put("step_range", angle_range("step_range", self.step_range, 0.0, math.pi))
+        if self.step_values is not None:
+            values = self.step_values
+            if isinstance(values, (str, bytes)) or np.ndim(values) != 1 or len(values) == 0:
+                raise ValueError(f"step_values must be None or a non-empty sequence of slews [rad], got {values!r}")
+            values = tuple(real(f"step_values[{i}]", v, 0.0, math.pi, low_open=True, unit="rad")
+                           for i, v in enumerate(values))
+            if len(set(values)) != len(values):
+                raise ValueError(f"step_values holds a slew twice: {values!r}")
+            if self.step_range is not None:
+                raise ValueError("give step_range or step_values, not both")
+            put("step_values", values)
         if self.step_sign is not None and self.step_sign not in STEP_SIGNS:
             raise ValueError(f"step_sign must be None or one of {STEP_SIGNS}, got {self.step_sign!r}")
         starts = self.initial_angle_range or (self.initial_angle, self.initial_angle)
-        if self.step_range is not None or self.step_sign is not None:  # target = initial angle + signed step
-            largest = self.step_range[1] if self.step_range else abs(self.target - self.initial_angle)
+        if self.drawn_step:  # target = initial angle + signed step
+            largest = (self.step_range[1] if self.step_range else max(self.step_values) if self.step_values
+                       else abs(self.target - self.initial_angle))
             reach = max(abs(a) for a in starts) + largest
             if reach > ANGLE_ERROR_BOUND:
                 raise ValueError(f"initial angles in {starts} and steps up to {largest:g} rad reach targets beyond "
@@ -205,6 +220,12 @@ class FlexArmConfig:
     def horizon_steps(self) -> int:
         """Control steps per episode."""
         return self._horizon_steps
+
+    @property
+    def drawn_step(self) -> bool:
+        """True when the target is the start plus a drawn or signed step (``step_range``,
+        ``step_values`` or ``step_sign``), not ``target`` itself."""
+        return self.step_range is not None or self.step_values is not None or self.step_sign is not None
 
     @property
     def observed_mode_count(self) -> int:

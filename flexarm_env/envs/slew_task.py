@@ -137,10 +137,11 @@ class SlewTask:
         Checks the options (:meth:`episode_options`, which its own result passes
         unchanged), then draws from ``rng``, in this order and whatever the options: the
         payload mass, the payload inertia (each where its range is set), the initial angle
-        (``initial_angle_range``), the step (``step_range``) and its sign (``step_sign``
-        "either"). Options then replace what they name. The target is the configured one
-        unless the step is drawn or signed (``step_range`` or ``step_sign`` set): then it is
-        the initial angle (an option's, if given) plus the signed step.
+        (``initial_angle_range``), the step (``step_range``, or one of ``step_values``) and its
+        sign (``step_sign`` "either"). Options then replace what they name. The target is the
+        configured one unless the step is drawn or signed (``step_range``, ``step_values`` or
+        ``step_sign`` set): then it is the initial angle (an option's, if given) plus the
+        signed step.
         """
         c = self.config
         options = self.episode_options(options)
@@ -155,6 +156,8 @@ class SlewTask:
         step = c.target - c.initial_angle
         if c.step_range is not None:
             step = float(rng.uniform(*c.step_range))
+        elif c.step_values is not None:
+            step = c.step_values[int(rng.integers(len(c.step_values)))]
         if c.step_sign == "either":
             step = abs(step) if rng.random() < 0.5 else -abs(step)
         elif c.step_sign == "positive":
@@ -164,7 +167,7 @@ class SlewTask:
         initial = options.get("initial_angle", initial)
         if "target" in options:
             target = options["target"]
-        elif c.step_range is not None or c.step_sign is not None:
+        elif c.drawn_step:
             target = angle("the drawn target (initial angle + step)", initial + step)
         else:
             target = c.target

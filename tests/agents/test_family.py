@@ -60,6 +60,33 @@ def test_the_action_rate_term():
             make_residual_env(action_rate_weight=bad)
 
 
+def test_observing_the_base_and_the_time():
+    import warnings
+
+    from stable_baselines3.common.env_checker import check_env
+
+    env = make_residual_env(base="zvd", observe_base=True, **TASK_FAMILY)
+    inner = env.env.observation_space
+    assert env.observation_space.shape == (inner.shape[0] + 2,)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env, warn=True)
+    plain = make_residual_env(base="zvd", **TASK_FAMILY)
+    obs, _ = env.reset(seed=3)
+    ref, _ = plain.reset(seed=3)
+    assert np.array_equal(obs[:-2], ref) and obs[-1] == 0.0
+    for k in range(1, 60):
+        action = np.array([0.3 * math.sin(k)], dtype=np.float32)
+        announced = obs[-2]  # the base torque the coming step applies
+        obs, _, _, _, info = env.step(action)
+        ref, _, _, _, ref_info = plain.step(action)
+        assert np.array_equal(obs[:-2], ref) and info["torque"] == ref_info["torque"]
+        assert info["base_torque"] == pytest.approx(announced * 20.0, abs=1e-5)
+        assert obs[-1] == pytest.approx(k * 0.005 / 3.0, rel=1e-6)
+    with pytest.raises(ValueError, match="observe_base"):
+        make_residual_env(observe_base=1)
+
+
 def test_the_interface_of_a_policy_goes_into_every_case():
     trained = {**TASK_FAMILY, **UNMODELLED_MODES, "base": "zvd", "tip_weight": 1.5, "max_torque": 15.0}
     interface = interface_kwargs(trained)

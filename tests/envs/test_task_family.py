@@ -73,6 +73,13 @@ def test_a_fixed_step_with_a_sign(sign, expected):
     assert signs == {-1.0, 1.0}
 
 
+def test_a_grid_of_slews():
+    grid = tuple(math.radians(d) for d in (15, 90, 180))
+    env = FlexArmEnv(step_values=grid, step_sign="either")
+    steps = [round(math.degrees(t - i)) for t, _, _, i in (_episode_start(env, s) for s in range(60))]
+    assert set(steps) == {15, 90, 180, -15, -90, -180}
+
+
 def test_a_start_range_alone_keeps_the_target():
     env = FlexArmEnv(initial_angle_range=(-0.5, 0.5))
     targets = {_episode_start(env, s)[0] for s in range(10)}
@@ -85,6 +92,10 @@ def test_a_start_range_alone_keeps_the_target():
     ({"step_range": (-0.1, 1.0)}, "step_range[0]"),
     ({"step_range": 1.0}, "(low, high) pair"),
     ({"step_sign": "up"}, "step_sign"),
+    ({"step_values": ()}, "non-empty"),
+    ({"step_values": (0.5, 0.5)}, "twice"),
+    ({"step_values": (0.0,)}, "step_values[0]"),
+    ({"step_values": (0.5,), "step_range": (0.1, 1.0)}, "not both"),
     ({"initial_angle_range": (-4.0, 0.0)}, "initial_angle_range[0]"),
     ({"initial_angle": 5.0, "step_range": (0.1, 3.0)}, "beyond 2 pi"),
     ({"target": 6.0, "initial_angle_range": (-3.0, 0.0)}, "exceeds 2 pi"),
