@@ -149,7 +149,7 @@ def export_for_shipping(algo: str, source, destination) -> int:
     from .model_files import load_agent, read_metadata, write_metadata
 
     spec = agent_spec(source, algo)
-    env = gym.make(spec.env_id)
+    env = gym.make(spec.env_id, **case_env_kwargs(spec.env_kwargs, {}))  # its interface (observation, base)
     model = load_agent(source, env, algo, spec.env_id).model
     env.close()
     meta = read_metadata(source) or {"env_kwargs": {}}

@@ -34,6 +34,10 @@ class ResidualComposite(gym.Wrapper):
     change, not the base controller's planned switches. 0 (the default) leaves the reward
     the env's.
 
+    ``residual_weight`` v adds ``-v a_k^2`` (``info["reward_residual"]``): a correction must
+    pay for itself, so that the agent stays at its base (a = 0) where its critic knows no
+    better (action regularisation; early critics otherwise drag a good base away).
+
     ``observe_base=True`` appends to the observation what the agent cannot otherwise know of a
     time-varying base (a shaped slew, a tracked plan) once targets and starts vary: the base's
     normalised torque for this step (in [-1, 1]) and the elapsed fraction of the horizon
@@ -41,16 +45,18 @@ class ResidualComposite(gym.Wrapper):
     """
 
     def __init__(self, env: gym.Env, residual_bound: float = 0.25, controller: str = "composite",
-                 action_rate_weight: float = 0.0, observe_base: bool = False):
+                 action_rate_weight: float = 0.0, observe_base: bool = False, residual_weight: float = 0.0):
         super().__init__(env)
         if isinstance(residual_bound, bool) or not isinstance(residual_bound, (int, float)) or not (
             math.isfinite(residual_bound) and 0 < residual_bound <= 2
         ):
             raise ValueError(f"residual_bound must be in (0, 2], got {residual_bound!r}")
-        if isinstance(action_rate_weight, bool) or not isinstance(action_rate_weight, (int, float)) or not (
-            math.isfinite(action_rate_weight) and 0 <= action_rate_weight <= 1e6
-        ):
-            raise ValueError(f"action_rate_weight must be in [0, 1e6], got {action_rate_weight!r}")
+        for name, value in (("action_rate_weight", action_rate_weight), ("residual_weight", residual_weight)):
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
+                math.isfinite(value) and 0 <= value <= 1e6
+            ):
+                raise ValueError(f"{name} must be in [0, 1e6], got {value!r}")
+        self.residual_weight = float(residual_weight)
         if not isinstance(observe_base, (bool, np.bool_)):
             raise ValueError(f"observe_base must be True or False, got {observe_base!r}")
         self.residual_bound = float(residual_bound)
@@ -99,8 +105,10 @@ class ResidualComposite(gym.Wrapper):
         rate = -self.action_rate_weight * (action - self._last_action) ** 2
         self._last_action = action
         info["reward_action_rate"] = rate
+        size = -self.residual_weight * action**2
+        info["reward_residual"] = size
         self._next_base(obs, False)
-        return self._observe(obs, info["time"]), float(reward) + rate, terminated, truncated, info
+        return self._observe(obs, info["time"]), float(reward) + rate + size, terminated, truncated, info
 
 
 #: The classical controllers a residual agent can act on: cheap for any target (the
@@ -109,15 +117,18 @@ BASES = ("composite", "zvd", "zv", "fl", "pd", "time_optimal")
 
 
 def make_residual_env(residual_bound: float = 0.25, render_mode=None, base: str = "composite",
-                      action_rate_weight: float = 0.0, observe_base: bool = False, **kwargs) -> gym.Env:
+                      action_rate_weight: float = 0.0, observe_base: bool = False, residual_weight: float = 0.0,
+                      **kwargs) -> gym.Env:
     """Entry point of FlexArmResidual-v0: the agent's action corrects ``base``'s torque
     (a classical controller's name, default composite control), with the smoothness term
-    ``action_rate_weight`` and the base in the observation with ``observe_base``
+    ``action_rate_weight``, the residual's cost ``residual_weight`` and the base in the
+    observation with ``observe_base``
     (:class:`ResidualComposite`); kwargs go to FlexArmEnv."""
     if base not in BASES:
         raise ValueError(f"base must be one of {', '.join(BASES)}, got {base!r}")
     return ResidualComposite(FlexArmEnv(render_mode=render_mode, **kwargs), residual_bound, controller=base,
-                             action_rate_weight=action_rate_weight, observe_base=observe_base)
+                             action_rate_weight=action_rate_weight, observe_base=observe_base,
+                             residual_weight=residual_weight)
 
 
 def register() -> None:

@@ -13,7 +13,9 @@ Written into the sweep folder:
     (deterministic: one "seed", no interval).
 ``learning_curves.png``
     The runs' evaluation episodes during training (return, settling time) against env steps:
-    IQM over seeds with a 95 % bootstrap band, per configuration.
+    IQM over seeds with a 95 % bootstrap band, per configuration. The episode is the training
+    env's seed-0 one (the nominal step unless the env draws its task); the classical lines are
+    the nominal step's.
 ``rliable.png``, ``rliable.csv``
     With rliable installed, two or more seeds and a classical row: the normalised score
     ``best classical return / agent return`` per evaluation variant (a task; returns are
@@ -206,10 +208,10 @@ def plot_learning_curves(path: pathlib.Path, results: list[dict], controllers: d
             ax.plot(t, mid, color=color, lw=1.5, label=f"{name} ({data.shape[0]} seeds)")
             ax.fill_between(t, band[:, 0], band[:, 1], color=color, alpha=0.2, lw=0)
     for k, (name, m) in enumerate(controllers.items()):
-        a1.axhline(m["return"], color="0.4", ls=(0, (4, 2 + k)), lw=0.8, label=name)
+        a1.axhline(m["return"], color="0.4", ls=(0, (4, 2 + k)), lw=0.8, label=f"{name} (nominal step)")
         if math.isfinite(m["settling_time"]):
             a2.axhline(m["settling_time"], color="0.4", ls=(0, (4, 2 + k)), lw=0.8)
-    a1.set_ylabel("evaluation return (nominal step)")
+    a1.set_ylabel("evaluation return (the training env's seed-0 episode)")
     a2.set_ylabel(f"settling time [s] ({cap:g} = not settled)")
     for ax in (a1, a2):
         ax.set_xlabel("env steps")

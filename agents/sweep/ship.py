@@ -123,8 +123,9 @@ def ship(sweep_dir, out=PRETRAINED_DIR, rule: str = "median-return", prefix: str
         sweep = yaml.safe_load((sweep_dir / "sweep.yml").read_text())
     except (OSError, yaml.YAMLError) as e:
         raise ConfigError(f"{str(sweep_dir)!r} is not a sweep folder (sweep.yml: {e})") from None
-    if not isinstance(sweep, dict):
-        raise ConfigError(f"{str(sweep_dir / 'sweep.yml')!r} is not a mapping")
+    if not isinstance(sweep, dict) or not isinstance(sweep.get("config"), dict):
+        raise ConfigError(f"{str(sweep_dir / 'sweep.yml')!r} is not a sweep's record (a mapping with its config)")
+    sweep = sweep["config"]  # the config as given (flexarm sweep writes it with the version and sessions)
     prefix = prefix or str(sweep.get("name") or sweep_dir.name)
     families: dict[str, list[dict]] = {}
     for r in _results(sweep_dir):
@@ -158,6 +159,8 @@ def ship(sweep_dir, out=PRETRAINED_DIR, rule: str = "median-return", prefix: str
             "seed": run["seed"], "timesteps": run.get("timesteps"), "checkpoint": "model.zip (final)",
             "train_wall_time_s": run.get("train_wall_time_s"),
             "selected_by": f"{rule} over seeds {sorted(r['seed'] for r in runs)}",
+            # what flexarm evaluate measured on the nominal step (tests/agents/test_pretrained.py reproduces it)
+            "nominal": {k: float(run["metrics"][k]) for k in ("settling_time", "peak_tip_deflection", "return")},
             "note": f"trained on {config['env_id']} with the sweep's env kwargs (its card)",
         })
         printer(f"{configuration}: seed {run['seed']} (return {float(run['metrics']['return']):.2f}, the median "
@@ -167,6 +170,12 @@ def ship(sweep_dir, out=PRETRAINED_DIR, rule: str = "median-return", prefix: str
     manifest = [e for e in manifest if e["name"] not in names] + entries
     header = ("# Shipped agents: how each was produced (command, seed, budget, wall time); the sweep\n"
               "# families' agents have a model card (card:). Loaded by `flexarm evaluate --pretrained`.\n")
+    path = out / "manifest.yml"
+    if path.is_file():  # keep the manifest's own comment block
+        lines = path.read_text().splitlines(keepends=True)
+        kept = "".join(line for line in lines[:next((i for i, x in enumerate(lines) if not x.startswith("#")),
+                                                     len(lines))])
+        header = kept or header
     atomic_write(out / "manifest.yml", header + yaml.safe_dump(manifest, sort_keys=False))
     return entries
 

@@ -42,8 +42,9 @@ def test_a_residual_agent_at_zero_is_its_base_controller():
         make_residual_env(base="lqr")
 
 
-def test_the_action_rate_term():
-    plain, smooth = make_residual_env(base="zvd"), make_residual_env(base="zvd", action_rate_weight=0.5)
+def test_the_action_rate_and_residual_terms():
+    plain = make_residual_env(base="zvd")
+    smooth = make_residual_env(base="zvd", action_rate_weight=0.5, residual_weight=0.25)
     plain.reset(seed=0)
     smooth.reset(seed=0)
     last = 0.0
@@ -53,11 +54,13 @@ def test_the_action_rate_term():
         expected = -0.5 * (min(a, 1.0) - last) ** 2
         last = min(a, 1.0)
         assert i1["reward_action_rate"] == pytest.approx(expected)
-        assert r1 == pytest.approx(r0 + expected)
-        assert i0["reward_action_rate"] == 0.0
+        assert i1["reward_residual"] == pytest.approx(-0.25 * last**2)
+        assert r1 == pytest.approx(r0 + expected - 0.25 * last**2)
+        assert i0["reward_action_rate"] == 0.0 and i0["reward_residual"] == 0.0
     for bad in (-1.0, math.nan, True, "0.1"):
-        with pytest.raises(ValueError, match="action_rate_weight"):
-            make_residual_env(action_rate_weight=bad)
+        for name in ("action_rate_weight", "residual_weight"):
+            with pytest.raises(ValueError, match=name):
+                make_residual_env(**{name: bad})
 
 
 def test_observing_the_base_and_the_time():
@@ -173,10 +176,11 @@ def test_ship_takes_the_median_seed_of_each_family_with_a_card(tmp_path):
         "policy_kwargs": {"net_arch": [8]}}}))
     sweep = tmp_path / "sweep"
     (sweep / "runs").mkdir(parents=True)
-    (sweep / "sweep.yml").write_text(yaml.safe_dump({"name": "fam", "eval_freq": 1000}))
+    (sweep / "sweep.yml").write_text(yaml.safe_dump({"config": {"name": "fam", "eval_freq": 1000}, "sessions": []}))
     for seed, ret in enumerate((-3.0, -1.0, -2.0)):
         name = f"sac_residual_x_s{seed}"
-        run, config = train("sac", "FlexArmResidual-v0", 60, seed, {"base": "zvd"}, sweep / "runs", 1000,
+        run, config = train("sac", "FlexArmResidual-v0", 60, seed, {"base": "zvd", "observe_base": True},
+                            sweep / "runs", 1000,
                             progress=False, hyperparams_file=hyper, run_name=name)
         rows = [{"case": "nominal", "variant": "90 deg, 0.1 kg", "settling_time": 1.0 + seed,
                  "peak_tip_deflection": 0.05, "episode_return": ret, "torque_chatter_episode": 0.1}]
@@ -190,8 +194,9 @@ def test_ship_takes_the_median_seed_of_each_family_with_a_card(tmp_path):
     assert (out / "sac_residual_fam.zip").stat().st_size < 5 * 2**20
     card = (out / "sac_residual_fam.md").read_text()
     assert "| 2 (shipped) |" in card and "base: zvd" in card and "median-return" in card
+    assert "configs/fam.yml" in card and "evaluated every 1000" in card
     (spec,) = pretrained_specs(out)
-    assert spec.env_kwargs == {"base": "zvd"}
+    assert spec.env_kwargs == {"base": "zvd", "observe_base": True}  # its observation: 8 + 2 entries
     assert load_manifest(out)[0]["card"] == "sac_residual_fam.md"
     ship(sweep, out, printer=lambda *a: None)  # again: the entry is replaced, not repeated
     assert len(load_manifest(out)) == 1

@@ -402,7 +402,7 @@ def test_rl_zoo3_trains_on_flexarm_and_flexarm_evaluates_its_model(tmp_path):
 @pytest.mark.slow
 @RAY
 def test_evaluate_on_ray_gives_the_local_results(local_ray):
-    from agents.evaluate import evaluate
+    from agents.evaluate import TARGETS, evaluate
     from agents.policies import PolicySpec, pretrained_specs
 
     specs = [PolicySpec("composite", "controller"), PolicySpec("zvd", "controller")]
@@ -410,7 +410,7 @@ def test_evaluate_on_ray_gives_the_local_results(local_ray):
     assert len(specs) == 3
     local, local_series = evaluate(specs, ["nominal", "targets"])
     remote, remote_series = evaluate(specs, ["nominal", "targets"], address="local")
-    assert len(local) == len(remote) == 3 * 4
+    assert len(local) == len(remote) == 3 * (1 + len(TARGETS))
     assert remote == local  # every metric, to the last digit, in the same order
     for case in local_series:
         assert list(remote_series[case]) == list(local_series[case])
