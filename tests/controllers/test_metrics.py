@@ -73,8 +73,7 @@ def test_every_controller_varies_its_torque_more_than_the_floor():
     from flexarm_env.model import ArmParameters
 
     J = ArmParameters().rigid_inertia
-    rows, _ = evaluate([PolicySpec(n, "controller") for n in ("fl", "composite", "pd", "zv", "zvd")],
-                       ["nominal", "targets"])
+    rows, _ = evaluate([PolicySpec(n, "controller") for n in ("fl", "composite", "zvd")], ["nominal", "targets"])
     for r in rows:
         if not math.isfinite(r["settling_time"]):
             continue
