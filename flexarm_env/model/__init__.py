@@ -7,6 +7,7 @@ from .bodies import FlexibleBeam, RigidBody
 from .joints import GROUND, Revolute, Weld
 from .parameters import MAX_MODES, ArmParameters
 from .system import MultibodySystem
+from .two_link import TwoLinkParameters, link_mode_bases, two_link_arm, two_link_assembly
 
 __all__ = [
     "ArmParameters",
@@ -24,4 +25,8 @@ __all__ = [
     "one_link_assembly",
     "JOINT",
     "BEAM",
+    "TwoLinkParameters",
+    "link_mode_bases",
+    "two_link_arm",
+    "two_link_assembly",
 ]

@@ -1,0 +1,130 @@
+"""The two-link flexible arm of De Luca and Siciliano (IEEE Trans. SMC 21(4), 1991), assembled.
+
+Horizontal plane, no gravity. Joint 1 (``shoulder``) turns hub 1, to which link 1 is clamped;
+at link 1's tip sits joint 2: its stator (the 1 kg motor mass, and a stator inertia, which
+the paper does not have: :attr:`TwoLinkParameters.stator_inertia`) welded to link 1, its
+rotor (0.1 kg m^2) turning with link 2's base (``elbow``); the payload is welded to link 2's
+tip. Every part is an existing body or joint of :mod:`flexarm_env.model`: no new physics.
+
+Each link's assumed modes are its clamped-mass modes with, as tip body, what sits beyond
+it lumped at its tip with the arm straight (:func:`link_tip_bodies`): for link 1 the
+stator, the rotor, link 2 and the payload (1.2 kg and 0.133833 kg m^2 about link 1's tip
+for the paper's arm, without a stator inertia); for link 2 the payload. Those bases give
+the paper's link frequencies, 0.48 and 1.80 Hz (link 1) and 2.18 and 15.91 Hz (link 2).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from .assembly import Assembly
+from .beam import BeamModes, clamped_mass_modes
+from .bodies import FlexibleBeam, RigidBody
+from .joints import GROUND, Revolute, Weld
+from .parameters import MAX_MODES
+from .system import MultibodySystem
+
+__all__ = ["TwoLinkParameters", "link_tip_bodies", "link_mode_bases", "two_link_assembly", "two_link_arm",
+           "SHOULDER", "ELBOW", "LINKS"]
+
+#: The actuated joints and the flexible links, by name.
+SHOULDER, ELBOW = "shoulder", "elbow"
+LINKS = ("link1", "link2")
+
+
+@dataclasses.dataclass(frozen=True)
+class TwoLinkParameters:
+    """The two-link arm (defaults: De Luca and Siciliano's), SI units."""
+
+    link1_length: float = 0.5  # [m]
+    link2_length: float = 0.5  # [m]
+    link1_density: float = 0.2  # [kg/m] rho A
+    link2_density: float = 0.2  # [kg/m]
+    link1_flexural_rigidity: float = 1.0  # [N m^2] EI
+    link2_flexural_rigidity: float = 1.0  # [N m^2]
+    hub_inertia: float = 0.1  # [kg m^2] joint-1 rotor
+    joint2_mass: float = 1.0  # [kg] joint-2 motor at link 1's tip
+    rotor2_inertia: float = 0.1  # [kg m^2] joint-2 rotor, turning with link 2's base
+    stator_inertia: float = 0.0  # [kg m^2] joint-2 stator, turning with link 1's tip (none in the paper)
+    payload_mass: float = 0.1  # [kg]
+    payload_inertia: float = 0.0005  # [kg m^2] about its centre, at link 2's tip
+    n_modes: tuple[int, int] = (2, 2)  # clamped-mass modes of link 1 and link 2, each in [1, MAX_MODES]
+    geometric_stiffening: bool = True
+
+    def __post_init__(self):
+        for f in dataclasses.fields(self):
+            if f.name in ("n_modes", "geometric_stiffening"):
+                continue
+            v = getattr(self, f.name)
+            positive = f.name.endswith(("length", "density", "rigidity"))
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) \
+                    or (v <= 0 if positive else v < 0):
+                raise ValueError(f"{f.name} must be a {'positive' if positive else 'non-negative'} finite number, "
+                                 f"got {v!r}")
+            object.__setattr__(self, f.name, float(v))
+        n = self.n_modes
+        if isinstance(n, (str, bytes)) or not hasattr(n, "__len__") or len(n) != 2 or not all(
+                isinstance(k, int) and not isinstance(k, bool) and 1 <= k <= MAX_MODES for k in n):
+            raise ValueError(f"n_modes must be two integers in [1, {MAX_MODES}] (link 1, link 2), got {n!r}")
+        object.__setattr__(self, "n_modes", (int(n[0]), int(n[1])))
+        if not isinstance(self.geometric_stiffening, bool):
+            raise ValueError(f"geometric_stiffening must be True or False, got {self.geometric_stiffening!r}")
+
+    @property
+    def link_masses(self) -> tuple[float, float]:
+        """[kg]"""
+        return self.link1_density * self.link1_length, self.link2_density * self.link2_length
+
+
+def link_tip_bodies(params: TwoLinkParameters) -> tuple[tuple[float, float], tuple[float, float]]:
+    """((mass, inertia about the tip) beyond link 1, the same beyond link 2), the arm straight.
+
+    Beyond link 1: the joint-2 stator and rotor (at the tip), link 2 (a uniform rod from the
+    tip: m L^2 / 3) and the payload (m L^2 + J at L); beyond link 2: the payload.
+    """
+    _, m2 = params.link_masses
+    L2 = params.link2_length
+    mass1 = params.joint2_mass + m2 + params.payload_mass
+    inertia1 = (params.stator_inertia + params.rotor2_inertia + m2 * L2**2 / 3
+                + params.payload_mass * L2**2 + params.payload_inertia)
+    return (mass1, inertia1), (params.payload_mass, params.payload_inertia)
+
+
+def link_mode_bases(params: TwoLinkParameters) -> tuple[BeamModes, BeamModes]:
+    """The clamped-mass modes of link 1 and link 2 with :func:`link_tip_bodies` as tip bodies."""
+    (M1, J1), (M2, J2) = link_tip_bodies(params)
+    return (clamped_mass_modes(params.link1_length, params.link1_density, params.link1_flexural_rigidity,
+                               params.n_modes[0], M1, J1),
+            clamped_mass_modes(params.link2_length, params.link2_density, params.link2_flexural_rigidity,
+                               params.n_modes[1], M2, J2))
+
+
+def two_link_assembly(params: TwoLinkParameters = TwoLinkParameters()) -> Assembly:
+    """Hub 1 - link 1 - joint-2 stator | rotor - link 2 - payload (see the module docstring)."""
+    (M1, J1), (M2, J2) = link_tip_bodies(params)
+    m1, m2 = params.link_masses
+    bodies = [
+        RigidBody("hub1", 0.0, params.hub_inertia),
+        FlexibleBeam(LINKS[0], params.link1_length, m1, params.link1_flexural_rigidity, n_modes=params.n_modes[0],
+                     mode_tip_mass=M1, mode_tip_inertia=J1),
+        RigidBody("stator2", params.joint2_mass, params.stator_inertia),
+        RigidBody("rotor2", 0.0, params.rotor2_inertia),
+        FlexibleBeam(LINKS[1], params.link2_length, m2, params.link2_flexural_rigidity, n_modes=params.n_modes[1],
+                     mode_tip_mass=M2, mode_tip_inertia=J2),
+        RigidBody("payload", params.payload_mass, params.payload_inertia),
+    ]
+    joints = [
+        Revolute(SHOULDER, GROUND, "hub1"),
+        Weld("clamp1", "hub1", LINKS[0], (0.0, 0.0), 0.0),
+        Weld("mount2", LINKS[0], "stator2", params.link1_length, (0.0, 0.0)),
+        Revolute(ELBOW, "stator2", "rotor2", (0.0, 0.0), (0.0, 0.0)),
+        Weld("clamp2", "rotor2", LINKS[1], (0.0, 0.0), 0.0),
+        Weld("tip", LINKS[1], "payload", params.link2_length, (0.0, 0.0)),
+    ]
+    return Assembly(bodies, joints)
+
+
+def two_link_arm(params: TwoLinkParameters = TwoLinkParameters(), merge_welds: bool = True) -> MultibodySystem:
+    """The assembled two-link arm (welded parts merged into their links by default)."""
+    return two_link_assembly(params).build(params.geometric_stiffening, merge_welds)
