@@ -198,11 +198,11 @@ def evaluate_group(spec: PolicySpec, case: str, env_kwargs: dict, episodes, max_
 
     from .policies import case_env_kwargs
 
-    env_kwargs = case_env_kwargs(spec.env_kwargs, env_kwargs)
     env = make_env(spec, env_kwargs)
     policy = spec.build(env)
     if batched and spec.env_id == "FlexArm-v0" and getattr(policy, "batched", True):
-        runs = rollout_batch(policy, env_kwargs, [o for _, o, _ in episodes], [s for _, _, s in episodes])
+        runs = rollout_batch(policy, case_env_kwargs(spec.env_kwargs, env_kwargs), [o for _, o, _ in episodes],
+                             [s for _, _, s in episodes])
     else:
         runs = [rollout(policy, env, seed, options) for _, options, seed in episodes]
     env.close()

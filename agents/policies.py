@@ -142,14 +142,11 @@ def export_for_shipping(algo: str, source, destination) -> int:
     still loads with ``<Algo>.load`` (fresh optimizers), but resume training from the run
     folder's checkpoints, not from it.
     """
-    import gymnasium as gym
-
-    import flexarm_env  # noqa: F401
-
+    from .evaluate import make_env
     from .model_files import load_agent, read_metadata, write_metadata
 
     spec = agent_spec(source, algo)
-    env = gym.make(spec.env_id, **case_env_kwargs(spec.env_kwargs, {}))  # its interface (observation, base)
+    env = make_env(spec, {})  # the env of its interface (observation, base)
     model = load_agent(source, env, algo, spec.env_id).model
     env.close()
     meta = read_metadata(source) or {"env_kwargs": {}}

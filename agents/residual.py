@@ -20,6 +20,7 @@ import numpy as np
 
 from controllers import make_controller
 from flexarm_env.envs.flexarm import FlexArmEnv
+from flexarm_env.validation import flag, real
 
 __all__ = ["ResidualComposite", "make_residual_env", "RESIDUAL_ID", "BASES"]
 
@@ -51,17 +52,10 @@ class ResidualComposite(gym.Wrapper):
             math.isfinite(residual_bound) and 0 < residual_bound <= 2
         ):
             raise ValueError(f"residual_bound must be in (0, 2], got {residual_bound!r}")
-        for name, value in (("action_rate_weight", action_rate_weight), ("residual_weight", residual_weight)):
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not (
-                math.isfinite(value) and 0 <= value <= 1e6
-            ):
-                raise ValueError(f"{name} must be in [0, 1e6], got {value!r}")
-        self.residual_weight = float(residual_weight)
-        if not isinstance(observe_base, (bool, np.bool_)):
-            raise ValueError(f"observe_base must be True or False, got {observe_base!r}")
         self.residual_bound = float(residual_bound)
-        self.action_rate_weight = float(action_rate_weight)
-        self.observe_base = bool(observe_base)
+        self.action_rate_weight = real("action_rate_weight", action_rate_weight, 0.0, 1e6)
+        self.residual_weight = real("residual_weight", residual_weight, 0.0, 1e6)
+        self.observe_base = flag("observe_base", observe_base)
         self.controller = make_controller(controller, env)
         if self.observe_base:
             inner = env.observation_space

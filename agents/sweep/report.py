@@ -36,7 +36,7 @@ import numpy as np
 from ..run_folder import atomic_write
 from .stats import N_BOOTSTRAP, aggregate, bootstrap_ci
 
-__all__ = ["write_report", "table_rows", "format_markdown"]
+__all__ = ["write_report", "table_rows", "format_markdown", "format_number"]
 
 STATS = (("settling_time", "settle [s]", 1.0), ("peak_tip_deflection", "peak tip [mm]", 1e3),
          ("return", "return", 1.0))
@@ -46,12 +46,16 @@ CASE_STATS = (("worst_task_settling_time", "worst settle, nominal + payloads + t
               ("unmodelled_chatter", "chatter, unmodelled plant [N m]", 1.0))
 
 
-def _num(v, digits=3):
+def format_number(v, digits=3) -> str:
+    """``v`` with ``digits`` decimals; "" for None or NaN, "inf" for infinity."""
     if v is None or (isinstance(v, float) and math.isnan(v)):
         return ""
     if isinstance(v, float) and math.isinf(v):
         return "inf"
     return f"{v:.{digits}f}"
+
+
+_num = format_number
 
 
 def table_rows(results: list[dict], controllers: dict, failed: list[dict] = (), reps: int = N_BOOTSTRAP) -> list[dict]:

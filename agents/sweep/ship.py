@@ -32,6 +32,7 @@ import yaml
 from ..config import ConfigError
 from ..policies import PRETRAINED_DIR, export_for_shipping, load_manifest
 from ..run_folder import atomic_write
+from .report import format_number
 
 __all__ = ["RULES", "MAX_SIZE", "choose", "ship", "main"]
 
@@ -67,8 +68,7 @@ def choose(runs: list[dict], rule: str = "median-return") -> dict:
 
 
 def _num(v, digits=3, scale=1.0):
-    v = float(v)
-    return "inf" if math.isinf(v) else ("" if math.isnan(v) else f"{scale * v:.{digits}f}")
+    return format_number(scale * float(v), digits)
 
 
 def _card(name: str, run: dict, family: list[dict], config: dict, sweep: dict, rule: str, file: str) -> str:
