@@ -18,6 +18,8 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import numpy as np
+
 from .assembly import Assembly
 from .beam import BeamModes, clamped_mass_modes
 from .bodies import FlexibleBeam, RigidBody
@@ -26,7 +28,7 @@ from .parameters import MAX_MODES
 from .system import MultibodySystem
 
 __all__ = ["TwoLinkParameters", "link_tip_bodies", "link_mode_bases", "two_link_assembly", "two_link_arm",
-           "SHOULDER", "ELBOW", "LINKS"]
+           "two_link_readouts", "SHOULDER", "ELBOW", "LINKS", "READOUTS"]
 
 #: The actuated joints and the flexible links, by name.
 SHOULDER, ELBOW = "shoulder", "elbow"
@@ -128,3 +130,42 @@ def two_link_assembly(params: TwoLinkParameters = TwoLinkParameters()) -> Assemb
 def two_link_arm(params: TwoLinkParameters = TwoLinkParameters(), merge_welds: bool = True) -> MultibodySystem:
     """The assembled two-link arm (welded parts merged into their links by default)."""
     return two_link_assembly(params).build(params.geometric_stiffening, merge_welds)
+
+
+#: The read-outs of :func:`two_link_readouts`, with their units.
+READOUTS = {
+    "shoulder_angle": "rad", "shoulder_rate": "rad/s", "elbow_angle": "rad", "elbow_rate": "rad/s",
+    "link1_tip_deflection": "m", "link2_tip_deflection": "m", "tip_position": "m (x, y)",
+}
+
+
+def two_link_readouts(system: MultibodySystem) -> dict:
+    """``{name: f(t, q, qd)}`` for :func:`~flexarm_env.simulation.simulate`'s ``readouts``: see :data:`READOUTS`.
+
+    The joint angles and rates are the joints' relative angles (the elbow's: link 2's root
+    against link 1's tip cross-section); each link's tip deflection is its transverse
+    deflection phi(L)^T q in its own floating frame (clamped to its hub: the hub frame);
+    the tip position is link 2's deformed tip, foreshortening included, in the plane [m].
+    """
+    for name in (SHOULDER, ELBOW):
+        system.joint_index(name)  # a KeyError naming what this system lacks
+    tips = []
+    for link in LINKS:
+        beam = system.beams.get(link)
+        if beam is None:
+            raise ValueError(f"{link!r} is not a flexible beam of this system: not a two-link arm")
+        tips.append((system.modal_slice(link), system.point_data(link, beam.length).S.copy()))
+    length2 = system.beams[LINKS[1]].length
+
+    def joint(name, k):
+        return lambda t, q, qd: system.joint_angle(name, q, qd)[k]
+
+    def deflection(modal, shape):
+        return lambda t, q, qd: float(shape @ q[modal])
+
+    return {
+        "shoulder_angle": joint(SHOULDER, 0), "shoulder_rate": joint(SHOULDER, 1),
+        "elbow_angle": joint(ELBOW, 0), "elbow_rate": joint(ELBOW, 1),
+        "link1_tip_deflection": deflection(*tips[0]), "link2_tip_deflection": deflection(*tips[1]),
+        "tip_position": lambda t, q, qd: np.asarray(system.point_position(LINKS[1], length2, q)),
+    }

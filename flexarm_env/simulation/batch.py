@@ -75,7 +75,7 @@ def advance_member(model, settings, n_steps, u, restart, drives, x_row, wf_row, 
             return BAD_INPUT
     ws = workspace_views(wf_row, piv_row, model.n, model.m, model.phibar.shape[1])
     status, done = advance_model(model, ws, settings, n_steps, u.reshape((1, u.shape[0])), restart, drives, x_row,
-                                 info_row, None, 0)
+                                 info_row, None, 0, False)
     info_row[3] = done
     return status
 

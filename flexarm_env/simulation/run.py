@@ -1,8 +1,10 @@
 """One function for a whole run: the one-link arm in either formulation, or any assembled system.
 
 :func:`simulate` records every step. The input is a constant, a function of time
-``torque(t)`` (sampled at every integration step), or a feedback law
-``torque(t, state)`` (sampled every ``control_dt`` and held in between). On the multibody
+``torque(t)`` (sampled at every integration step, held over it or, with
+``interpolation="linear"``, seen by each step's equation at its end; or sampled every
+``control_dt`` and held), or a feedback law ``torque(t, state)`` (sampled every
+``control_dt`` and held in between). On the multibody
 model the steps between samples run in one compiled call that also records them
 (:meth:`~flexarm_env.simulation.MBDSimulator.advance_recorded`), so a run costs little more
 than its compiled steps (``benchmarks/bench_simulator.py`` measures it side by side).
@@ -30,6 +32,7 @@ __all__ = ["simulate", "SimulationResult", "SystemResult", "SystemState", "MAX_S
 #: are about 1 GB of results with 8 modes (run an arm object directly for longer runs).
 MAX_SAMPLES = 10_000_000
 INITIAL_STATE_KEYS = ("theta", "theta_dot", "q", "q_dot")
+INTERPOLATIONS = ("hold", "linear")
 
 
 @dataclasses.dataclass
@@ -116,7 +119,8 @@ def _input_value(value, t: float, n_inputs: int, source: str) -> np.ndarray:
     raise ValueError(f"{source} gave {value!r} at t = {t:.6g} s; it must be {n_inputs} number(s) [N m]")
 
 
-def _run_recorded(sim: MBDSimulator, torque, kind: str, n_steps: int, hold: int, state_of, recording: Recording):
+def _run_recorded(sim: MBDSimulator, torque, kind: str, n_steps: int, hold: int, state_of, recording: Recording,
+                  linear: bool = False):
     """Drive ``sim`` ``n_steps`` steps, recording rows 0..n_steps; returns the (n_steps + 1, na) inputs."""
     na = sim.system.n_inputs
     dt = sim.dt
@@ -124,11 +128,20 @@ def _run_recorded(sim: MBDSimulator, torque, kind: str, n_steps: int, hold: int,
     if kind == "constant":
         inputs[:] = _input_value(torque, 0.0, na, "the constant torque")
         sim._advance_recorded(inputs[:n_steps], recording, 0)
-    elif kind == "time":
+    elif kind == "time" and hold == 1:
         for k in range(n_steps + 1):
             t = k * dt
             inputs[k] = _input_value(torque(t), t, na, "the torque function")
+        if linear:
+            sim._advance_recorded(inputs, recording, 0, linear=True)
+        else:
+            sim._advance_recorded(inputs[:n_steps], recording, 0)
+    elif kind == "time":  # sampled every control period, held
+        for k0 in range(0, n_steps + 1, hold):
+            t = k0 * dt
+            inputs[k0:k0 + hold] = _input_value(torque(t), t, na, "the torque function")
         sim._advance_recorded(inputs[:n_steps], recording, 0)
+        inputs[n_steps] = _input_value(torque(n_steps * dt), n_steps * dt, na, "the torque function")
     else:
         for k0 in range(0, n_steps, hold):
             t = k0 * dt
@@ -177,13 +190,15 @@ def _return_arm(key, arm) -> None:
             _ARMS.popitem(last=False)
 
 
-def _check_run(t_final, dt, control_dt, kind):
+def _check_run(t_final, dt, control_dt, kind, interpolation):
     t_final = duration(t_final, "t_final")
     dt = time_step(dt)
     n_steps = steps_in(t_final, dt, max_steps=MAX_SAMPLES - 1)
-    if kind == "time" and control_dt is not None:
-        raise ValueError("a torque(t) function is sampled at every integration step: control_dt is for a feedback "
-                         "law torque(t, state)")
+    if interpolation not in INTERPOLATIONS:
+        raise ValueError(f"interpolation must be one of {INTERPOLATIONS}, got {interpolation!r}")
+    if interpolation == "linear" and (kind != "time" or control_dt is not None):
+        raise ValueError("interpolation='linear' is for a torque(t) function sampled at every integration step "
+                         "(no control_dt); a feedback law and a control period hold their samples")
     control_dt = dt if control_dt is None else time_step(control_dt, "control_dt")
     hold = steps_in(control_dt, dt, "control_dt", max_steps=MAX_SUBSTEPS)
     return t_final, dt, n_steps, hold
@@ -200,6 +215,7 @@ def simulate(
     initial_state: dict | None = None,
     system: MultibodySystem | None = None,
     readouts: dict | None = None,
+    interpolation: str = "hold",
     **arm_options,
 ):
     """Simulate the one-link arm (or an assembled ``system``) from rest to ``t_final``.
@@ -207,8 +223,9 @@ def simulate(
     Parameters
     ----------
     torque : the input [N m]: a number (or, for a ``system``, ``n_inputs`` numbers);
-        a function of time ``torque(t)``, sampled at every integration step; or a feedback
-        law ``torque(t, state)``, ``state`` an :class:`~flexarm_env.simulation.ArmState`
+        a function of time ``torque(t)``, sampled at every integration step (or every
+        ``control_dt``, then held); or a feedback law ``torque(t, state)``, ``state`` an
+        :class:`~flexarm_env.simulation.ArmState`
         (a :class:`SystemState` for a ``system``), sampled every ``control_dt`` (default
         ``dt``) and held in between (zero-order hold). A callable that accepts two
         arguments is a feedback law.
@@ -222,7 +239,13 @@ def simulate(
     system : an assembled :class:`~flexarm_env.model.MultibodySystem` to run instead of
         the arm of ``params`` (``arm_options``: those of :class:`MBDSimulator`).
     readouts : for a ``system``: ``{name: f(t, q, qd)}``, evaluated at every recorded
-        step into ``result.readouts[name]``.
+        step into ``result.readouts[name]``
+        (:func:`~flexarm_env.model.two_link_readouts.two_link_readouts` are the two-link arm's).
+    interpolation : for ``torque(t)`` sampled at every step (MBD): ``"hold"`` (default)
+        holds each sample over its step (zero-order hold, as the env does: exact for a
+        torque that is piecewise constant on the steps, first order in ``dt`` for a smooth
+        one); ``"linear"`` has each step's equation at its end see the torque sampled there,
+        the torque in effect linear over the step (second order for a smooth torque).
 
     Returns
     -------
@@ -236,10 +259,14 @@ def simulate(
     :class:`~flexarm_env.errors.SimulationError` if the integrator fails.
     """
     kind = _input_kind(torque)
-    t_final, dt, n_steps, hold = _check_run(t_final, dt, control_dt, kind)
+    t_final, dt, n_steps, hold = _check_run(t_final, dt, control_dt, kind, interpolation)
+    linear = interpolation == "linear"
     if system is not None:
         return _simulate_system(system, torque, kind, n_steps, hold, dt, model, integrator, initial_state, readouts,
-                                arm_options)
+                                linear, arm_options)
+    if linear and model != "mbd":
+        raise ValueError("interpolation='linear' is for the multibody model; the Lagrange model integrates the "
+                         "torque(t) it is given")
     if readouts is not None:
         raise ValueError("readouts are for a system; the arm's result has its read-outs by name")
     if kind == "constant":
@@ -254,7 +281,7 @@ def simulate(
     try:
         arm.reset(**(initial_state or {}))
         if arm.formulation == "mbd":
-            return _simulate_mbd_arm(arm, torque, kind, n_steps, hold, dt, model, params)
+            return _simulate_mbd_arm(arm, torque, kind, n_steps, hold, dt, model, params, linear)
         return _simulate_lagrange_arm(arm, torque, kind, n_steps, hold, dt, model, params)
     finally:
         _return_arm(key, arm)
@@ -269,11 +296,11 @@ def _tip_deflection(q_modes: np.ndarray, tip_shape: np.ndarray) -> np.ndarray:
     return tip
 
 
-def _simulate_mbd_arm(arm, torque, kind, n_steps, hold, dt, model, params) -> SimulationResult:
+def _simulate_mbd_arm(arm, torque, kind, n_steps, hold, dt, model, params, linear) -> SimulationResult:
     sim = arm.sim
     N = n_steps + 1
     rec = Recording.allocate(N, sim.system.n_coordinates, sim.system.n_constraints)
-    inputs = _run_recorded(sim, torque, kind, n_steps, hold, arm.state, rec)
+    inputs = _run_recorded(sim, torque, kind, n_steps, hold, arm.state, rec, linear)
     c = arm.coordinates
     modes = slice(c.modes, c.modes + c.n_modes)
     q_modes = rec.q[:, modes]
@@ -306,8 +333,7 @@ def _simulate_lagrange_arm(arm, torque, kind, n_steps, hold, dt, model, params) 
 
         def law(t, state):
             return value
-    elif kind == "time":
-        hold = 1
+    elif kind == "time":  # held per step, or per control period
 
         def law(t, state):
             return torque(t)
@@ -342,7 +368,7 @@ def _simulate_lagrange_arm(arm, torque, kind, n_steps, hold, dt, model, params) 
 
 
 def _simulate_system(system, torque, kind, n_steps, hold, dt, model, integrator, initial_state, readouts,
-                     options) -> SystemResult:
+                     linear, options) -> SystemResult:
     if not isinstance(system, MultibodySystem):
         raise ValueError(f"system must be an assembled MultibodySystem, got {system!r}")
     if model != "mbd":
@@ -355,7 +381,7 @@ def _simulate_system(system, torque, kind, n_steps, hold, dt, model, integrator,
     sim.reset(**(initial_state or {}))
     N = n_steps + 1
     rec = Recording.allocate(N, system.n_coordinates, system.n_constraints)
-    inputs = _run_recorded(sim, torque, kind, n_steps, hold, lambda: SystemState(sim.t, sim.q, sim.qd), rec)
+    inputs = _run_recorded(sim, torque, kind, n_steps, hold, lambda: SystemState(sim.t, sim.q, sim.qd), rec, linear)
     t = np.arange(N) * dt
     values = {}
     for name, f in (readouts or {}).items():

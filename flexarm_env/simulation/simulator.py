@@ -78,17 +78,21 @@ def advance_core(fb, ib, settings, n_steps, u, restart, drives, x, wf, piv, info
     model = unpack_model(fb, ib)
     ws = workspace_views(wf, piv, model.n, model.m, model.phibar.shape[1])
     return advance_model(model, ws, StepSettings(*settings), n_steps, u.reshape((1, u.shape[0])), restart, drives, x,
-                         info, None, 0)
+                         info, None, 0, False)
 
 
 @cached_njit(inline="always")
-def advance_model(model, ws, settings, n_steps, inputs, restart, drives, x, info, recording, first_row):
+def advance_model(model, ws, settings, n_steps, inputs, restart, drives, x, info, recording, first_row, linear):
     """The one step loop: :func:`advance_core`, the batched kernel's members and
     :func:`advance_recorded` all run it, so that they compute the same numbers.
 
     Step j holds the input row ``inputs[min(j, len(inputs) - 1)]`` (one row: held over all
     steps); a restart, or a row that differs from the held input, first makes the
-    accelerations and multipliers consistent with it. ``recording`` is None or
+    accelerations and multipliers consistent with it. With ``linear``, ``inputs`` holds a
+    sample per step boundary instead (``n_steps + 1`` rows): row 0 is the input at the
+    start, and step j ends on row j + 1 with no jump, so the step equation at
+    :math:`t_{j+1}` sees the input sampled there (the input is in effect linear over the
+    step: second order for a smooth input, where holding it is first order). ``recording`` is None or
     the plain tuple of a :class:`Recording`'s arrays: row ``first_row + j`` then receives the
     state at the start of step j, after the input jump. Returns (status, steps done).
 
@@ -119,9 +123,13 @@ def advance_model(model, ws, settings, n_steps, inputs, restart, drives, x, info
         return status, 0
     for k in range(u.shape[0]):
         held[k] = u[k]
+    offset = 1 if linear else 0
     for step in range(n_steps):
-        u = inputs[min(step, last)]
-        if step > 0 and last > 0 and input_changed(u, held):
+        u = inputs[min(step + offset, last)]
+        if linear:
+            for k in range(u.shape[0]):
+                held[k] = u[k]
+        elif step > 0 and last > 0 and input_changed(u, held):
             status = input_jump(kernel.evaluate, kernel.input_force, model, now, held, u, drives[step], ws)
             if status != OK:
                 return status, step
@@ -155,8 +163,10 @@ def input_changed(u, held) -> bool:
 
 
 @cached_njit
-def advance_recorded(fb, ib, settings, inputs, restart, drives, x, wf, piv, info, recording, first_row):
-    """Advance ``len(inputs)`` steps, input row j held over step j, recording every step's start.
+def advance_recorded(fb, ib, settings, inputs, restart, drives, x, wf, piv, info, recording, first_row, linear):
+    """Advance ``len(inputs)`` steps, input row j held over step j, recording every step's start
+    (``linear``: ``len(inputs) - 1`` steps, the inputs sampled at the step boundaries, see
+    :func:`advance_model`).
 
     Row ``first_row + j`` of ``recording`` (the plain tuple of a :class:`Recording`'s
     arrays) receives the state at the start of step j, after the input jump (so its
@@ -165,8 +175,9 @@ def advance_recorded(fb, ib, settings, inputs, restart, drives, x, wf, piv, info
     """
     model = unpack_model(fb, ib)
     ws = workspace_views(wf, piv, model.n, model.m, model.phibar.shape[1])
-    return advance_model(model, ws, StepSettings(*settings), inputs.shape[0], inputs, restart, drives, x, info,
-                         recording, first_row)
+    n_steps = inputs.shape[0] - 1 if linear else inputs.shape[0]
+    return advance_model(model, ws, StepSettings(*settings), n_steps, inputs, restart, drives, x, info,
+                         recording, first_row, linear)
 
 
 @cached_njit(inline="always")
@@ -369,14 +380,16 @@ class MBDSimulator:
             raise ValueError(f"rows {first_row}..{first_row + n_steps - 1} are outside the recording")
         self._advance_recorded(inputs, recording, first_row)
 
-    def _advance_recorded(self, inputs: np.ndarray, recording: Recording, first_row: int) -> None:
-        """:meth:`advance_recorded` on inputs already checked (finite, (steps, n_inputs) floats)."""
-        n_steps = inputs.shape[0]
+    def _advance_recorded(self, inputs: np.ndarray, recording: Recording, first_row: int,
+                          linear: bool = False) -> None:
+        """:meth:`advance_recorded` on inputs already checked (finite, (steps, n_inputs) floats);
+        ``linear``: the inputs are samples at the step boundaries (one row more than steps)."""
+        n_steps = inputs.shape[0] - 1 if linear else inputs.shape[0]
         drives = self._drives(n_steps)
         np.copyto(self._last_good, self._x)
         status, done = advance_recorded(
             self._fb, self._ib, self._settings, inputs, self._restart, drives, self._x, self._wf, self._piv,
-            self._info, tuple(recording), first_row,
+            self._info, tuple(recording), first_row, linear,
         )
         self._steps += done
         self._restart = False

@@ -77,8 +77,10 @@ def test_arm_runs_are_unchanged_by_the_arm_cache_and_a_time_function_equals_the_
 
 def test_bad_inputs_of_the_general_simulate_are_named():
     system = two_link_flexible()
-    with pytest.raises(ValueError, match="control_dt is for a feedback law"):
-        simulate(lambda t: [0.0, 0.0], 0.01, system=system, control_dt=5e-3)
+    with pytest.raises(ValueError, match="interpolation='linear' is for a torque"):
+        simulate(lambda t: [0.0, 0.0], 0.01, system=system, control_dt=5e-3, interpolation="linear")
+    with pytest.raises(ValueError, match="interpolation must be one of"):
+        simulate(lambda t: [0.0, 0.0], 0.01, system=system, interpolation="cubic")
     with pytest.raises(ValueError, match="2 number"):
         simulate(lambda t: 1.0, 0.01, system=system)
     with pytest.raises(ValueError, match="finite"):
@@ -117,3 +119,24 @@ def test_simulate_and_the_env_agree_to_the_last_bit():
     for key, series in (("theta", r.theta), ("theta_dot", r.theta_dot), ("tip_deflection", r.tip_deflection)):
         np.testing.assert_array_equal([i[key] for i in infos], series[5::5])
     np.testing.assert_array_equal([i["multipliers"] for i in infos][-1], env.unwrapped.physics.multipliers())
+
+
+def test_a_time_function_with_a_control_period_is_held_like_a_law_and_linear_equals_hold_for_a_constant():
+    system = two_link_flexible()
+
+    def torque(t):
+        return [math.sin(20 * t), 0.5 * math.cos(15 * t)]
+
+    held = simulate(torque, 0.02, system=system, control_dt=5e-3)
+    law = simulate(lambda t, state: torque(t), 0.02, system=system, control_dt=5e-3)
+    np.testing.assert_array_equal(held.q, law.q)
+    np.testing.assert_array_equal(held.input, law.input)
+    assert np.all(held.input[0:5] == held.input[0]) and np.all(held.input[5:10] == held.input[5])
+    constant = simulate(lambda t: [0.3, -0.1], 0.02, system=system)
+    linear = simulate(lambda t: [0.3, -0.1], 0.02, system=system, interpolation="linear")
+    np.testing.assert_array_equal(constant.q, linear.q)
+    # a smooth torque: linear differs from hold by O(dt), and records the samples it used
+    smooth = simulate(torque, 0.02, system=system, interpolation="linear")
+    hold = simulate(torque, 0.02, system=system)
+    np.testing.assert_array_equal(smooth.input, hold.input)
+    assert 0 < np.abs(smooth.q - hold.q).max() < 1e-3

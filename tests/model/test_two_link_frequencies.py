@@ -1,0 +1,68 @@
+"""The two-link arm's linearised frequencies against a finite-element model of our own (frame_fe).
+
+Both joints locked and both free, with the elbow at 0 and 90 degrees. The multibody arm is
+linearised about rest (flexarm_env.model.linearize; the locked joints are driving
+constraints); the reference is 40 frame elements per link (40 -> 80 elements moves the
+first frequency by 4e-6 relative).
+"""
+
+import numpy as np
+import pytest
+
+from flexarm_env.model import Assembly, TwoLinkParameters, two_link_assembly
+from flexarm_env.model.linearize import linearize
+
+from .frame_fe import two_link_frequencies
+
+
+def multibody_frequencies(params, elbow_angle, locked):
+    """[rad/s], ascending; the free arm's two rigid turns dropped."""
+    assembly = two_link_assembly(params)
+    if locked:
+        assembly = Assembly(list(assembly.bodies.values()), assembly.joints, drivers=("shoulder", "elbow"))
+    system = assembly.build(params.geometric_stiffening)
+    modal = [c for c in system.coordinate_names if ".q" in c]
+    independent = modal if locked else ["link1.theta", "link2.theta"] + modal
+    q0 = np.zeros(system.n_coordinates)
+    q0[system.coordinate_index("link2.theta")] = elbow_angle
+    q0[system.coordinate_index("link2.R_x")] = params.link1_length
+    drive = np.array([[0.0, 0.0, 0.0], [elbow_angle, 0.0, 0.0]]) if locked else None
+    q, qd = system.assemble(q0, np.zeros_like(q0), independent, drive=drive)
+    A, _, _ = linearize(system, q, qd, np.zeros(system.n_inputs), independent, drive=drive)
+    k = len(independent)
+    w = np.sqrt(np.clip(np.sort(np.linalg.eigvals(-A[k:, :k]).real), 0.0, None))
+    if not locked:
+        assert w[:2] == pytest.approx(0.0, abs=1e-6)  # the two joints turn freely
+    return w if locked else w[2:]
+
+
+# Published in the README (Hz): FE reference, locked / free, elbow 0 and 90 degrees
+EXPECTED_HZ = {
+    (0.0, True): [0.4381, 1.9728, 2.6689, 16.1178], (0.0, False): [1.4199, 2.6473, 16.1170, 22.1257],
+    (90.0, True): [0.4780, 1.6914, 2.6778, 15.9502], (90.0, False): [1.4210, 2.5128, 15.9500, 22.1050],
+}
+
+
+@pytest.mark.parametrize("elbow_deg, locked", list(EXPECTED_HZ), ids=lambda v: str(v))
+def test_linearised_frequencies_match_the_finite_element_arm(elbow_deg, locked):
+    elbow = np.radians(elbow_deg)
+    fe = two_link_frequencies(TwoLinkParameters(), elbow, locked)[:4]
+    np.testing.assert_allclose(fe / (2 * np.pi), EXPECTED_HZ[elbow_deg, locked], atol=6e-5)
+    # the paper's 2 + 2 modes: the frequencies they carry within 1.1e-4 (the worst: the free straight arm's
+    # third, 1.03e-4; the fourth free one needs more modes)
+    two = multibody_frequencies(TwoLinkParameters(), elbow, locked)
+    carried = 4 if locked else 3
+    np.testing.assert_allclose(two[:carried], fe[:carried], rtol=1.1e-4)
+    # 4 + 4 modes: all four within 1e-4, and Rayleigh-Ritz bounds from above (within the FE's own error)
+    four = multibody_frequencies(TwoLinkParameters(n_modes=(4, 4)), elbow, locked)[:4]
+    np.testing.assert_allclose(four, fe, rtol=1e-4)
+    assert np.all(four[:carried] <= two[:carried] * (1 + 1e-9))
+
+
+def test_the_frequencies_do_not_depend_on_stiffening_at_rest_and_see_a_stator_inertia():
+    base = multibody_frequencies(TwoLinkParameters(), np.pi / 2, False)
+    off = multibody_frequencies(TwoLinkParameters(geometric_stiffening=False), np.pi / 2, False)
+    np.testing.assert_allclose(off, base, rtol=1e-12)
+    p = TwoLinkParameters(stator_inertia=1e-2)
+    np.testing.assert_allclose(multibody_frequencies(p, np.pi / 2, False)[:3],
+                               two_link_frequencies(p, np.pi / 2, False)[:3], rtol=2e-4)

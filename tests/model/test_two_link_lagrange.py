@@ -1,0 +1,75 @@
+"""The two-link arm's Lagrange model against the multibody one, state by state.
+
+The Lagrange model (reduced coordinates, complex-step derivatives of its own mass matrix)
+shares only the mode shapes with the multibody model (invariants, closed-form Q_v,
+constraints and multipliers): equal accelerations at random states check both.
+"""
+
+import numpy as np
+import pytest
+
+from flexarm_env.model.two_link import TwoLinkParameters, two_link_arm, two_link_readouts
+from flexarm_env.model.two_link_lagrange import TwoLinkLagrangeModel
+
+CASES = [
+    TwoLinkParameters(),
+    TwoLinkParameters(geometric_stiffening=False),
+    TwoLinkParameters(stator_inertia=1e-3, n_modes=(3, 2)),
+    TwoLinkParameters(link2_length=0.3, link1_flexural_rigidity=2.0, payload_mass=0.3, n_modes=(1, 3)),
+]
+
+
+def _random_state(model, rng):
+    n1, n2 = model.n1, model.n2
+    return np.r_[rng.uniform(-np.pi, np.pi, 2), rng.normal(size=n1 + n2) * 0.02,
+                 rng.normal(size=2) * 2.0, rng.normal(size=n1 + n2) * 0.3]
+
+
+@pytest.mark.parametrize("params", CASES, ids=["paper", "no-stiffening", "stator", "other-arm"])
+def test_accelerations_equal_the_multibody_models_at_random_states(params, rng):
+    model, system = TwoLinkLagrangeModel(params), two_link_arm(params)
+    modal = [system.coordinate_index(c) for c in model._modal_names()]
+    i1, i2 = system.coordinate_index("link1.theta"), system.coordinate_index("link2.theta")
+    for _ in range(4):
+        x = _random_state(model, rng)
+        tau = rng.normal(size=2)
+        q, qd = model.multibody_state(system, x)
+        assert system.constraints(q) == pytest.approx(0.0, abs=1e-12)
+        np.testing.assert_allclose(model.reduced_state(system, q, qd), x, atol=1e-13)
+        a, _ = system.consistent_accelerations(q, qd, tau)
+        # z'' of the multibody accelerations: the elbow angle is theta_2 - theta_1 - psi_1^T q_1 (linear in q)
+        elbow = a[i2] - a[i1] - model.link1.slope @ a[modal[:model.n1]]
+        z_dd = np.r_[a[i1], elbow, a[modal]]
+        expected = model.accelerations(x, tau)
+        np.testing.assert_allclose(z_dd, expected, rtol=0, atol=1e-12 * np.abs(expected).max())
+        # the same energy and angular momentum
+        momentum, kinetic, strain = system.momentum_and_energy(q, qd)
+        assert model.angular_momentum(x) == pytest.approx(momentum, rel=1e-12)
+        assert model.energy(x) == pytest.approx((kinetic, strain), rel=1e-12)
+
+
+def test_the_frame_map_its_jacobian_and_the_read_outs_agree(rng):
+    params = TwoLinkParameters(stator_inertia=1e-3)
+    model, system = TwoLinkLagrangeModel(params), two_link_arm(params)
+    readouts = two_link_readouts(system)
+    for _ in range(3):
+        x = _random_state(model, rng)
+        z = x[:model.n]
+        np.testing.assert_allclose(model.frame_jacobian(z), model.frame_jacobian_by_complex_step(z), atol=1e-15)
+        M = model.mass_matrix(z)
+        assert np.allclose(M, M.T, rtol=0, atol=1e-15) and np.all(np.linalg.eigvalsh(M) > 0)
+        q, qd = model.multibody_state(system, x)
+        values = {name: f(0.0, q, qd) for name, f in readouts.items()}
+        assert values["shoulder_angle"] == pytest.approx(x[0], abs=1e-14)
+        assert values["elbow_angle"] == pytest.approx(x[1], abs=1e-13)
+        assert (values["shoulder_rate"], values["elbow_rate"]) == pytest.approx(x[model.n:model.n + 2], abs=1e-13)
+        assert (values["link1_tip_deflection"], values["link2_tip_deflection"]) == pytest.approx(
+            model.tip_deflections(z), abs=1e-15)
+        np.testing.assert_allclose(values["tip_position"], model.tip_position(z), atol=1e-14)
+
+
+def test_read_outs_refuse_a_system_that_is_not_the_two_link_arm():
+    from flexarm_env.model import one_link_arm
+
+    with pytest.raises(KeyError):
+        two_link_readouts(one_link_arm())
