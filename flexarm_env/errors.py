@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["SimulationError", "CorruptCacheWarning"]
+__all__ = ["SimulationError", "CorruptCacheWarning", "ModeBasisWarning"]
 
 
 class SimulationError(RuntimeError):
@@ -31,3 +31,8 @@ class CorruptCacheWarning(RuntimeWarning):
     Emitted at most once per process by :class:`flexarm_env._jit.GuardedCache`; the message
     names the cache folder.
     """
+
+
+class ModeBasisWarning(UserWarning):
+    """A mode basis known to be poor for the loads the model will see (the message says why
+    and what converges); the model is built all the same."""

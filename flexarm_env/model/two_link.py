@@ -17,9 +17,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 
 import numpy as np
 
+from ..errors import ModeBasisWarning
 from .assembly import Assembly
 from .beam import BeamModes, clamped_mass_modes
 from .bodies import FlexibleBeam, RigidBody
@@ -93,8 +95,23 @@ def link_tip_bodies(params: TwoLinkParameters) -> tuple[tuple[float, float], tup
     return (mass1, inertia1), (params.payload_mass, params.payload_inertia)
 
 
+def _warn_if_poor_basis(params: TwoLinkParameters) -> None:
+    if params.stator_inertia == 0.0:
+        warnings.warn("TwoLinkParameters.stator_inertia is 0: an elbow torque acts on link 1's bare tip slope and "
+                      "excites every link-1 mode, which a truncated basis cannot carry (elbow-angle error 13 % with "
+                      "2 link-1 modes, 2.4 % with 6); a stator inertia of 1e-3 kg m^2 converges in 3 modes "
+                      "(docs/two_link_stator.md)", ModeBasisWarning, stacklevel=3)
+
+
 def link_mode_bases(params: TwoLinkParameters) -> tuple[BeamModes, BeamModes]:
-    """The clamped-mass modes of link 1 and link 2 with :func:`link_tip_bodies` as tip bodies."""
+    """The clamped-mass modes of link 1 and link 2 with :func:`link_tip_bodies` as tip bodies.
+
+    Warns (:class:`~flexarm_env.errors.ModeBasisWarning`) when the arm has no joint-2 stator
+    inertia: an elbow torque then acts on link 1's bare tip slope and excites every link-1
+    mode, so no truncated basis carries its response (docs/two_link_stator.md: the elbow
+    angle's error falls like 1/n, 13 % with 2 modes, 2.4 % with 6).
+    """
+    _warn_if_poor_basis(params)
     (M1, J1), (M2, J2) = link_tip_bodies(params)
     return (clamped_mass_modes(params.link1_length, params.link1_density, params.link1_flexural_rigidity,
                                params.n_modes[0], M1, J1),
@@ -103,7 +120,11 @@ def link_mode_bases(params: TwoLinkParameters) -> tuple[BeamModes, BeamModes]:
 
 
 def two_link_assembly(params: TwoLinkParameters = TwoLinkParameters()) -> Assembly:
-    """Hub 1 - link 1 - joint-2 stator | rotor - link 2 - payload (see the module docstring)."""
+    """Hub 1 - link 1 - joint-2 stator | rotor - link 2 - payload (see the module docstring).
+
+    Warns as :func:`link_mode_bases` does for an arm without a stator inertia.
+    """
+    _warn_if_poor_basis(params)
     (M1, J1), (M2, J2) = link_tip_bodies(params)
     m1, m2 = params.link_masses
     bodies = [

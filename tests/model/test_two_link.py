@@ -13,6 +13,9 @@ from flexarm_env.model.two_link import (
     two_link_arm,
 )
 
+# the paper's arm has no stator inertia: its basis warning is tested once, in test_two_link.py
+pytestmark = pytest.mark.filterwarnings("ignore::flexarm_env.errors.ModeBasisWarning")
+
 
 def test_the_link_bases_give_the_papers_frequencies():
     (M1, J1), (M2, J2) = link_tip_bodies(TwoLinkParameters())
@@ -62,3 +65,14 @@ def test_the_assembled_arm_turns_rigidly_with_the_hand_computed_inertia(stator):
 def test_bad_parameters_are_named(kwargs, message):
     with pytest.raises(ValueError, match=message):
         TwoLinkParameters(**kwargs)
+
+
+@pytest.mark.filterwarnings("error::flexarm_env.errors.ModeBasisWarning")
+def test_a_basis_without_a_stator_inertia_is_warned_about_and_one_with_it_is_not():
+    from flexarm_env.errors import ModeBasisWarning
+
+    with pytest.warns(ModeBasisWarning, match="stator_inertia is 0"):
+        two_link_arm(TwoLinkParameters())
+    with pytest.warns(ModeBasisWarning, match="docs/two_link_stator.md"):
+        link_mode_bases(TwoLinkParameters())
+    two_link_arm(TwoLinkParameters(stator_inertia=1e-3))  # an error here if it warned

@@ -14,6 +14,9 @@ from flexarm_env.model.linearize import linearize
 
 from .frame_fe import two_link_frequencies
 
+# the paper's arm has no stator inertia: its basis warning is tested once, in test_two_link.py
+pytestmark = pytest.mark.filterwarnings("ignore::flexarm_env.errors.ModeBasisWarning")
+
 
 def multibody_frequencies(params, elbow_angle, locked):
     """[rad/s], ascending; the free arm's two rigid turns dropped."""

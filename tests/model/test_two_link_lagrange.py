@@ -11,6 +11,9 @@ import pytest
 from flexarm_env.model.two_link import TwoLinkParameters, two_link_arm, two_link_readouts
 from flexarm_env.model.two_link_lagrange import TwoLinkLagrangeModel
 
+# the paper's arm has no stator inertia: its basis warning is tested once, in test_two_link.py
+pytestmark = pytest.mark.filterwarnings("ignore::flexarm_env.errors.ModeBasisWarning")
+
 CASES = [
     TwoLinkParameters(),
     TwoLinkParameters(geometric_stiffening=False),

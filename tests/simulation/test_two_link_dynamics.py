@@ -14,6 +14,9 @@ from flexarm_env.model.two_link import TwoLinkParameters, two_link_arm, two_link
 from flexarm_env.model.two_link_lagrange import TwoLinkLagrangeModel
 from flexarm_env.simulation import MBDSimulator, simulate
 
+# the paper's arm has no stator inertia: its basis warning is tested once, in test_two_link.py
+pytestmark = pytest.mark.filterwarnings("ignore::flexarm_env.errors.ModeBasisWarning")
+
 PERIOD, T_FINAL = 1.5, 2.0
 
 
