@@ -4,9 +4,15 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["register_envs", "ENV_ID", "VARIANTS", "TASK_FAMILY", "UNMODELLED_MODES"]
+__all__ = ["register_envs", "ENV_ID", "VARIANTS", "TASK_FAMILY", "UNMODELLED_MODES", "TWO_LINK_ENV_ID",
+           "TWO_LINK_VARIANTS", "TWO_LINK_GOALS"]
 
 ENV_ID = "FlexArm-v0"
+#: The two-link arm (De Luca and Siciliano's), and its goal-conditioned variant.
+TWO_LINK_ENV_ID = "FlexArm2-v0"
+#: FlexArm2Goals-v0: target joint angles drawn in +-90 degrees for both joints at every reset.
+TWO_LINK_GOALS = {"target_range": ((-math.pi / 2, math.pi / 2), (-math.pi / 2, math.pi / 2))}
+TWO_LINK_VARIANTS = {"FlexArm2Goals-v0": TWO_LINK_GOALS}
 #: The task family: slews of 15 to 180 degrees either way from a start anywhere in +-180
 #: degrees, the payload drawn in 0-0.3 kg (every draw from the env's np_random).
 TASK_FAMILY = {"step_range": (math.radians(15.0), math.pi), "step_sign": "either",
@@ -34,6 +40,12 @@ def register_envs() -> None:
             vector_entry_point="flexarm_env.envs.vector:FlexArmVectorEnv",
             max_episode_steps=MAX_EPISODE_STEPS,  # the default horizon / control_dt
         )
+    from .two_link_config import MAX_EPISODE_STEPS as TWO_LINK_STEPS
+
+    for env_id, kwargs in {TWO_LINK_ENV_ID: {}, **TWO_LINK_VARIANTS}.items():
+        if env_id not in gym.registry:
+            gym.register(id=env_id, entry_point="flexarm_env.envs.two_link:FlexArm2Env",
+                         max_episode_steps=TWO_LINK_STEPS, kwargs=dict(kwargs))
     for env_id, kwargs in VARIANTS.items():
         if env_id not in gym.registry:
             gym.register(id=env_id, entry_point="flexarm_env.envs.flexarm:FlexArmEnv",
