@@ -6,7 +6,10 @@ Stable-Baselines3.
 
 from __future__ import annotations
 
+import re
 import sys
+
+__all__ = ["USAGE", "main", "plain_text", "plural"]
 
 USAGE = """usage: flexarm {compare,train,evaluate,select,sweep,ship,warmup} [options]
 
@@ -21,6 +24,20 @@ USAGE = """usage: flexarm {compare,train,evaluate,select,sweep,ship,warmup} [opt
 'flexarm <command> --help' for the options of a command.
 Model (.zip) and replay-buffer (.pkl) files can hold code: flexarm loads them without
 running it, and --trust-model-file, where offered, lifts that guard for files you trust."""
+
+
+def plural(n: int, word: str, words: str | None = None) -> str:
+    """``1 figure``, ``2 figures``; ``words`` for irregular plurals (``policies``)."""
+    return f"{n} {word if n == 1 else (words or word + 's')}"
+
+
+_RST_ROLE = re.compile(r":(?:mod|func|class|data|meth|attr|obj|exc):`~?([^`]+)`")
+_RST_LITERAL = re.compile(r"``([^`]+)``")
+
+
+def plain_text(text: str) -> str:
+    """A reStructuredText docstring as plain text for ``--help``: ``x`` and :mod:`x` become x."""
+    return _RST_LITERAL.sub(r"\1", _RST_ROLE.sub(r"\1", text))
 
 
 def main(argv=None) -> int:

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import inspect
 import math
 import pathlib
 import tempfile
@@ -24,12 +25,17 @@ import time
 
 import numpy as np
 
-from controllers import time_optimal_slew
+from controllers import TimeOptimalTracking, time_optimal_slew
 from controllers.compare import metrics_rows, run_comparison
-from flexarm_env.envs.task import DEFAULT_MAX_TORQUE
+from flexarm_env.envs.config import TORQUE_RANGE
+from flexarm_env.envs.task import DEFAULT_CONTROL_DT, DEFAULT_MAX_TORQUE
 from flexarm_env.model import ArmParameters
+from flexarm_env.simulation.run import MAX_SAMPLES
+from flexarm_env.validation import MAX_SUBSTEPS, duration, real, steps_in, time_step
 
-__all__ = ["write_outputs", "format_rows", "main"]
+from .cli import plain_text, plural
+
+__all__ = ["check_arguments", "write_outputs", "format_rows", "main"]
 
 PAPER_FIGURES = {  # figure: (controller, quantity)
     2: ("fl", "q1"), 3: ("fl", "q2"), 4: ("fl", "torque"), 5: ("fl", "theta"),
@@ -42,6 +48,31 @@ LABELS = {
     "theta": ("joint angle", "theta [deg]", 180 / math.pi),
 }
 TITLES = {"fl": "feedback linearization", "composite": "composite control"}
+#: When the time-optimal baseline (and NMPC) identify the payload [s]: a whole number of control periods.
+IDENTIFY_TIME = inspect.signature(TimeOptimalTracking).parameters["identify_time"].default
+
+
+def check_arguments(t_final: float, dt: float, control_dt: float, max_torque: float) -> None:
+    """The command's numbers checked before any work, within FlexArm-v0's bounds (the time steps
+    and spans of :mod:`flexarm_env.validation`, :func:`~flexarm_env.simulation.simulate`'s
+    samples, the env's torque range) and what the baselines need: ValueError naming the
+    option and the value given."""
+    duration(t_final, "--t-final")
+    time_step(dt, "--dt")
+    time_step(control_dt, "--control-dt")
+    steps_in(control_dt, dt, "--control-dt", "--dt", max_steps=MAX_SUBSTEPS)
+    steps_in(t_final, dt, "--t-final", "--dt", max_steps=MAX_SAMPLES - 1)
+    try:
+        steps_in(IDENTIFY_TIME, control_dt, "identify_time", "control_dt")
+    except ValueError:
+        raise ValueError(f"--control-dt must divide {IDENTIFY_TIME:g} s (the time-optimal and NMPC baselines identify "
+                         f"the payload after a whole number of control periods), got {control_dt!r}") from None
+    real("--max-torque", max_torque, *TORQUE_RANGE, unit="N m")
+    try:  # printed with the results: found before the work, not after it
+        time_optimal_slew(math.pi / 2, max_torque)
+    except ValueError as e:
+        raise ValueError(f"--max-torque {max_torque:g} N m: the reference time-optimal slew (with the first mode at "
+                         f"rest) cannot be computed for it ({e}); give a smaller torque") from None
 
 
 def write_outputs(out: pathlib.Path, runs, rows):
@@ -119,15 +150,21 @@ def format_rows(rows) -> str:
 
 def main(argv=None) -> int:
     """``flexarm compare [--out DIR] ...``: run the comparison, write its files, print the table."""
-    parser = argparse.ArgumentParser(prog="flexarm compare", description=__doc__.splitlines()[0].replace("``", ""))
+    parser = argparse.ArgumentParser(prog="flexarm compare", description=plain_text(__doc__.splitlines()[0]))
     parser.add_argument("--out", default="out/compare", help="output folder (default: out/compare)")
     parser.add_argument("--t-final", type=float, default=3.0, help="simulated time [s] (default: 3.0)")
-    parser.add_argument("--control-dt", type=float, default=5e-3,
-                        help="control period [s] (default: 0.005, the env's)")
+    parser.add_argument("--control-dt", type=float, default=DEFAULT_CONTROL_DT,
+                        help=f"control period [s], a whole multiple of --dt that divides {IDENTIFY_TIME:g} s "
+                             f"(default: {DEFAULT_CONTROL_DT:g}, the env's)")
     parser.add_argument("--dt", type=float, default=1e-3, help="simulator step [s] (default: 0.001)")
     parser.add_argument("--max-torque", type=float, default=DEFAULT_MAX_TORQUE,
-                        help=f"torque limit [N m] (default: {DEFAULT_MAX_TORQUE})")
+                        help=f"torque limit [N m], in [{TORQUE_RANGE[0]:g}, {TORQUE_RANGE[1]:g}] as the env's "
+                             f"(default: {DEFAULT_MAX_TORQUE:g})")
     args = parser.parse_args(argv)
+    try:
+        check_arguments(args.t_final, args.dt, args.control_dt, args.max_torque)
+    except ValueError as e:
+        parser.exit(2, f"flexarm compare: error: {e}\n")
     t0 = time.perf_counter()
     out = pathlib.Path(args.out)
     try:
@@ -155,8 +192,8 @@ def main(argv=None) -> int:
           f"time-optimal with mode 1 at rest {t_opt:.4f} s, ZV {zv.slew_time(math.pi / 2):.3f} s, "
           f"ZVD {zvd.slew_time(math.pi / 2):.3f} s\n")
     print(format_rows(rows))
-    print(f"\nwrote {len(files)} figure{'' if len(files) == 1 else 's'}, metrics.csv and timeseries.csv to {args.out} "
-          f"in {time.perf_counter() - t0:.1f} s")
+    print(f"\nwrote {plural(len(files), 'figure')}, metrics.csv and timeseries.csv to {args.out} in "
+          f"{time.perf_counter() - t0:.1f} s")
     return 0
 
 

@@ -5,18 +5,26 @@ env id). Conversions are explicit, no ``eval``: ``lin_<x>`` learning rates and c
 become linear schedules from x to 0, ``activation_fn`` names become torch modules,
 ``noise_type``/``noise_std`` become TD3's action noise, ``n_timesteps``, ``n_envs``,
 ``policy`` and ``vec_env`` (``dummy``, default, or ``batched``: the compiled batched
-FlexArm-v0, an extension rl_zoo3 does not know) are taken out for the trainer.
+FlexArm-v0, an extension rl_zoo3 does not know) are taken out for the trainer. The numeric
+hyperparameters are checked (:func:`check_hyperparams`) before anything is built.
+
+YAML is read with :class:`YamlLoader`, PyYAML's safe loader with YAML 1.2's floats: ``3e-4``
+and ``1E5`` are numbers (YAML 1.1, PyYAML's default, wants ``3.0e-4`` and reads ``3e-4`` as a
+string).
 """
 
 from __future__ import annotations
 
 import copy
+import math
+import numbers
 import pathlib
+import re
 
 import yaml
 
-__all__ = ["ALGOS", "HYPERPARAMS_DIR", "ConfigError", "algo_class", "load_hyperparams", "parse_env_kwargs",
-           "positive_int", "read_yaml", "sb3_arguments"]
+__all__ = ["ALGOS", "HYPERPARAMS_DIR", "ConfigError", "YamlLoader", "algo_class", "check_hyperparams",
+           "load_hyperparams", "load_yaml", "parse_env_kwargs", "positive_int", "read_yaml", "sb3_arguments"]
 
 HYPERPARAMS_DIR = pathlib.Path(__file__).parent / "hyperparams"
 ALGOS = ("sac", "td3", "ppo")
@@ -51,14 +59,36 @@ def positive_int(name: str, value, allow_none: bool = False, upper=None, minimum
     return int(value)
 
 
+class YamlLoader(yaml.SafeLoader):
+    """PyYAML's :class:`yaml.SafeLoader` (plain data only, no object is constructed from a tag)
+    whose floats are YAML 1.2's: ``1e-3``, ``3e-4``, ``1E5``, ``-2.5e-3``, ``1.0e5``, ``.5``,
+    ``.inf``, ``-.inf``, ``.nan`` (YAML 1.1 reads the first four as strings)."""
+
+
+YamlLoader.add_implicit_resolver(  # the float regex of YAML 1.2's core schema, plus 1.1's 1_000.5 and base 60
+    "tag:yaml.org,2002:float",
+    re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+                   |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+                   |[-+]?\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+                   |[-+]?[0-9][0-9_]*(?::[0-5]?[0-9])+\.[0-9_]*
+                   |[-+]?\.(?:inf|Inf|INF)
+                   |\.(?:nan|NaN|NAN))$""", re.X),
+    list("-+0123456789."))
+
+
+def load_yaml(text: str):
+    """The YAML document ``text``, read by :class:`YamlLoader` (safe, YAML 1.2 floats)."""
+    return yaml.load(text, Loader=YamlLoader)  # a SafeLoader: plain data only
+
+
 def read_yaml(path, kind: str):
-    """The YAML document in ``path`` (safe loader); a missing, unreadable, binary or malformed
+    """The YAML document in ``path`` (:func:`load_yaml`); a missing, unreadable, binary or malformed
     file is a :class:`ConfigError` naming ``kind`` and the path."""
     path = pathlib.Path(path)
     if not path.is_file():
         raise ConfigError(f"{kind} {str(path)!r} not found")
     try:
-        return yaml.safe_load(path.read_text(encoding="utf-8"))
+        return load_yaml(path.read_text(encoding="utf-8"))
     except UnicodeDecodeError:
         raise ConfigError(f"{kind} {str(path)!r} is not UTF-8 text (a binary file?)") from None
     except OSError as e:
@@ -87,10 +117,71 @@ def _schedule(value, name):
             start = float(value[4:])
         except ValueError:
             raise ConfigError(f"{name}: cannot read {value!r}") from None
+        if not (math.isfinite(start) and start > 0):
+            raise ConfigError(f"hyperparameter {name} must start above 0 (lin_<positive number>), got {value!r}")
         return lambda progress_remaining: progress_remaining * start
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
+    if isinstance(value, numbers.Real) and not isinstance(value, bool):
+        if not (math.isfinite(value) and value > 0):
+            raise ConfigError(f"hyperparameter {name} must be a positive number, got {value!r}")
         return float(value)
     raise ConfigError(f"{name} must be a number or 'lin_<value>', got {value!r}")
+
+
+#: Whole-number hyperparameters and their least value (a float that is a whole number, 1e6, is taken).
+WHOLE_HYPERPARAMS = {"n_timesteps": 1, "n_envs": 1, "n_steps": 1, "batch_size": 1, "buffer_size": 1, "n_epochs": 1,
+                     "learning_starts": 0, "policy_delay": 1, "target_update_interval": 1}
+#: Real hyperparameters and their range: (low, high, low included, high included).
+REAL_HYPERPARAMS = {"gamma": (0.0, 1.0, False, True), "tau": (0.0, 1.0, False, True),
+                    "gae_lambda": (0.0, 1.0, True, True), "max_grad_norm": (0.0, math.inf, False, False),
+                    "noise_std": (0.0, math.inf, True, False)}
+
+
+def _whole(name: str, value, minimum: int) -> int:
+    if isinstance(value, float) and value.is_integer():
+        value = int(value)
+    return positive_int(f"hyperparameter {name}", value, minimum=minimum)
+
+
+def _real(name: str, value, low: float, high: float, low_in: bool, high_in: bool) -> float:
+    interval = f"{'[' if low_in else '('}{low:g}, {high:g}{']' if high_in else ')'}"
+    ok = isinstance(value, numbers.Real) and not isinstance(value, bool) and not math.isnan(value)
+    ok = ok and (low <= value if low_in else low < value) and (value <= high if high_in else value < high)
+    if not ok:
+        raise ConfigError(f"hyperparameter {name} must be a number in {interval}, got {value!r}")
+    return float(value)
+
+
+def check_hyperparams(hyper: dict) -> dict:
+    """``hyper`` with its numeric entries checked: a value SB3 would crash on (``n_envs: 0``,
+    ``train_freq: 0``) or silently misuse (``batch_size: 0``, ``learning_starts: -5``, ``gamma:
+    1.5``) is a :class:`ConfigError` naming the hyperparameter and the value. Returns a copy
+    with whole numbers given as floats (``buffer_size: 1e6``) made ints."""
+    if not isinstance(hyper, dict):
+        raise ConfigError(f"hyperparameters must be a mapping, got {hyper!r}")
+    hyper = dict(hyper)
+    for name, minimum in WHOLE_HYPERPARAMS.items():
+        if name in hyper:
+            hyper[name] = _whole(name, hyper[name], minimum)
+    for name, bounds in REAL_HYPERPARAMS.items():
+        if name in hyper:
+            _real(name, hyper[name], *bounds)
+    if "gradient_steps" in hyper and hyper["gradient_steps"] != -1:  # -1: as many as env steps
+        try:
+            hyper["gradient_steps"] = _whole("gradient_steps", hyper["gradient_steps"], 1)
+        except ConfigError as e:
+            raise ConfigError(f"{e} (or -1: one per env step)") from None
+    if "train_freq" in hyper:  # n, or [n, "step" | "episode"]
+        freq = hyper["train_freq"]
+        if isinstance(freq, (list, tuple)):
+            if len(freq) != 2 or freq[1] not in ("step", "episode"):
+                raise ConfigError(f"hyperparameter train_freq must be n or [n, 'step' | 'episode'], got {freq!r}")
+            hyper["train_freq"] = (_whole("train_freq", freq[0], 1), freq[1])  # SB3 takes a tuple
+        else:
+            hyper["train_freq"] = _whole("train_freq", freq, 1)
+    for name in ("learning_rate", "clip_range"):
+        if name in hyper:
+            _schedule(hyper[name], name)
+    return hyper
 
 
 def sb3_arguments(algo: str, hyper: dict) -> tuple[dict, dict]:
@@ -98,7 +189,7 @@ def sb3_arguments(algo: str, hyper: dict) -> tuple[dict, dict]:
     import numpy as np
     import torch
 
-    hyper = copy.deepcopy(hyper)
+    hyper = check_hyperparams(copy.deepcopy(hyper))
     trainer = {k: hyper.pop(k) for k in TRAINER_KEYS if k in hyper}
     trainer.setdefault("policy", "MlpPolicy")
     trainer.setdefault("n_envs", 1)
@@ -134,14 +225,14 @@ def sb3_arguments(algo: str, hyper: dict) -> tuple[dict, dict]:
 
 def parse_env_kwargs(pairs) -> dict:
     """``["key=value", ...]`` with YAML values (``observation_noise=0.01``,
-    ``payload_mass_range=[0, 0.3]``, ``model=lagrange``)."""
+    ``payload_mass_range=[0, 0.3]``, ``model=lagrange``, ``observation_noise=1e-3``)."""
     out = {}
     for pair in pairs or []:
         if "=" not in pair:
             raise ConfigError(f"--env-kwargs entries are key=value, got {pair!r}")
         key, value = pair.split("=", 1)
         try:
-            out[key.strip()] = yaml.safe_load(value)
+            out[key.strip()] = load_yaml(value)
         except yaml.YAMLError:
             raise ConfigError(f"cannot read the value of {key!r}: {value!r}") from None
     return out

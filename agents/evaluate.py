@@ -56,6 +56,7 @@ import numpy as np
 
 from flexarm_env.envs.task import DEFAULT_MAX_TORQUE
 
+from .cli import plain_text, plural
 from .config import ConfigError
 from .policies import CONTROLLER_NAMES, PolicySpec, parse_agent, pretrained_specs
 from .run_folder import check_writable
@@ -380,19 +381,14 @@ def plot(out: pathlib.Path, series, summary) -> list[pathlib.Path]:
     return files
 
 
-def plural(n: int, word: str, words: str | None = None) -> str:
-    """``1 figure``, ``2 figures``; ``words`` for irregular plurals (``policies``)."""
-    return f"{n} {word if n == 1 else (words or word + 's')}"
-
-
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="flexarm evaluate", description=__doc__.split("\n\n")[0],
-                                     epilog="\n\n".join(__doc__.split("\n\n")[1:]),
+    parser = argparse.ArgumentParser(prog="flexarm evaluate", description=plain_text(__doc__.split("\n\n")[0]),
+                                     epilog=plain_text("\n\n".join(__doc__.split("\n\n")[1:])),
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--pretrained", action="store_true",
                         help="add the agents shipped in agents/pretrained (default: off)")
     parser.add_argument("--agent", action="append", default=[], metavar="[ALGO=]PATH[@ENV_ID]",
-                        help="an agent file, repeatable; ALGO and ENV_ID default to what the file says")
+                        help="an agent file, repeatable; ALGO and ENV_ID default to what the file says (default: none)")
     parser.add_argument("--controllers", nargs="*", default=["fl", "composite", "zvd"], choices=CONTROLLER_NAMES,
                         help="classical controllers (default: fl composite zvd)")
     parser.add_argument("--cases", nargs="*", default=list(CASES), choices=list(CASES),

@@ -1,9 +1,10 @@
 """flexarm train: train an SB3 agent (SAC, TD3, PPO) on FlexArm-v0 or FlexArmResidual-v0.
 
 Each run writes into its own folder <out>/<name> (default name <algo>_<env>_<seed>), which
-is never overwritten: config.yml (the resolved hyperparameters, env kwargs, seed, versions,
-status, total wall time and one entry per session), command.txt (every command, with its
-time), evaluations.npz, best_model.zip, model.zip, and checkpoints/ (the policy at every
+is never overwritten (a run that failed before its first resume point is moved to
+<out>/.abandoned/ by its re-run): config.yml (the resolved hyperparameters, env kwargs,
+seed, versions, status, total wall time and one entry per session), command.txt (every
+command, with its time), evaluations.npz, best_model.zip, model.zip, and checkpoints/ (the policy at every
 evaluation, and resume points: the model with its replay buffer). See agents.run_folder.
 --resume RUN_FOLDER (or a resume checkpoint in it) continues that run in its folder.
 """
@@ -21,7 +22,16 @@ import sys
 import time
 import warnings
 
-from .config import ALGOS, ConfigError, algo_class, load_hyperparams, parse_env_kwargs, positive_int, sb3_arguments
+from .config import (
+    ALGOS,
+    ConfigError,
+    algo_class,
+    check_hyperparams,
+    load_hyperparams,
+    parse_env_kwargs,
+    positive_int,
+    sb3_arguments,
+)
 from .run_folder import CHECKPOINT_RE, RunFolder, check_writable, utc_now, validate_run_name
 
 __all__ = ["main", "train", "TrainingInterrupted", "ENV_IDS_BY_FLAG"]
@@ -65,6 +75,7 @@ class _Plan:
     buffer: pathlib.Path | None = None
     config: dict | None = None
     set_aside: bool = False  # files after ``start`` (a session killed past its resume point) to move aside
+    replaces_failed: bool = False  # run_path holds a new run that failed before its first resume point
 
 
 def _steps_of(path: pathlib.Path) -> int:
@@ -95,8 +106,10 @@ def _plan_resume(resume, algo, env_id, seed, env_kwargs, hyperparams_file, times
     if resume.is_dir():
         points = [(s, p) for s, p in run.listed("resume") if not off_policy or run.buffer_path(s).is_file()]
         if not points:
+            hint = ("; it failed before its first one: run its command again without --resume, which moves this "
+                    "folder to .abandoned/ and starts the run anew") if _failed_without_resume_point(run.path) else ""
             raise ConfigError(f"run {str(run.path)!r} has no resume point (checkpoints/resume_<steps>_steps.zip"
-                              + (" with its replay buffer" if off_policy else "") + ")")
+                              + (" with its replay buffer" if off_policy else "") + ")" + hint)
         start, checkpoint = points[-1]
     else:
         checkpoint, start = resume, _steps_of(resume)
@@ -201,12 +214,39 @@ def _plan_run(algo, env_id, timesteps, seed, env_kwargs, out, resume, hyperparam
         if not isinstance(overrides, dict):
             raise ConfigError(f"hyperparameter overrides must be a mapping, got {overrides!r}")
         hyper.update(overrides)
+    check_hyperparams(hyper)  # before any folder is made
     name = validate_run_name(run_name if run_name is not None else f"{algo}_{env_id}_{seed}")
     run_path = check_writable(out) / name
-    if run_path.exists():
+    replaces_failed = run_path.exists() and _failed_without_resume_point(run_path)
+    if run_path.exists() and not replaces_failed:
         raise ConfigError(f"run folder {str(run_path)!r} exists: continue it with --resume {str(run_path)!r}, "
                           "or give another --name (a run folder is never overwritten)")
-    return _Plan(algo, env_id, env_kwargs, seed, hyper, 0, run_path, True)
+    return _Plan(algo, env_id, env_kwargs, seed, hyper, 0, run_path, True, replaces_failed=replaces_failed)
+
+
+def _failed_without_resume_point(run_path: pathlib.Path) -> bool:
+    """A run folder whose config says ``status: failed`` and that holds no resume point: a run
+    that failed before it could be continued, which a re-run moves aside (see :func:`_move_aside`)."""
+    run = RunFolder(run_path)
+    try:
+        status = run.read_config().get("status")
+    except ConfigError:
+        return False
+    return status == "failed" and not run.listed("resume") and not run.buffers()
+
+
+def _move_aside(run_path: pathlib.Path, stamp: str) -> pathlib.Path:
+    """Move a failed run folder (:func:`_failed_without_resume_point`) to ``<out>/.abandoned/<name>-<time>``:
+    its files are kept, not deleted, and the run's name is free for the re-run."""
+    if not _failed_without_resume_point(run_path):  # checked again: another process may have taken it over
+        raise ConfigError(f"run folder {str(run_path)!r} exists: continue it with --resume {str(run_path)!r}, "
+                          "or give another --name (a run folder is never overwritten)")
+    target = run_path.parent / ".abandoned" / f"{run_path.name}-{stamp.replace(':', '-')}"
+    target.parent.mkdir(exist_ok=True)
+    if target.exists():
+        raise ConfigError(f"cannot move the failed run {str(run_path)!r} aside: {str(target)!r} exists")
+    run_path.replace(target)
+    return target
 
 
 def _resolve_config(plan: _Plan, timesteps, eval_freq: int):
@@ -327,8 +367,12 @@ def _open_session(plan: _Plan, command, eval_freq: int, threads: int, printer) -
 
     import flexarm_env
 
-    run = RunFolder.create(plan.run_path.parent, plan.run_path.name) if plan.new_run else RunFolder(plan.run_path)
     started = utc_now()
+    if plan.replaces_failed:
+        moved = _move_aside(plan.run_path, started)
+        printer(f"flexarm train: the run in {plan.run_path} failed before its first resume point (nothing to "
+                f"resume): moved it to {moved} and starting the run again")
+    run = RunFolder.create(plan.run_path.parent, plan.run_path.name) if plan.new_run else RunFolder(plan.run_path)
     versions = {"stable_baselines3": str(stable_baselines3.__version__), "torch": str(torch.__version__),
                 "gymnasium": str(gym.__version__), "numpy": str(np.__version__), "flexarm": flexarm_env.__version__}
     config = plan.config or {"algo": plan.algo, "env_id": plan.env_id, "env_kwargs": plan.env_kwargs,
@@ -446,7 +490,9 @@ HELP_EPILOG = """\
 files:
   A run folder holds config.yml, command.txt, evaluations.npz, best_model.zip, model.zip and
   checkpoints/ (see 'python -c "import agents.run_folder; help(agents.run_folder)"').
-  A run folder is never overwritten: re-running a command whose folder exists is refused.
+  A run folder is never overwritten: re-running a command whose folder exists is refused,
+  unless that run failed before its first resume point (nothing to resume): its folder is
+  then moved to <out>/.abandoned/<name>-<time> and the run starts again.
 
 resume and interruption:
   Ctrl-C (SIGINT) or SIGTERM saves a resume point (model and replay buffer) and the config,

@@ -13,6 +13,13 @@ entry through a temporary file and a rename, so a reader never sees half an entr
 processes that miss at once both compile (about 17 s each, on cores a sweep wants for
 training). :func:`compile_lock` serialises the warm-up (``flexarm_env.warmup.warm``): the
 first process compiles and saves, the others wait on the lock and then load.
+
+Every source change keys a new folder, so old ones pile up (tens of them, hundreds of MB).
+When :func:`configure` creates a new folder it removes stale siblings (:func:`prune_stale`):
+only folders named ``numba-<16 hex digits>``, never the current one, never one of the
+:data:`KEEP_FOLDERS` most recently used (other checkouts or versions), never one used within
+:data:`MIN_AGE` (``configure`` marks a folder used by touching it: a process may still be
+running on it), never one whose compile lock is held; errors are ignored.
 """
 
 from __future__ import annotations
@@ -21,6 +28,16 @@ import contextlib
 import hashlib
 import os
 import pathlib
+import re
+import shutil
+import time
+
+#: Cache folders kept besides the current one: the most recently used (one per checkout or version in use).
+KEEP_FOLDERS = 4
+#: A cache folder used within this many seconds [s] is never removed (a process may still run on it).
+MIN_AGE = 24 * 3600.0
+_FOLDER = re.compile(r"numba-[0-9a-f]{16}")
+_REMOVING = re.compile(r"\.numba-[0-9a-f]{16}\.removing-\d+")  # a removal that was interrupted
 
 
 def source_hash(package_dir: pathlib.Path) -> str:
@@ -37,10 +54,16 @@ def configure() -> None:
     package = pathlib.Path(__file__).parent
     base = pathlib.Path(os.environ.get("XDG_CACHE_HOME") or pathlib.Path.home() / ".cache")
     target = base / "flexarm" / f"numba-{source_hash(package)}"
+    created = not target.is_dir()
     try:
         target.mkdir(parents=True, exist_ok=True)
     except OSError:  # pragma: no cover - read-only home: numba's default locations
         return
+    with contextlib.suppress(OSError):
+        os.utime(target)  # its last use (see prune_stale)
+    if created:
+        with contextlib.suppress(OSError):  # cleaning up never stands in the way of a run
+            prune_stale(target.parent, target)
     os.environ["NUMBA_CACHE_DIR"] = str(target)
     try:  # numba already imported by the user: set its config before our kernels compile
         from numba.core import config
@@ -48,6 +71,67 @@ def configure() -> None:
         config.CACHE_DIR = str(target)
     except ImportError:  # pragma: no cover
         pass
+
+
+def _last_use(folder: pathlib.Path) -> float:
+    """The newest modification time of ``folder``, of the folders in it (numba writes its
+    entries into a subfolder per source folder; ``configure`` touches the folder itself) and of
+    its compile lock (written by every holder)."""
+    newest = folder.stat().st_mtime
+    with contextlib.suppress(OSError):
+        newest = max(newest, (folder / ".compile.lock").stat().st_mtime)
+    for root, dirs, _ in os.walk(folder):
+        for d in dirs:
+            with contextlib.suppress(OSError):
+                newest = max(newest, os.stat(os.path.join(root, d)).st_mtime)
+    return newest
+
+
+def _remove(folder: pathlib.Path) -> bool:
+    """Remove ``folder`` unless a process holds its compile lock: renamed first (atomic, so
+    that a concurrent pruner skips it), then deleted. False if it was left in place."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX: a held lock cannot be seen, so nothing is removed
+        return False
+
+    doomed = folder.with_name(f".{folder.name}.removing-{os.getpid()}")
+    lock = folder / ".compile.lock"
+    try:
+        with contextlib.ExitStack() as stack:
+            if lock.exists():
+                fh = stack.enter_context(open(lock))
+                fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)  # BlockingIOError: compiling
+            os.rename(folder, doomed)
+    except OSError:
+        return False
+    shutil.rmtree(doomed, ignore_errors=True)
+    return True
+
+
+def prune_stale(base: pathlib.Path, current: pathlib.Path, keep: int = KEEP_FOLDERS, min_age: float = MIN_AGE,
+                now: float | None = None) -> list[pathlib.Path]:
+    """Remove the cache folders in ``base`` beyond the ``keep`` most recently used ones (the
+    current folder aside, always kept), if unused for ``min_age`` seconds and not locked by a
+    compile; returns those removed. Anything not named ``numba-<16 hex digits>`` is left alone,
+    and an error (a folder removed or locked by another process) skips that folder."""
+    now = time.time() if now is None else now
+    found = []
+    try:
+        entries = list(base.iterdir())
+    except OSError:
+        return []
+    for entry in entries:
+        try:
+            if _REMOVING.fullmatch(entry.name) and not entry.is_symlink():
+                shutil.rmtree(entry, ignore_errors=True)
+            elif (_FOLDER.fullmatch(entry.name) and entry.name != current.name and entry.is_dir()
+                  and not entry.is_symlink()):
+                found.append((_last_use(entry), entry))
+        except OSError:
+            continue
+    found.sort(reverse=True)
+    return [folder for used, folder in found[keep:] if now - used >= min_age and _remove(folder)]
 
 
 def cache_folder() -> pathlib.Path | None:

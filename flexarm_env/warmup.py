@@ -139,8 +139,8 @@ def _parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("targets", nargs="*", metavar="TARGET",
                         help=f"what to warm up: {', '.join(TARGETS)} (default: {', '.join(DEFAULT_TARGETS)})")
-    parser.add_argument("--all", action="store_true", help="every target")
-    parser.add_argument("--list", action="store_true", help="list the targets and exit")
+    parser.add_argument("--all", action="store_true", help="every target (default: off)")
+    parser.add_argument("--list", action="store_true", help="list the targets and exit (default: off)")
     return parser
 
 

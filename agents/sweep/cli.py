@@ -40,17 +40,21 @@ def main(argv=None) -> int:
                                      epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("config", metavar="CONFIG.yml", help="the sweep (see agents/sweep/configs/)")
     parser.add_argument("--out", default="runs/sweeps", help="folder of the sweep folders (default: runs/sweeps)")
-    parser.add_argument("--resume", action="store_true", help="continue the sweep of CONFIG in --out")
+    parser.add_argument("--resume", action="store_true",
+                        help="continue the sweep of CONFIG in --out (default: start it; an existing sweep folder "
+                             "is refused)")
     parser.add_argument("--address", default=None,
                         help="a Ray cluster: host:port, ray://host:port or auto; 'local' forces an embedded Ray "
                              "(default: $RAY_ADDRESS, else local)")
     parser.add_argument("--num-cpus", type=int, default=None,
                         help="CPUs of the embedded local Ray (default: all of this machine's)")
     parser.add_argument("--runtime-env", default=None, metavar="FILE.yml",
-                        help="a Ray runtime_env mapping merged into the workers' (e.g. pip: [...]) ")
-    parser.add_argument("--dry-run", action="store_true", help="validate the config, list the runs, start nothing")
+                        help="a Ray runtime_env mapping merged into the workers' (e.g. pip: [...]) (default: none)")
+    parser.add_argument("--dry-run", action="store_true",
+                        help="validate the config, list the runs, start nothing (default: run the sweep)")
     args = parser.parse_args(argv)
 
+    from ..cli import plural
     from ..config import ConfigError
 
     def fail(message) -> int:
@@ -84,7 +88,7 @@ def main(argv=None) -> int:
             if config.search is None:
                 for r in config.runs():
                     print(f"{r.name:40s} {r.configuration} seed {r.seed}")
-            print(f"{config.n_trials()} trials; config valid")
+            print(f"{plural(config.n_trials(), 'trial')}; config valid")
             return 0
         from .engine import run_sweep
 
@@ -101,9 +105,9 @@ def main(argv=None) -> int:
         print(f"flexarm sweep: run {f['spec']['name']} failed: {f['error']}", file=sys.stderr)
     if (out / "results.md").is_file():
         print((out / "results.md").read_text())
-    print(f"flexarm sweep: {done['finished']} runs finished, {len(done['failed'])} failed, {done['unfinished']} "
-          f"trials unfinished, in {done['wall_s']:.0f} s; wrote {', '.join(p.name for p in done['files']) or 'nothing'}"
-          f" to {out}")
+    print(f"flexarm sweep: {plural(done['finished'], 'run')} finished, {len(done['failed'])} failed, "
+          f"{plural(done['unfinished'], 'trial')} unfinished, in {done['wall_s']:.0f} s; wrote "
+          f"{', '.join(p.name for p in done['files']) or 'nothing'} to {out}")
     if done["unfinished"]:
         print(f"flexarm sweep: interrupted; continue with: flexarm sweep {shlex.quote(args.config)} --resume"
               + (f" --out {shlex.quote(args.out)}" if args.out != "runs/sweeps" else ""), file=sys.stderr)

@@ -30,6 +30,7 @@ import time
 
 import yaml
 
+from ..cli import plural
 from ..config import ConfigError
 from ..run_folder import atomic_write
 from .config import SEARCH_METRICS, SweepConfig, _is_spec, load_sweep_config, parse_sweep_config
@@ -327,7 +328,7 @@ def run_sweep(config, out="runs/sweeps", resume: bool = False, address: str | No
     if trial_fn is None:
         from .trial import run_trial as trial_fn
     resources = connect(address, num_cpus, runtime_env)
-    printer(f"flexarm sweep: {config.n_trials()} trials in {sweep_dir} on Ray "
+    printer(f"flexarm sweep: {plural(config.n_trials(), 'trial')} in {sweep_dir} on Ray "
             f"({resources.get('CPU', 0):g} CPUs, {'local' if address is None else address})")
     payloads = _payloads(config, sweep_dir)
     tuner = _tuner(config, sweep_dir, _make_trainable(trial_fn, config.raw, str(sweep_dir), payloads), resume,

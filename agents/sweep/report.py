@@ -33,6 +33,7 @@ import pathlib
 
 import numpy as np
 
+from ..cli import plural
 from ..run_folder import atomic_write
 from .stats import N_BOOTSTRAP, aggregate, bootstrap_ci
 
@@ -209,7 +210,7 @@ def plot_learning_curves(path: pathlib.Path, results: list[dict], controllers: d
         for ax, data in ((a1, ret), (a2, np.minimum(st, cap))):
             mid = np.array([iqm(data[:, j]) for j in range(data.shape[1])])
             band = np.array([bootstrap_ci(data[:, j], iqm, reps) for j in range(data.shape[1])])
-            ax.plot(t, mid, color=color, lw=1.5, label=f"{name} ({data.shape[0]} seeds)")
+            ax.plot(t, mid, color=color, lw=1.5, label=f"{name} ({plural(data.shape[0], 'seed')})")
             ax.fill_between(t, band[:, 0], band[:, 1], color=color, alpha=0.2, lw=0)
     for k, (name, m) in enumerate(controllers.items()):
         a1.axhline(m["return"], color="0.4", ls=(0, (4, 2 + k)), lw=0.8, label=f"{name} (nominal step)")

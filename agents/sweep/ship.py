@@ -29,6 +29,7 @@ import sys
 
 import yaml
 
+from ..cli import plural
 from ..config import ConfigError
 from ..policies import PRETRAINED_DIR, export_for_shipping, load_manifest
 from ..run_folder import atomic_write
@@ -78,7 +79,7 @@ def _card(name: str, run: dict, family: list[dict], config: dict, sweep: dict, r
         f"# Model card: {name}", "",
         f"`{file}`: {config['algo'].upper()} on `{config['env_id']}`, seed {run['seed']}, the run "
         f"`{run['path'].name}` of the sweep `{sweep.get('name')}`; chosen by the rule `{rule}` (fixed before the "
-        f"sweep: the seed whose nominal-step return is the median of its family's {len(family)} seeds "
+        f"sweep: the seed whose nominal-step return is the median of its family's {plural(len(family), 'seed')} "
         f"{seeds}, not the best one).", "",
         "## Environment", "",
         f"- env id: `{config['env_id']}`",
@@ -183,9 +184,14 @@ def ship(sweep_dir, out=PRETRAINED_DIR, rule: str = "median-return", prefix: str
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="flexarm ship", description=__doc__.split("\n\n")[0])
     parser.add_argument("sweep_dir", help="a finished sweep's folder (runs/sweeps/NAME)")
-    parser.add_argument("--rule", default="median-return", choices=RULES)
+    parser.add_argument("--rule", default="median-return", choices=RULES,
+                        help="how each family's shipped seed is chosen, fixed in advance: median-return, the seed "
+                             "whose nominal-step return is the family's median (default: %(default)s)")
     parser.add_argument("--out", default=str(PRETRAINED_DIR), help="where the agents go (default: %(default)s)")
-    parser.add_argument("--prefix", default=None, help="suffix of the shipped names (default: the sweep's name)")
+    parser.add_argument("--prefix", default=None, metavar="NAME",
+                        help="NAME that ends each shipped agent's file, card and manifest names, e.g. "
+                             "sac_residual_NAME.zip, sac_residual_NAME.md and sac-residual-NAME for the family "
+                             "'sac residual' (default: the sweep's name)")
     parser.add_argument("--configurations", nargs="*", default=None, help="only these families (default: all)")
     args = parser.parse_args(argv)
     try:

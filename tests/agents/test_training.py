@@ -90,6 +90,7 @@ def cli(*args, cwd=None):
     return subprocess.run([sys.executable, "-m", "agents.cli", *args], capture_output=True, text=True, cwd=cwd)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "args, message",
     [
@@ -138,6 +139,7 @@ def test_ppo_trains_on_the_batched_vec_env(tmp_path):
         sb3_arguments("ppo", {**TINY["ppo"], "vec_env": "subproc"})
 
 
+@pytest.mark.slow
 def test_select_ranks_checkpoints_by_the_bar(tmp_path, tiny_yaml):
     from agents.select import rank_checkpoints
 
