@@ -37,8 +37,10 @@ import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+from flexarm_env.envs.task import DEFAULT_CONTROL_DT, DEFAULT_MAX_TORQUE  # noqa: E402
+
 STEP = math.pi / 2
-MAX_TORQUE = 20.0
+MAX_TORQUE = DEFAULT_MAX_TORQUE  # [N m], FlexArm-v0's
 REST_BAR = 5e-5  # [m] residual tip deflection that counts as rest (verify.REST_TIP)
 FRONT = [0.04, 0.05, 0.06, 0.07, 0.08, 0.09, 0.10]  # tip bounds [m]
 FRONT_QUICK = [0.04, 0.07, 0.10]
@@ -46,7 +48,7 @@ HORIZONS = [10, 20, 40]
 VERIFY_DTS = [1e-4, 5e-4, 1e-3]  # MBD steps [s]; 5e-4 shows how the residual converges
 EXTRA_HORIZONS = [5, 2]  # tried when none of HORIZONS runs in real time
 SQP_HORIZONS = [10, 5]  # the same NMPC as a real-time iteration (solver="sqp", one QP per period)
-PERIOD = 5e-3  # the env's control period [s]
+PERIOD = DEFAULT_CONTROL_DT  # the env's control period [s]
 
 
 # -- formatting -------------------------------------------------------------------------------------------

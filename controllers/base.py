@@ -44,8 +44,9 @@ import math
 
 import numpy as np
 
-from flexarm_env.envs.task import DEFAULT_MAX_TORQUE
+from flexarm_env.envs.task import DEFAULT_CONTROL_DT, DEFAULT_MAX_TORQUE
 from flexarm_env.model import ArmParameters
+from flexarm_env.validation import time_step
 
 from .arm_model import ArmModel
 from .gains import gains_from_first_mode
@@ -94,7 +95,8 @@ class Controller:
     Raises
     ------
     ValueError
-        If ``max_torque`` is not a positive finite number.
+        If ``max_torque`` is not a positive finite number, or ``control_dt`` not a real
+        number in [:data:`~flexarm_env.validation.MIN_STEP`, :data:`~flexarm_env.validation.MAX_STEP`] s.
     """
 
     name = "controller"
@@ -111,7 +113,7 @@ class Controller:
         max_torque: float = DEFAULT_MAX_TORQUE,
         params: ArmParameters | None = None,
         observation_spec=None,
-        control_dt: float = 5e-3,
+        control_dt: float = DEFAULT_CONTROL_DT,
         model: ArmModel | None = None,
     ):
         self.target = float(target)
@@ -119,9 +121,9 @@ class Controller:
         self.max_torque = float(max_torque)
         if not (math.isfinite(self.max_torque) and self.max_torque > 0):
             raise ValueError(f"max_torque must be positive, got {max_torque!r}")
+        self.control_dt = time_step(control_dt, "control_dt")
         self.model = model if model is not None else ArmModel(params or ArmParameters())
         self.observation_spec = observation_spec
-        self.control_dt = float(control_dt)
         self._memory = None  # (state, theta, theta_dot, target) per env, of the last predict()
         #: The current env's extra policy-state columns (``state_size - 2``), a view that
         #: :meth:`control` may update; for :meth:`torque`, one set kept per run (reset at t = 0).

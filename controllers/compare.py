@@ -16,11 +16,11 @@ import time
 
 import numpy as np
 
-from flexarm_env.envs.task import DEFAULT_MAX_TORQUE
+from flexarm_env.envs.task import DEFAULT_CONTROL_DT, DEFAULT_HORIZON, DEFAULT_MAX_TORQUE
 from flexarm_env.model import ArmParameters
 from flexarm_env.simulation import simulate
 
-from . import CompositeControl, FeedbackLinearization, NonlinearMPC, PDController, ShapedSlew, TimeOptimalTracking
+from . import CONTROLLERS, make_controller
 from .metrics import step_metrics
 
 __all__ = ["run_comparison", "metrics_rows"]
@@ -28,21 +28,18 @@ __all__ = ["run_comparison", "metrics_rows"]
 FORMULATIONS = [("mbd", "newmark"), ("mbd", "hht"), ("lagrange", "RK45")]  # (model, integrator)
 
 
+#: The controllers run on every formulation; the others of :data:`controllers.CONTROLLERS` run on MBD-HHT only.
+ON_EVERY_FORMULATION = ("fl", "composite")
+
+
 def _controllers(control_dt, max_torque, params):
-    """The baselines by short name, for the step to 90 degrees."""
+    """Every controller of :data:`controllers.CONTROLLERS`, by short name, for the step to 90 degrees."""
     kw = dict(target=math.pi / 2, max_torque=max_torque, params=params, control_dt=control_dt)
-    return {
-        "fl": FeedbackLinearization(**kw),
-        "composite": CompositeControl(**kw),
-        "pd": PDController(**kw),
-        "zv": ShapedSlew(shaper="ZV", **kw),
-        "zvd": ShapedSlew(shaper="ZVD", **kw),
-        "time_optimal": TimeOptimalTracking(**kw),
-        "nmpc": NonlinearMPC(**kw),
-    }
+    return {name: make_controller(name, **kw) for name in CONTROLLERS}
 
 
-def run_comparison(t_final=3.0, dt=1e-3, control_dt=5e-3, max_torque=DEFAULT_MAX_TORQUE, params=ArmParameters()):
+def run_comparison(t_final=DEFAULT_HORIZON, dt=1e-3, control_dt=DEFAULT_CONTROL_DT, max_torque=DEFAULT_MAX_TORQUE,
+                   params=ArmParameters()):
     """Simulate every run of the comparison.
 
     Feedback linearization (``"fl"``) and composite control (``"composite"``) on each of
@@ -79,8 +76,8 @@ def run_comparison(t_final=3.0, dt=1e-3, control_dt=5e-3, max_torque=DEFAULT_MAX
     """
     controllers = _controllers(control_dt, max_torque, params)
     runs, walls = {}, {}
-    plan = [(c, m, i) for c in ("fl", "composite") for m, i in FORMULATIONS]
-    plan += [(c, "mbd", "hht") for c in ("pd", "zv", "zvd", "time_optimal", "nmpc")]
+    plan = [(c, m, i) for c in ON_EVERY_FORMULATION for m, i in FORMULATIONS]
+    plan += [(c, "mbd", "hht") for c in CONTROLLERS if c not in ON_EVERY_FORMULATION]
     for name, model, integrator in plan:
         t0 = time.perf_counter()
         runs[(name, model, integrator)] = simulate(

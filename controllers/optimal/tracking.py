@@ -37,7 +37,8 @@ import math
 import numpy as np
 import scipy.linalg
 
-from flexarm_env.envs.task import ObservationSpec
+from flexarm_env.envs.task import DEFAULT_MAX_TORQUE, ObservationSpec
+from flexarm_env.validation import duration, steps_in
 
 from ..base import Controller
 from .casadi_import import casadi
@@ -50,11 +51,14 @@ __all__ = ["TimeOptimalTracking", "tracking_weights", "DEFAULT_PAYLOADS"]
 DEFAULT_PAYLOADS = (0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3)
 
 
-def tracking_weights(model: OptimalControlModel, angle=0.05, tip=5e-3, rate=2.0, tip_rate=0.5, torque=20.0):
+def tracking_weights(model: OptimalControlModel, angle=0.05, tip=5e-3, rate=2.0, tip_rate=0.5,
+                     torque=DEFAULT_MAX_TORQUE):
     """Bryson's rule: Q, R with the acceptable size of each state component and of the torque.
 
     The modal coordinates are weighted through the tip deflection they cause (each mode as
-    if it alone deflected the tip by ``tip`` [m]); rates alike with ``tip_rate`` [m/s].
+    if it alone deflected the tip by ``tip`` [m]); rates alike with ``tip_rate`` [m/s]. The
+    torque's acceptable size is ``torque`` [N m], the torque limit (default FlexArm-v0's
+    ``max_torque``; the controller passes its own).
     The defaults were chosen on FlexArm-v0's payload sweep and noise cases: the plan's
     feedforward does the slew, the feedback only corrects, and gains 5 to 10 times higher
     (angle 0.01 rad, rate 0.1 rad/s) settle no faster while turning observation noise into
@@ -158,9 +162,8 @@ class TimeOptimalTracking(Controller):
             if (not self.payloads or list(self.payloads) != sorted(set(self.payloads))
                     or not all(math.isfinite(m) and 0 <= m <= 1e6 for m in self.payloads)):
                 raise ValueError(f"payloads must be None or increasing masses in [0, 1e6] kg, got {payloads!r}")
-        self.identify_index = int(round(identify_time / self.control_dt))
-        if not (identify_time > 0 and abs(self.identify_index * self.control_dt - identify_time) < 1e-9):
-            raise ValueError(f"identify_time must be a positive whole number of control periods, got {identify_time!r}")
+        self.identify_index = steps_in(duration(identify_time, "identify_time"), self.control_dt, "identify_time",
+                                       "control_dt")
         self._models = {None: self.ocp}
         for j, m in enumerate(self.payloads):
             self._models[j] = OptimalControlModel(dataclasses.replace(nominal, payload_mass=m), basis=nominal)
@@ -383,11 +386,13 @@ class TimeOptimalTracking(Controller):
         """The control period ``t`` [s] starts; ValueError if ``t`` is not a whole number of
         periods (the plan, the filter and the identification are per period: run the law
         with ``simulate(..., control_dt=controller.control_dt)``)."""
-        k = int(round(t / self.control_dt))
-        if abs(t - k * self.control_dt) > 1e-9 * max(1.0, abs(t)):
-            raise ValueError(f"{self.name} is sampled every control_dt = {self.control_dt:g} s, called at t = {t!r} s: "
-                             "run it with simulate(..., control_dt=controller.control_dt)")
-        return k
+        if t == 0.0:
+            return 0
+        try:
+            return steps_in(t, self.control_dt, "t", "control_dt")
+        except ValueError as e:
+            raise ValueError(f"{self.name} is sampled every control_dt = {self.control_dt:g} s, called at t = {t!r} s "
+                             f"({e}): run it with simulate(..., control_dt=controller.control_dt)") from None
 
     def control(self, t, theta, theta_dot, q, q_dot, target, initial_angle) -> float:
         """Joint torque [N m] before saturation: the plan's torque plus the TV-LQR correction."""

@@ -88,18 +88,11 @@ class FlexArmEnv(gym.Env):
     arm's does.
 
     With ``observation="sensors"``, what a laboratory arm measures, each channel with
-    Gaussian noise (standard deviations times ``sensor_noise``):
-
-    | index | observation                                  | unit  | scale | noise std |
-    |-------|----------------------------------------------|-------|-------|-----------|
-    | 0     | hub encoder angle minus target               | rad   | pi/2  | 1.5e-3    |
-    | 1     | hub encoder rate                             | rad/s | 10    | 0.02      |
-    | 2     | root bending strain (5 mm thick beam)        | -     | 1e-4  | 1e-6      |
-    | 3     | tip acceleration along the beam (hub frame)  | m/s^2 | 10    | 0.05      |
-    | 4     | tip acceleration across the beam (hub frame) | m/s^2 | 10    | 0.05      |
-    | 5     | target angle                                 | rad   | pi/2  | 0         |
-
-    Values beyond the bounds are clipped to them.
+    Gaussian noise (standard deviations times ``sensor_noise``): six channels, the hub
+    encoder's angle minus the target and its rate, the root bending strain, the tip
+    acceleration along and across the beam (hub frame) and the target angle. Their units,
+    scales and noise are tabulated in :mod:`flexarm_env.envs.sensors`. Values beyond the
+    bounds are clipped to them.
 
     ## Rewards
 

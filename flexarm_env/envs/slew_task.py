@@ -17,49 +17,41 @@ import numpy as np
 
 from .config import RESET_OPTIONS, FlexArmConfig, angle, check_step_size, payload
 from .sensors import SensorModel, sensor_model
-from .task import TIP_BAND, ObservationSpec, RewardWeights, angle_band, evaluate_task
+from .task import REWARD_TERMS, TIP_BAND, ObservationSpec, RewardWeights, angle_band, evaluate_task
 
 __all__ = ["SlewTask", "build_info", "INFO_KEYS"]
 
-#: The keys of every ``info`` (both envs; the batched one adds Gymnasium's ``_key`` masks).
+#: The keys of every ``info`` (both envs; the batched one adds Gymnasium's ``_key`` masks), in
+#: the order :func:`build_info` writes them; the reward terms are those of ``REWARD_TERMS``.
 INFO_KEYS = (
     "time", "theta", "theta_dot", "tip_deflection", "torque", "target", "payload_mass", "multipliers",
-    "constraint_residual", "settled", "reward_angle", "reward_tip", "reward_rate", "reward_torque", "reward_settle",
-    "reward_termination", "out_of_bounds", "simulation_error",
+    "constraint_residual", "settled", *(f"reward_{name}" for name in REWARD_TERMS), "reward_termination",
+    "out_of_bounds", "simulation_error",
 )
 
 
 def build_info(*, time, readout, torque, target, payload_mass, multipliers, constraint_residual, band, terms,
                penalty, out_of_bounds, simulation_error) -> dict:
     """The ``info`` of one env (``readout`` of shape (3,): Python scalars) or of a batch
-    (``readout`` (N, 3): arrays, one entry per sub-environment).
+    (``readout`` (N, 3): arrays, one entry per sub-environment, copies of the inputs).
 
     ``readout`` is (theta [rad], dtheta/dt [rad/s], tip deflection [m]) and ``terms`` the
     reward terms of :data:`~flexarm_env.envs.task.REWARD_TERMS`, both from
-    :func:`~flexarm_env.envs.task.evaluate_task`.
+    :func:`~flexarm_env.envs.task.evaluate_task`. The keys are :data:`INFO_KEYS`, for both.
     """
     if np.ndim(readout) == 1:  # one env: Python scalars (the hot path of every step)
-        theta, theta_dot, tip = float(readout[0]), float(readout[1]), float(readout[2])
-        return {
-            "time": time, "theta": theta, "theta_dot": theta_dot, "tip_deflection": tip, "torque": torque,
-            "target": target, "payload_mass": payload_mass, "multipliers": multipliers,
-            "constraint_residual": constraint_residual,
-            "settled": bool(abs(theta - target) <= band and abs(tip) <= TIP_BAND),
-            "reward_angle": float(terms[0]), "reward_tip": float(terms[1]), "reward_rate": float(terms[2]),
-            "reward_torque": float(terms[3]), "reward_settle": float(terms[4]), "reward_termination": penalty,
-            "out_of_bounds": out_of_bounds, "simulation_error": simulation_error,
-        }
-    theta, theta_dot, tip = readout[:, 0].copy(), readout[:, 1].copy(), readout[:, 2].copy()
-    return {
-        "time": time, "theta": theta, "theta_dot": theta_dot, "tip_deflection": tip, "torque": torque.copy(),
-        "target": target.copy(), "payload_mass": payload_mass.copy(), "multipliers": multipliers.copy(),
-        "constraint_residual": constraint_residual.copy(),
-        "settled": (np.abs(theta - target) <= band) & (np.abs(tip) <= TIP_BAND),
-        "reward_angle": terms[:, 0].copy(), "reward_tip": terms[:, 1].copy(), "reward_rate": terms[:, 2].copy(),
-        "reward_torque": terms[:, 3].copy(), "reward_settle": terms[:, 4].copy(), "reward_termination": penalty,
-        "out_of_bounds": out_of_bounds, "simulation_error": simulation_error,
-    }
-
+        theta, theta_dot, tip = readout.tolist()
+        settled = bool(abs(theta - target) <= band and abs(tip) <= TIP_BAND)
+        rewards = terms.tolist()
+    else:  # a batch: copies, so that the next step does not change them
+        torque, target, payload_mass, multipliers, constraint_residual = (
+            torque.copy(), target.copy(), payload_mass.copy(), multipliers.copy(), constraint_residual.copy())
+        theta, theta_dot, tip = readout[:, 0].copy(), readout[:, 1].copy(), readout[:, 2].copy()
+        settled = (np.abs(theta - target) <= band) & (np.abs(tip) <= TIP_BAND)
+        rewards = [terms[:, k].copy() for k in range(terms.shape[1])]
+    values = (time, theta, theta_dot, tip, torque, target, payload_mass, multipliers, constraint_residual, settled,
+              *rewards, penalty, out_of_bounds, simulation_error)
+    return dict(zip(INFO_KEYS, values, strict=True))
 
 class SlewTask:
     """Slew from rest at the initial angle to the target and stop there, the beam at rest.

@@ -38,7 +38,16 @@ from .._jit import cached_njit
 from ..errors import SimulationError
 from ..model.payload import PayloadFamily
 from ..simulation import STATUS_MESSAGES, StateLayout
-from ..simulation.batch import BatchArrays, advance_member, allocate, member_model, member_residual
+from ..simulation.batch import (
+    CORRECTION,
+    ITERATIONS,
+    STEPS_DONE,
+    BatchArrays,
+    advance_member,
+    allocate,
+    member_model,
+    member_residual,
+)
 from ..simulation.layout import OK, state_views
 from ..validation import integer
 from .flexarm import FlexArmEnv
@@ -91,7 +100,8 @@ def batch_step(sim, settings, n_steps, restart, active, drives, arm, task_vector
     ``settings`` its :class:`~flexarm_env.simulation.layout.StepSettings`, ``arm`` the
     :class:`~flexarm_env.simulation.ArmCoordinates`, ``sensors`` the
     :class:`~flexarm_env.envs.sensors.SensorModel`, ``out`` the :class:`TaskArrays`.
-    ``sim.info[k]`` receives Newton's (iterations, correction, residual) and the steps done.
+    ``sim.info[k]`` receives Newton's (iterations, correction, residual) and the steps done (the columns
+    :data:`~flexarm_env.simulation.batch.INFO_COLUMNS`).
     """
     # Numba's prange loses writes made through a tuple's attributes: unpack into names first.
     fb, ib, x, wf, piv, info = sim
@@ -299,7 +309,7 @@ class FlexArmVectorEnv(VectorEnv):
         sim_time = {}
         if failed.any():
             for i in np.flatnonzero(failed):
-                done = int(sim.info[i, 3])
+                done = int(sim.info[i, STEPS_DONE])
                 if done == 0:
                     sim.x[i] = self._x_saved[i]
                 sim_time[i] = (int(self._steps[i]) * c.substeps + done) * c.dt
@@ -309,7 +319,7 @@ class FlexArmVectorEnv(VectorEnv):
         errors = np.array([""] * N, dtype=object)
         for i, t_good in sim_time.items():
             errors[i] = str(SimulationError(STATUS_MESSAGES[int(o.status[i])], t_good + c.dt,
-                                            int(sim.info[i, 0]), float(sim.info[i, 1])))
+                                            int(sim.info[i, ITERATIONS]), float(sim.info[i, CORRECTION])))
         terminated = active & ((o.codes != 0) | failed)
         truncated = active & ~terminated & (self._steps >= self.max_steps)
         penalty = np.zeros(N)

@@ -25,10 +25,13 @@ from .integrators.arrays import workspace_size, workspace_views
 from .layout import BAD_INPUT, StateLayout
 from .simulator import advance_model, residual_model
 
-__all__ = ["BatchArrays", "allocate", "member_model", "advance_member", "member_residual"]
+__all__ = ["BatchArrays", "allocate", "member_model", "advance_member", "member_residual", "INFO_COLUMNS",
+           "ITERATIONS", "CORRECTION", "RESIDUAL", "STEPS_DONE"]
 
 #: Columns of BatchArrays.info: Newton's (iterations, last correction, residual), steps done.
 INFO_COLUMNS = ("iterations", "correction", "residual", "steps_done")
+#: The index of each of INFO_COLUMNS in a row of BatchArrays.info.
+ITERATIONS, CORRECTION, RESIDUAL, STEPS_DONE = range(len(INFO_COLUMNS))
 
 
 class BatchArrays(NamedTuple):
@@ -66,7 +69,7 @@ def member_model(fb_row, ib):
 
 @cached_njit(inline="always")
 def advance_member(model, settings, n_steps, u, restart, drives, x_row, wf_row, piv_row, info_row):
-    """Advance one member ``n_steps`` with ``u`` held; returns the status, ``info_row[3]`` the steps done.
+    """Advance one member ``n_steps`` with ``u`` held; returns the status, ``info_row[STEPS_DONE]`` the steps done.
 
     A non-finite ``u`` returns BAD_INPUT before anything changes.
     """
@@ -76,7 +79,7 @@ def advance_member(model, settings, n_steps, u, restart, drives, x_row, wf_row, 
     ws = workspace_views(wf_row, piv_row, model.n, model.m, model.phibar.shape[1])
     status, done = advance_model(model, ws, settings, n_steps, u.reshape((1, u.shape[0])), restart, drives, x_row,
                                  info_row, None, 0, False)
-    info_row[3] = done
+    info_row[STEPS_DONE] = done
     return status
 
 

@@ -67,7 +67,7 @@ history away and make HHT first-order accurate when the input changes every step
 measured a 1.2e-3 rad error halving only to 5.6e-4 with dt on a two-link arm).
 
 :func:`consistent_state`, :func:`input_jump` and :func:`newton_step` are for compiled
-callers only (they take ``evaluate`` and a :class:`~.workspace.Workspace`; no Python wrapper is built,
+callers only (they take ``evaluate`` and a :class:`~.arrays.Workspace`; no Python wrapper is built,
 which saves compile time). They pass ``tangents`` to ``evaluate`` as ``bool(...)``, never
 as a bare ``True``/``False``: numba would compile ``evaluate`` once more for each literal
 (``Literal[bool](False)``, and ``Literal[bool](True)`` while it types the Newton loop),
