@@ -48,6 +48,7 @@ LABELS = {
     "theta": ("joint angle", "theta [deg]", 180 / math.pi),
 }
 TITLES = {"fl": "feedback linearization", "composite": "composite control"}
+ARMS = ("one-link", "two-link")
 #: When the time-optimal baseline (and NMPC) identify the payload [s]: a whole number of control periods.
 IDENTIFY_TIME = inspect.signature(TimeOptimalTracking).parameters["identify_time"].default
 
@@ -151,6 +152,10 @@ def format_rows(rows) -> str:
 def main(argv=None) -> int:
     """``flexarm compare [--out DIR] ...``: run the comparison, write its files, print the table."""
     parser = argparse.ArgumentParser(prog="flexarm compare", description=plain_text(__doc__.splitlines()[0]))
+    parser.add_argument("--arm", choices=ARMS, default="one-link",
+                        help="one-link: the paper's example (the options below); two-link: joint PD, feedback "
+                             "linearization and composite control on FlexArm2-v0's 90 / 45 degree move, with the "
+                             "env's settings (default: one-link)")
     parser.add_argument("--out", default="out/compare", help="output folder (default: out/compare)")
     parser.add_argument("--t-final", type=float, default=3.0, help="simulated time [s] (default: 3.0)")
     parser.add_argument("--control-dt", type=float, default=DEFAULT_CONTROL_DT,
@@ -161,6 +166,11 @@ def main(argv=None) -> int:
                         help=f"torque limit [N m], in [{TORQUE_RANGE[0]:g}, {TORQUE_RANGE[1]:g}] as the env's "
                              f"(default: {DEFAULT_MAX_TORQUE:g})")
     args = parser.parse_args(argv)
+    one_link_only = [f"--{name.replace('_', '-')}" for name in ("t_final", "dt", "control_dt", "max_torque")
+                     if getattr(args, name) != parser.get_default(name)]
+    if args.arm == "two-link" and one_link_only:
+        parser.exit(2, f"flexarm compare: error: {', '.join(one_link_only)} set the one-link comparison; the two-link "
+                       "one runs FlexArm2-v0's own settings\n")
     try:
         check_arguments(args.t_final, args.dt, args.control_dt, args.max_torque)
     except ValueError as e:
@@ -173,6 +183,10 @@ def main(argv=None) -> int:
             pass
     except OSError as e:
         parser.exit(2, f"flexarm compare: error: --out {str(out)!r} is not a writable folder: {e.strerror or e}\n")
+    if args.arm == "two-link":
+        from .compare_two_link import main_two_link
+
+        return main_two_link(out)
     try:
         runs, walls, controllers = run_comparison(args.t_final, args.dt, args.control_dt, args.max_torque)
     except ValueError as e:

@@ -37,7 +37,7 @@ import numpy as np
 from flexarm_env.envs.task import ANGLE_BAND_FRACTION as ANGLE_BAND  # fraction of the step
 from flexarm_env.envs.task import TIP_BAND, angle_band  # [m]; band [rad] of a step
 
-__all__ = ["ANGLE_BAND", "METRIC_UNITS", "TIP_BAND", "step_metrics", "torque_variation_floor"]
+__all__ = ["ANGLE_BAND", "METRIC_UNITS", "TIP_BAND", "joint_step_metrics", "step_metrics", "torque_variation_floor"]
 
 METRIC_UNITS = {
     "rise_time": "s",
@@ -174,6 +174,51 @@ def step_metrics(t, theta, tip_deflection, torque, target, initial_angle=0.0, ma
         at_limit = np.abs(held) >= max_torque * (1 - 1e-9)
         out["saturated"] = bool(at_limit.any())
         out["saturation_time"] = float(np.sum(dt[at_limit]))
+    if rewards is not None:
+        out["episode_return"] = float(np.sum(rewards))
+    return out
+
+
+def joint_step_metrics(t, angles, tip_deflections, torques, target, initial, max_torque=None, rewards=None) -> dict:
+    """Metrics of a multi-joint move (the two-link arm): :func:`step_metrics` per joint, and the
+    whole arm's settling time.
+
+    Joint j's metrics use its angle, its link's tip deflection and its torque; the arm's
+    ``settling_time`` [s] is the first sample after which every joint is within 2 % of its
+    step of its target and every tip within 1 mm, to the end (``inf`` if the run ends outside).
+
+    Parameters
+    ----------
+    t : (N,) sample times [s].
+    angles, tip_deflections, torques : (N, J) joint angles [rad], tip deflections [m] of link j,
+        joint torques [N m] (``torques[k]`` held over [t[k], t[k+1])).
+    target, initial : (J,) joint angles [rad].
+    max_torque : (J,) torque limits [N m], optional.
+    rewards : (N,) the env's rewards, optional (``episode_return``).
+
+    Returns
+    -------
+    dict
+        ``{"joints": [metrics of joint 0, ...], "settling_time": s, "episode_return": ...}``.
+    """
+    t = np.asarray(t, dtype=float)
+    angles, tips, torques = (np.asarray(a, dtype=float) for a in (angles, tip_deflections, torques))
+    target, initial = np.asarray(target, dtype=float), np.asarray(initial, dtype=float)
+    J = angles.shape[1] if angles.ndim == 2 else 0
+    if J == 0 or tips.shape != angles.shape or torques.shape != angles.shape or target.shape != (J,) \
+            or initial.shape != (J,) or t.shape != (angles.shape[0],):
+        raise ValueError("angles, tip_deflections and torques must be (N, J) arrays, t (N,), target and initial (J,)")
+    limits = [None] * J if max_torque is None else list(np.asarray(max_torque, dtype=float))
+    joints = [step_metrics(t, angles[:, j], tips[:, j], torques[:, j], target[j], initial[j], limits[j])
+              for j in range(J)]
+    bands = np.array([angle_band(float(target[j]), float(initial[j])) for j in range(J)])
+    inside = np.all(np.abs(angles - target) <= bands, axis=1) & np.all(np.abs(tips) <= TIP_BAND, axis=1)
+    if inside[-1]:
+        outside = np.flatnonzero(~inside)
+        settle = float(t[outside[-1] + 1]) if outside.size else float(t[0])
+    else:
+        settle = math.inf
+    out = {"joints": joints, "settling_time": settle}
     if rewards is not None:
         out["episode_return"] = float(np.sum(rewards))
     return out
