@@ -89,15 +89,12 @@ class RunEvaluation(BaseCallback):
         return True
 
     def evaluate(self) -> dict:
-        from controllers.metrics import step_metrics
-
-        from .evaluate import rollout
+        from .evaluate import rollout, run_metrics
 
         steps = int(self.num_timesteps)
         run = rollout(self.model, self.eval_env, seed=0)
-        max_torque = float(getattr(self.eval_env.unwrapped, "max_torque", DEFAULT_MAX_TORQUE))
-        m = step_metrics(run["t"], run["theta"], run["tip_deflection"], run["torque"], run["target"], 0.0,
-                         max_torque, run["rewards"])
+        max_torque = getattr(self.eval_env.unwrapped, "max_torque", DEFAULT_MAX_TORQUE)
+        m = run_metrics(run, max_torque)
         ret = float(np.sum(run["rewards"]))
         row = {"timesteps": steps, "results": ret, "ep_lengths": float(len(run["rewards"])),
                "settling_time": m["settling_time"], "peak_tip_deflection": m["peak_tip_deflection"],

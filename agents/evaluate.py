@@ -58,10 +58,10 @@ from flexarm_env.envs.task import DEFAULT_MAX_TORQUE
 
 from .cli import plain_text, plural
 from .config import ConfigError
-from .policies import CONTROLLER_NAMES, PolicySpec, parse_agent, pretrained_specs
+from .policies import CONTROLLER_NAMES, PolicySpec, controller_spec, parse_agent, pretrained_specs
 from .run_folder import check_writable
 
-__all__ = ["CASES", "rollout", "evaluate", "main"]
+__all__ = ["CASES", "TWO_LINK_CASES", "rollout", "run_metrics", "evaluate", "main"]
 
 DEG = math.pi / 180
 #: Every case pins the whole task through reset options, so that a policy whose training env
@@ -71,8 +71,17 @@ NOMINAL = {"target": 90 * DEG, "initial_angle": 0.0, "payload_mass": 0.1, "paylo
 TARGETS = (15, 30, 60, 120, 180, -90)
 #: The unmodelled-modes case: 3 and 4 bending modes simulated, the two of the nominal model observed.
 UNMODELLED = (3, 4)
+#: FlexArm2-v0's cases: its nominal move (0, 0) -> (90, 45) deg, and six goals drawn once
+#: (uniform in +-90 deg for both joints, numpy seed 14) from rest at (0, 0).
+TWO_LINK_NOMINAL = {"target": (90 * DEG, 45 * DEG), "initial": (0.0, 0.0)}
+TWO_LINK_GOALS = tuple(tuple(round(float(v), 4) for v in g)
+                       for g in np.random.default_rng(14).uniform(-math.pi / 2, math.pi / 2, (6, 2)))
+#: The cases of the two-link arm; the others are FlexArm-v0's.
+TWO_LINK_CASES = ("two_link", "two_link_goals")
 CASES = {
     "nominal": [({}, NOMINAL, [0])],
+    "two_link": [({}, TWO_LINK_NOMINAL, [0])],
+    "two_link_goals": [({}, {"target": g, "initial": (0.0, 0.0)}, [0]) for g in TWO_LINK_GOALS],
     "payload": [({}, {**NOMINAL, "payload_mass": m}, [0]) for m in (0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3)],
     "noise": [({"observation_noise": s}, NOMINAL, [0, 1, 2]) for s in (0.001, 0.003, 0.01)],
     "targets": [({}, {**NOMINAL, "target": d * DEG}, [0]) for d in TARGETS],
@@ -82,6 +91,8 @@ SHOWN = {"nominal": [0], "payload": [0, 2, 4, 6], "noise": [0, 1, 2], "targets":
 
 
 def variant_label(case, env_kwargs, options):
+    if case in TWO_LINK_CASES:
+        return "target ({:.0f}, {:.0f}) deg".format(*(v / DEG for v in options["target"]))
     if case == "payload":
         return f"payload {options['payload_mass']:.2f} kg"
     if case == "noise":
@@ -106,10 +117,18 @@ def make_env(spec: PolicySpec, env_kwargs: dict):
 
 
 def rollout(policy, env, seed=0, options=None) -> dict:
-    """One deterministic episode: time series from the env's ``info`` and the rewards."""
+    """One deterministic episode: time series from the env's ``info`` and the rewards.
+
+    FlexArm-v0 (and its residual env): ``theta``, ``tip_deflection``, ``torque`` (N + 1,);
+    FlexArm2-v0: ``angles``, ``tips``, ``torques`` (N + 1, 2) and ``initial``. ``torque[k]`` is
+    held over [t[k], t[k+1]) (the last repeats). :func:`run_metrics` reads either.
+    """
     obs, info = env.reset(seed=seed, options=options)
+    two_link = "joint_angles" in info
+    keys = ("joint_angles", "tip_deflections", "torques") if two_link else ("theta", "tip_deflection", "torque")
     state, start = None, np.ones(1, dtype=bool)
-    t, theta, tip, torque, rewards = [0.0], [info["theta"]], [info["tip_deflection"]], [], []
+    t, angle, tip, torque, rewards = [0.0], [info[keys[0]]], [info[keys[1]]], [], []
+    initial = info[keys[0]]
     fallbacks = 0
     done = False
     while not done:
@@ -119,15 +138,46 @@ def rollout(policy, env, seed=0, options=None) -> dict:
         start = np.zeros(1, dtype=bool)
         obs, r, terminated, truncated, info = env.step(action)
         t.append(info["time"])
-        theta.append(info["theta"])
-        tip.append(info["tip_deflection"])
-        torque.append(info["torque"])
+        angle.append(info[keys[0]])
+        tip.append(info[keys[1]])
+        torque.append(info[keys[2]])
         rewards.append(r)
         done = terminated or truncated
     torque.append(torque[-1])
-    return {"t": np.array(t), "theta": np.array(theta), "tip_deflection": np.array(tip), "torque": np.array(torque),
-            "rewards": np.array(rewards), "terminated": bool(terminated), "target": info["target"],
-            "solver_fallbacks": fallbacks}
+    run = {"t": np.array(t), "rewards": np.array(rewards), "terminated": bool(terminated), "target": info["target"],
+           "solver_fallbacks": fallbacks}
+    if two_link:
+        run.update(angles=np.array(angle), tips=np.array(tip), torques=np.array(torque), initial=np.array(initial),
+                   max_torque=np.asarray(env.unwrapped.config.max_torque))
+    else:
+        run.update(theta=np.array(angle), tip_deflection=np.array(tip), torque=np.array(torque))
+    return run
+
+
+def run_metrics(run: dict, max_torque=DEFAULT_MAX_TORQUE) -> dict:
+    """The metrics of a :func:`rollout`: :func:`~controllers.metrics.step_metrics` for one link; for
+    the two-link arm (``angles`` in ``run``) the same names over the whole arm (the arm's settling
+    time, the largest peak tip, overshoot, chatter ... of the two joints, torques relative to each
+    joint's limit), and per joint ``shoulder_*`` / ``elbow_*`` settling times and peak tips."""
+    from controllers.metrics import joint_step_metrics, step_metrics
+
+    if "angles" not in run:
+        return step_metrics(run["t"], run["theta"], run["tip_deflection"], run["torque"], run["target"], 0.0,
+                            max_torque, run["rewards"])
+    m = joint_step_metrics(run["t"], run["angles"], run["tips"], run["torques"], run["target"], run["initial"],
+                           run["max_torque"], run["rewards"])
+    joints = m["joints"]
+    out = {}
+    for key in joints[0]:
+        values = [j[key] for j in joints]
+        out[key] = any(values) if key == "saturated" else (sum(values) if key in ("control_energy", "itae")
+                                                           else max(values))
+    out["settling_time"] = m["settling_time"]
+    out["episode_return"] = m["episode_return"]
+    for name, j in zip(("shoulder", "elbow"), joints, strict=True):
+        out[f"{name}_settling_time"] = j["settling_time"]
+        out[f"{name}_peak_tip_deflection"] = j["peak_tip_deflection"]
+    return out
 
 
 def rollout_batch(policy, env_kwargs: dict, options: list[dict], seeds: list[int]) -> list[dict]:
@@ -195,8 +245,6 @@ def _groups(cases) -> tuple[dict, list]:
 def evaluate_group(spec: PolicySpec, case: str, env_kwargs: dict, episodes, max_torque=DEFAULT_MAX_TORQUE,
                    batched=True) -> tuple[list[dict], list[dict]]:
     """One policy on the episodes of one case that share env kwargs: (metric rows, runs)."""
-    from controllers.metrics import step_metrics
-
     from .policies import case_env_kwargs
 
     env = make_env(spec, env_kwargs)
@@ -209,8 +257,7 @@ def evaluate_group(spec: PolicySpec, case: str, env_kwargs: dict, episodes, max_
     env.close()
     rows = []
     for (label, _, seed), run in zip(episodes, runs):
-        m = step_metrics(run["t"], run["theta"], run["tip_deflection"], run["torque"], run["target"],
-                         0.0, max_torque, run["rewards"])
+        m = run_metrics(run, max_torque)
         rows.append({"policy": spec.name, "case": case, "variant": label, "seed": seed,
                      "terminated": run["terminated"], **m, "solver_fallbacks": run.get("solver_fallbacks", 0)})
     return rows, runs
@@ -404,7 +451,7 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     out = pathlib.Path(args.out)
     try:
-        specs = [PolicySpec(c, "controller") for c in args.controllers]
+        specs = [controller_spec(c) for c in args.controllers]
         if args.pretrained:
             specs += pretrained_specs()
         specs += [parse_agent(a, args.trust_model_file) for a in args.agent]

@@ -31,10 +31,12 @@ import yaml
 from .config import ALGOS, ConfigError, algo_class
 
 __all__ = ["ModelFileError", "LoadedAgent", "load_agent", "read_metadata", "write_metadata", "model_summary",
-           "METADATA_MEMBER", "ENV_IDS"]
+           "METADATA_MEMBER", "ENV_IDS", "TWO_LINK_ENV_IDS"]
 
 METADATA_MEMBER = "flexarm.json"
-ENV_IDS = ("FlexArm-v0", "FlexArmResidual-v0")
+#: The two-link arm's env ids (their evaluation cases and controllers are its own).
+TWO_LINK_ENV_IDS = ("FlexArm2-v0", "FlexArm2Residual-v0")
+ENV_IDS = ("FlexArm-v0", "FlexArmResidual-v0", *TWO_LINK_ENV_IDS)
 MAX_DATA_BYTES = 50_000_000      # the `data` JSON of a 256x256 SAC agent is 15 kB
 MAX_ARCHIVE_BYTES = 2_000_000_000  # uncompressed; guards against zip bombs
 

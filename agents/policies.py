@@ -18,12 +18,16 @@ from controllers import CONTROLLERS
 from .config import ALGOS, ConfigError
 from .model_files import ENV_IDS
 
-__all__ = ["PolicySpec", "INTERFACE_KWARGS", "interface_kwargs", "case_env_kwargs",
+__all__ = ["PolicySpec", "controller_spec", "TWO_LINK_CONTROLLER_NAMES", "INTERFACE_KWARGS", "interface_kwargs",
+           "case_env_kwargs",
            "PRETRAINED_DIR", "load_manifest", "parse_agent", "agent_spec", "pretrained_specs",
            "CONTROLLER_NAMES", "export_for_shipping"]
 
 PRETRAINED_DIR = pathlib.Path(__file__).parent / "pretrained"
-CONTROLLER_NAMES = tuple(CONTROLLERS)  # fl, composite, pd, zv, zvd
+#: The two-link arm's controllers (:mod:`controllers.two_link`) by policy name, on FlexArm2-v0.
+TWO_LINK_CONTROLLER_NAMES = {"two_link_pd": "pd", "two_link_fl": "fl", "two_link_composite": "composite"}
+#: Every classical controller's policy name: FlexArm-v0's (controllers.CONTROLLERS), then the two-link arm's.
+CONTROLLER_NAMES = (*CONTROLLERS, *TWO_LINK_CONTROLLER_NAMES)
 
 
 #: The training env kwargs that make a policy's interface: what it observes and what its
@@ -72,12 +76,23 @@ class PolicySpec:
         file) unless ``trust_model_file``; the file's algorithm and env id must match the spec's.
         """
         if self.kind == "controller":
+            if self.name in TWO_LINK_CONTROLLER_NAMES:
+                from controllers.two_link import TWO_LINK_CONTROLLERS
+
+                return TWO_LINK_CONTROLLERS[TWO_LINK_CONTROLLER_NAMES[self.name]].for_env(env)
             from controllers import make_controller
 
             return make_controller(self.name, env)
         from .model_files import load_agent
 
         return load_agent(self.path, env, self.algo, self.env_id, self.trust_model_file).model
+
+
+def controller_spec(name: str) -> PolicySpec:
+    """The spec of a classical controller by policy name (:data:`CONTROLLER_NAMES`), on its arm's env."""
+    if name not in CONTROLLER_NAMES:
+        raise ConfigError(f"unknown controller {name!r}; choose from {', '.join(CONTROLLER_NAMES)}")
+    return PolicySpec(name, "controller", "FlexArm2-v0" if name in TWO_LINK_CONTROLLER_NAMES else "FlexArm-v0")
 
 
 def agent_spec(path, algo: str | None = None, env_id: str | None = None, name: str | None = None,

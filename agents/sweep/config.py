@@ -45,11 +45,12 @@ import numbers
 import pathlib
 
 from ..config import ALGOS, TRAINER_KEYS, ConfigError, positive_int, read_yaml
-from ..model_files import ENV_IDS
+from ..model_files import ENV_IDS, TWO_LINK_ENV_IDS
 
 __all__ = ["SweepConfig", "RunSpec", "SearchSpec", "load_sweep_config", "parse_sweep_config", "SEARCH_METRICS"]
 
-ENV_SHORT = {"FlexArm-v0": "scratch", "FlexArmResidual-v0": "residual"}
+ENV_SHORT = {"FlexArm-v0": "scratch", "FlexArmResidual-v0": "residual", "FlexArm2-v0": "two_link_scratch",
+             "FlexArm2Residual-v0": "two_link_residual"}
 KEYS = ("name", "algos", "seeds", "env_ids", "timesteps", "eval_freq", "hyperparams", "env_kwargs", "cases",
         "controllers", "evaluate_model", "search", "max_concurrent", "cpus_per_trial", "max_failures",
         "keep_buffers", "bootstrap_samples")
@@ -271,8 +272,8 @@ def _parse_search(raw, algos, env_ids) -> SearchSpec | None:
 
 def parse_sweep_config(raw, source: str = "<config>") -> SweepConfig:
     """Validate a sweep's mapping (see the module docstring); raises :class:`ConfigError`."""
-    from ..evaluate import CASES
-    from ..policies import CONTROLLER_NAMES
+    from ..evaluate import CASES, TWO_LINK_CASES
+    from ..policies import CONTROLLER_NAMES, TWO_LINK_CONTROLLER_NAMES
 
     if not isinstance(raw, dict):
         raise ConfigError(f"{source}: a sweep config is a mapping of {', '.join(KEYS)}; got {type(raw).__name__}")
@@ -324,13 +325,22 @@ def parse_sweep_config(raw, source: str = "<config>") -> SweepConfig:
     for c in cases:
         if c not in CASES:
             raise _unknown("case", c, list(CASES))
-    if "nominal" not in cases:
-        cases = ["nominal", *cases]  # the table's settling time, peak tip and return are the nominal step's
+    two_link = [e in TWO_LINK_ENV_IDS for e in env_ids]
+    if any(two_link) and not all(two_link):
+        raise ConfigError(f"env_ids mixes the one-link and the two-link arm ({env_ids}): one sweep, one arm")
+    nominal = "two_link" if all(two_link) else "nominal"  # the table's settling time, peak tip and return
+    wrong = [c for c in cases if (c in TWO_LINK_CASES) != (nominal == "two_link")]
+    if wrong:
+        raise ConfigError(f"cases {wrong} are not of the arm of env_ids {env_ids}")
+    if nominal not in cases:
+        cases = [nominal, *cases]
     controllers = raw.get("controllers", ["composite"])
     controllers = [] if controllers is None else (controllers if isinstance(controllers, list) else [controllers])
     for c in controllers:
         if c not in CONTROLLER_NAMES:
             raise _unknown("controller", c, CONTROLLER_NAMES)
+        if (c in TWO_LINK_CONTROLLER_NAMES) != (nominal == "two_link"):
+            raise ConfigError(f"controller {c!r} is not of the arm of env_ids {env_ids}")
     evaluate_model = raw.get("evaluate_model", "final")
     if evaluate_model not in ("final", "best"):
         raise ConfigError(f"evaluate_model must be 'final' or 'best', got {evaluate_model!r}")

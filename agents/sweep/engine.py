@@ -278,7 +278,7 @@ def _collect(grid, config: SweepConfig, payloads: dict):
 def evaluate_controllers(config: SweepConfig, sweep_dir: pathlib.Path) -> dict:
     """The classical rows: each controller on the sweep's cases, once (kept in controllers.json)."""
     from ..evaluate import evaluate
-    from ..policies import PolicySpec
+    from ..policies import controller_spec
     from .trial import plain_rows
 
     path = sweep_dir / "controllers.json"
@@ -293,7 +293,7 @@ def evaluate_controllers(config: SweepConfig, sweep_dir: pathlib.Path) -> dict:
     for name in config.controllers:
         entry = cached.get(name)
         if entry is None or entry.get("cases") != key:
-            rows, _ = evaluate([PolicySpec(name, "controller")], key)
+            rows, _ = evaluate([controller_spec(name)], key)
             entry = {"cases": key, "rows": plain_rows(rows)}
             cached[name] = entry
             atomic_write(path, json.dumps(cached, allow_nan=True))

@@ -136,7 +136,7 @@ def score(rows: list[dict]) -> dict:
     ``unmodelled_chatter`` / ``unmodelled_settling_time``: the worst episode chatter and
     settling time of the unmodelled-modes case (NaN without it); ``*_score``: the settling
     times with :data:`UNSETTLED_SCORE` for inf (what Tune and Optuna see)."""
-    nominal = next(r for r in rows if r["case"] == "nominal")
+    nominal = next(r for r in rows if r["case"] in ("nominal", "two_link"))
     settling = [r["settling_time"] for r in rows]
     out = {"settling_time": nominal["settling_time"], "peak_tip_deflection": nominal["peak_tip_deflection"],
            "return": nominal["episode_return"], "settled": bool(math.isfinite(nominal["settling_time"])),

@@ -25,6 +25,8 @@ from .two_link_config import FlexArm2Config
 
 __all__ = ["FlexArm2Env"]
 
+RENDER_EXAGGERATION = 5.0  # the drawn transverse deflections, times the true ones
+
 
 class FlexArm2Env(gym.Env):
     """
@@ -109,13 +111,14 @@ class FlexArm2Env(gym.Env):
     * v0: initial version.
     """
 
-    metadata = {"render_modes": [], "render_fps": 100}
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 100}
     task_class = ReachTask
 
     def __init__(self, render_mode: str | None = None, *, config: FlexArm2Config | None = None, **kwargs):
-        if render_mode is not None:
-            raise ValueError(f"FlexArm2-v0 has no render modes yet, got render_mode={render_mode!r}")
-        self.render_mode = None
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        self.render_mode = render_mode
+        self._renderer = None
         if config is None:
             config = FlexArm2Config(**kwargs)
         elif kwargs:
@@ -154,6 +157,8 @@ class FlexArm2Env(gym.Env):
         code = self._evaluate()
         if code:  # pragma: no cover - the start is at rest inside every bound
             raise RuntimeError("the initial state is outside the state bounds")
+        if self.render_mode == "human":
+            self.render()
         return self._observe(), self._info(0.0, "", "")
 
     def step(self, action):
@@ -181,6 +186,8 @@ class FlexArm2Env(gym.Env):
         penalty = self.task.termination_penalty(self._steps, self._bands) if terminated else 0.0
         reward = -self.config.control_dt * float(self._terms.sum()) + penalty
         truncated = (not terminated) and self._steps >= self.config.horizon_steps
+        if self.render_mode == "human":
+            self.render()
         return self._observe(), reward, terminated, truncated, self._info(penalty, BOUND_NAMES[code], error)
 
     def _evaluate(self) -> int:
@@ -214,6 +221,46 @@ class FlexArm2Env(gym.Env):
                   r[6:8].copy(), self._torques.copy(), target.copy(), sim.lam.copy(),
                   sim.constraint_residual(), settled, *(-dt_c * self._terms).tolist(), penalty, out_of_bounds, error)
         return dict(zip(INFO_KEYS, values, strict=True))
+
+    # -- rendering --------------------------------------------------------------------
+    def render(self):
+        """``rgb_array``: a uint8 (500, 500, 3) frame (transverse deflections drawn 5x); ``human``: a window."""
+        if self.render_mode is None:
+            gym.logger.warn('call render with a render mode: gym.make("FlexArm2-v0", render_mode="rgb_array")')
+            return None
+        from .rendering import TwoLinkRenderer
+
+        p = self.config.params
+        if self._renderer is None:
+            self._renderer = TwoLinkRenderer(p.link1_length + p.link2_length)
+        q = self.simulator.q
+        links = []
+        for link, length in (("link1", p.link1_length), ("link2", p.link2_length)):
+            xs = np.linspace(0.0, length, 21)
+            i = self.system.coordinate_index(f"{link}.theta")
+            R = np.zeros(2) if link == "link1" else q[[self.task.i_R2[0], self.task.i_R2[1]]]
+            v = RENDER_EXAGGERATION * (self.system.beams[link].modes.shape(xs).T @ q[self.system.modal_slice(link)])
+            c, s = np.cos(q[i]), np.sin(q[i])
+            links.append(R + np.column_stack([c * xs - s * v, s * xs + c * v]))
+        links[1] = links[1] - links[1][0] + links[0][-1]  # drawn from link 1's drawn tip
+        t1, t2 = self._target
+        elbow = p.link1_length * np.array([np.cos(t1), np.sin(t1)])
+        target = np.array([[0.0, 0.0], elbow, elbow + p.link2_length * np.array([np.cos(t1 + t2), np.sin(t1 + t2)])])
+        frame = self._renderer.frame2(links[0], links[1], target)
+        if self.render_mode == "rgb_array":
+            return frame
+        self._renderer.show(frame, self.metadata["render_fps"])
+        return None
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_renderer"] = None  # a window does not travel between processes
+        return state
 
     def tip_position(self) -> np.ndarray:
         """The payload's position in the plane [m] (link 2's deformed tip)."""
