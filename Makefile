@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed
 #   make demo TORCH_INDEX=https://download.pytorch.org/whl/cpu
 TORCH_INDEX ?=
 
-.PHONY: demo test test-fast lint warmup bench sweep clean
+.PHONY: demo test test-slow test-all lint warmup bench sweep clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -17,7 +17,7 @@ $(PY):
 
 $(STAMP): $(PY) pyproject.toml
 	$(PIP) install "torch==2.13.0" $(if $(TORCH_INDEX),--index-url $(TORCH_INDEX))
-	$(PIP) install -e ".[rl,test,optimal,sweep,zoo]"
+	$(PIP) install -e ".[rl,test,optimal,sweep,zoo,bench]"
 	touch $(STAMP)
 
 # Compile (or load) the simulator kernels once, with a message, before the jobs that use them.
@@ -29,14 +29,18 @@ demo: warmup
 	$(VENV)/bin/flexarm compare --out out/compare
 	$(VENV)/bin/flexarm evaluate --pretrained --controllers fl composite pd zv zvd time_optimal --out out/evaluate
 
-# The whole suite, slow tests included (what CI runs), on both cores (pytest-xdist; the Ray
-# tests form one group on one worker).
+# The quick-start test command: everything but the tests marked slow (CLI subprocesses, Ray,
+# long rollouts and references), on both cores (pytest-xdist); under 5 minutes from a cold start.
 test: warmup
-	$(PY) -m pytest -q -n 2 --dist loadgroup
-
-# For development: everything but the tests marked slow (CLI subprocesses, long rollouts).
-test-fast: warmup
 	$(PY) -m pytest -q -n 2 --dist loadgroup -m "not slow"
+
+# The tests marked slow (CI runs them after `make test`; the Ray tests form one group on one worker).
+test-slow: warmup
+	$(PY) -m pytest -q -n 2 --dist loadgroup -m slow
+
+# The whole suite in one run (what CI covers, in two parts).
+test-all: warmup
+	$(PY) -m pytest -q -n 2 --dist loadgroup
 
 # The sweep of the README: SAC and TD3 x 3 seeds at a small budget on an embedded Ray (about
 # 2 min here); its table and plots land in runs/sweeps/smoke/. Re-running continues it.

@@ -26,7 +26,7 @@ CONFIGS = ROOT / "agents" / "sweep" / "configs"
 TINY = CONFIGS / "tiny.yml"
 FLEXARM = [sys.executable, "-m", "agents.cli"]
 BASE = {"name": "t", "algos": ["sac"], "seeds": [0, 1]}
-# the slow tests (Ray, subprocesses, compiles) are one xdist group: `make test` runs pytest -n 2
+# the slow tests (Ray, subprocesses, compiles) are one xdist group: `make test-slow` runs pytest -n 2
 # --dist loadgroup, so they share one worker (and its module fixtures) while the other runs the rest
 RAY = pytest.mark.xdist_group("ray")
 APART = pytest.mark.xdist_group("apart")  # the two that start their own processes: on the other worker

@@ -175,3 +175,19 @@ def test_the_env_step_follows_the_arm_under_held_torques(torques):
 def test_the_default_arm_is_documented():
     assert DEFAULT_PARAMETERS.stator_inertia == 1e-2 and DEFAULT_PARAMETERS.n_modes == (2, 2)
     assert "{arguments}" not in FlexArm2Env.__doc__ and "| max_torque |" in FlexArm2Env.__doc__
+
+
+def test_vectorised_by_gymnasium_and_rendered():
+    venv = gym.make_vec("FlexArm2Goals-v0", num_envs=3, vectorization_mode="sync")
+    obs, info = venv.reset(seed=[0, 1, 2])
+    assert obs.shape == (3, 16) and info["target"].shape == (3, 2)  # 2 + 2 modes: 8 + 4 + 4 entries
+    assert len({tuple(t) for t in info["target"]}) == 3  # one goal per seed
+    obs, reward, terminated, truncated, info = venv.step(np.zeros((3, 2), dtype=np.float32))
+    assert reward.shape == (3,) and not terminated.any()
+    venv.close()
+    env = gym.make("FlexArm2-v0", render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (500, 500, 3) and frame.dtype == np.uint8 and frame.min() < 100  # links drawn
+    with pytest.raises(ValueError, match="render_mode"):
+        FlexArm2Env(render_mode="ascii")
