@@ -17,7 +17,8 @@ import numpy as np
 
 from ..model.parameters import PARAMETER_RANGES, ArmParameters
 from ..simulation import ODE_METHODS, make_integrator
-from ..validation import MAX_DURATION, MAX_STEP, MAX_SUBSTEPS, MIN_STEP, duration, integer, real, steps_in, time_step
+from ..validation import MAX_DURATION, MAX_STEP, MAX_SUBSTEPS, MIN_STEP, integer, real
+from .env_arguments import MAX_NOISE, EpisodeTiming, check_observation
 from .task import ANGLE_ERROR_BOUND, DEFAULT_CONTROL_DT, DEFAULT_HORIZON, DEFAULT_MAX_TORQUE
 
 __all__ = ["FlexArmConfig", "RESET_OPTIONS", "TORQUE_RANGE", "MAX_WEIGHT", "MAX_NOISE", "MAX_EXAGGERATION"]
@@ -26,9 +27,6 @@ __all__ = ["FlexArmConfig", "RESET_OPTIONS", "TORQUE_RANGE", "MAX_WEIGHT", "MAX_
 TORQUE_RANGE = (1e-6, 1e6)
 #: Reward weights: at most 1e6, so that a week at the state bounds costs below 1e16.
 MAX_WEIGHT = 1e6
-#: observation_noise [observation units] and sensor_noise [-]: observations are of order
-#: one, and a thousand times that is noise only.
-MAX_NOISE = 1e3
 #: render_exaggeration: 1e4 draws a 10 um vibration 10 cm tall.
 MAX_EXAGGERATION = 1e4
 RESET_OPTIONS = ("target", "initial_angle", "payload_mass", "payload_inertia")
@@ -82,7 +80,7 @@ def _field(default, doc: str):
 
 
 @dataclasses.dataclass(frozen=True)
-class FlexArmConfig:
+class FlexArmConfig(EpisodeTiming):
     """Every argument of FlexArm-v0 (but ``render_mode``), checked; derived values as properties."""
 
     target: float = _field(math.pi / 2, "target angle theta* [rad]")
@@ -148,12 +146,7 @@ class FlexArmConfig:
         put("target", angle("target", self.target))
         put("initial_angle", angle("initial_angle", self.initial_angle))
         check_step_size(self.target, self.initial_angle)
-        put("dt", time_step(self.dt, "dt"))
-        put("control_dt", time_step(self.control_dt, "control_dt"))
-        put("horizon", duration(self.horizon, "horizon"))
-        # the whole multiples, checked once (a step reads them)
-        put("_substeps", steps_in(self.control_dt, self.dt, "control_dt", "dt", max_steps=MAX_SUBSTEPS))
-        put("_horizon_steps", steps_in(self.horizon, self.control_dt, "horizon", "control_dt"))
+        self._check_timing()  # dt, control_dt, horizon and the whole multiples a step reads
         put("max_torque", real("max_torque", self.max_torque, *TORQUE_RANGE, unit="N m"))
         if self.model not in ("mbd", "lagrange"):
             raise ValueError(f"model must be 'mbd' or 'lagrange', got {self.model!r}")
@@ -167,10 +160,7 @@ class FlexArmConfig:
                 raise ValueError(f"unknown ODE method {self.integrator!r}; use one of {ODE_METHODS}")
         except ValueError as e:
             raise ValueError(f"integrator: {e}") from None
-        if self.observation not in ("state", "sensors"):
-            raise ValueError(f"observation must be 'state' or 'sensors', got {self.observation!r}")
-        put("observation_noise", real("observation_noise", self.observation_noise, 0.0, MAX_NOISE))
-        put("sensor_noise", real("sensor_noise", self.sensor_noise, 0.0, MAX_NOISE))
+        check_observation(self)
         put("initial_angle_range", angle_range("initial_angle_range", self.initial_angle_range, -math.pi, math.pi))
         put("step_range", angle_range("step_range", self.step_range, 0.0, math.pi))
         if self.step_values is not None:
@@ -210,17 +200,7 @@ class FlexArmConfig:
         put("render_exaggeration",
             real("render_exaggeration", self.render_exaggeration, 0.0, MAX_EXAGGERATION, low_open=True))
 
-    # -- derived ----------------------------------------------------------------------
-    @property
-    def substeps(self) -> int:
-        """Simulator steps per control period."""
-        return self._substeps
-
-    @property
-    def horizon_steps(self) -> int:
-        """Control steps per episode."""
-        return self._horizon_steps
-
+    # -- derived (and substeps, horizon_steps: EpisodeTiming) -------------------------
     @property
     def drawn_step(self) -> bool:
         """True when the target is the start plus a drawn or signed step (``step_range``,

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import collections
 import dataclasses
-import inspect
 import math
 
 import gymnasium as gym
@@ -20,7 +19,8 @@ from gymnasium import spaces
 from ..errors import SimulationError
 from ..simulation import LagrangeArm, MBDArm
 from .config import FlexArmConfig
-from .rendering import ArmRenderer
+from .env_arguments import argument_table, check_render_mode, config_from, env_signature
+from .rendering import ArmRenderer, Rendered
 from .sensors import sensor_readings
 from .slew_task import SlewTask
 from .task import BOUND_NAMES, REWARD_TERMS
@@ -31,7 +31,7 @@ __all__ = ["FlexArmEnv"]
 PHYSICS_CACHE_SIZE = 8
 
 
-class FlexArmEnv(gym.Env):
+class FlexArmEnv(Rendered, gym.Env):
     """
     ## Description
 
@@ -165,15 +165,9 @@ class FlexArmEnv(gym.Env):
     task_class = SlewTask
 
     def __init__(self, render_mode: str | None = None, *, config: FlexArmConfig | None = None, **kwargs):
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        check_render_mode(render_mode, self.metadata["render_modes"])
         self.render_mode = render_mode
-        if config is None:
-            config = FlexArmConfig(**kwargs)
-        elif kwargs:
-            raise ValueError(f"pass either config or keyword arguments, not both (got {sorted(kwargs)})")
-        elif not isinstance(config, FlexArmConfig):
-            raise ValueError(f"config must be a FlexArmConfig, got {config!r}")
+        config = config_from(FlexArmConfig, config, kwargs)
         self.config = config
         # the numbers every step reads, as plain attributes (the config stays the one source)
         self._max_torque, self._substeps = config.max_torque, config.substeps
@@ -329,20 +323,7 @@ class FlexArmEnv(gym.Env):
             self._renderer = ArmRenderer(self.params.length, exaggeration=self.render_exaggeration)
         deflection = self.physics.modal_coordinates() @ self._render_shapes
         frame = self._renderer.frame(self.physics.joint_angle(), deflection, self._episode_target, self._render_xs)
-        if self.render_mode == "rgb_array":
-            return frame
-        self._renderer.show(frame, self.metadata["render_fps"])
-        return None
-
-    def close(self):
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-
-    def __getstate__(self):
-        state = self.__dict__.copy()
-        state["_renderer"] = None  # a window does not travel between processes
-        return state
+        return self._present(frame)
 
 
 def _config_property(name: str):
@@ -354,33 +335,8 @@ for _f in dataclasses.fields(FlexArmConfig):
         setattr(FlexArmEnv, _f.name, _config_property(_f.name))
 
 
-def _signature() -> inspect.Signature:
-    """FlexArmEnv's signature: render_mode, then each field of FlexArmConfig, then config."""
-    kw = inspect.Parameter.KEYWORD_ONLY
-    params = [inspect.Parameter("self", inspect.Parameter.POSITIONAL_OR_KEYWORD),
-              inspect.Parameter("render_mode", inspect.Parameter.POSITIONAL_OR_KEYWORD, default=None)]
-    params += [inspect.Parameter(f.name, kw, default=f.default) for f in dataclasses.fields(FlexArmConfig)]
-    params.append(inspect.Parameter("config", kw, default=None))
-    return inspect.Signature(params)
+FlexArmEnv.__init__.__signature__ = env_signature(FlexArmConfig)
+FlexArmEnv.__doc__ = FlexArmEnv.__doc__.replace("{arguments}", argument_table(
+    FlexArmConfig, 'None, "rgb_array" (uint8 H x W x 3 frames) or "human" (a window, needs pygame)',
+    lambda name, default: "pi/2" if name == "target" else repr(default)))
 
-
-FlexArmEnv.__init__.__signature__ = _signature()
-
-_DESCRIPTIONS = {
-    "render_mode": 'None, "rgb_array" (uint8 H x W x 3 frames) or "human" (a window, needs pygame)',
-    **{f.name: f.metadata["doc"] for f in dataclasses.fields(FlexArmConfig)},
-    "config": "a FlexArmConfig instead of the keyword arguments above",
-}
-
-
-def _argument_table() -> str:
-    rows = ["| argument | default | meaning |", "|---|---|---|"]
-    for name, p in inspect.signature(FlexArmEnv.__init__).parameters.items():
-        if name == "self":
-            continue
-        default = "pi/2" if name == "target" else repr(p.default)
-        rows.append(f"| `{name}` | `{default}` | {_DESCRIPTIONS[name]} |")
-    return "\n    ".join(rows)
-
-
-FlexArmEnv.__doc__ = FlexArmEnv.__doc__.replace("{arguments}", _argument_table())

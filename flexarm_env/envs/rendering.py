@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["ArmRenderer", "TwoLinkRenderer"]
+__all__ = ["ArmRenderer", "TwoLinkRenderer", "Rendered"]
 
 BACKGROUND = (255, 255, 255)
 HUB = (70, 70, 70)
@@ -17,6 +17,27 @@ BEAM = (31, 119, 180)
 PAYLOAD = (214, 39, 40)
 TARGET = (160, 160, 160)
 TRACE = (200, 220, 240)
+
+
+class Rendered:
+    """What an env holding a renderer in ``self._renderer`` shares: a frame returned
+    (``rgb_array``) or shown (``human``), ``close``, and pickling without the window."""
+
+    def _present(self, frame):
+        if self.render_mode == "rgb_array":
+            return frame
+        self._renderer.show(frame, self.metadata["render_fps"])
+        return None
+
+    def close(self):
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    def __getstate__(self):
+        state = self.__dict__.copy()
+        state["_renderer"] = None  # a window does not travel between processes
+        return state
 
 
 class ArmRenderer:

@@ -9,8 +9,6 @@ Thin, as FlexArm-v0 is: its configuration is a
 
 from __future__ import annotations
 
-import dataclasses
-import inspect
 import math
 
 import gymnasium as gym
@@ -20,7 +18,9 @@ from gymnasium import spaces
 from ..errors import SimulationError
 from ..model.two_link import two_link_arm
 from ..simulation import MBDSimulator
+from .env_arguments import argument_table, check_render_mode, config_from, env_signature
 from .reach_task import BOUND_NAMES, INFO_KEYS, READOUT, REWARD_TERMS, TIP_BAND, ReachTask
+from .rendering import Rendered
 from .two_link_config import FlexArm2Config
 
 __all__ = ["FlexArm2Env"]
@@ -28,7 +28,7 @@ __all__ = ["FlexArm2Env"]
 RENDER_EXAGGERATION = 5.0  # the drawn transverse deflections, times the true ones
 
 
-class FlexArm2Env(gym.Env):
+class FlexArm2Env(Rendered, gym.Env):
     """
     ## Description
 
@@ -115,16 +115,10 @@ class FlexArm2Env(gym.Env):
     task_class = ReachTask
 
     def __init__(self, render_mode: str | None = None, *, config: FlexArm2Config | None = None, **kwargs):
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode must be None or one of {self.metadata['render_modes']}, got {render_mode!r}")
+        check_render_mode(render_mode, self.metadata["render_modes"])
         self.render_mode = render_mode
         self._renderer = None
-        if config is None:
-            config = FlexArm2Config(**kwargs)
-        elif kwargs:
-            raise ValueError(f"pass either config or keyword arguments, not both (got {sorted(kwargs)})")
-        elif not isinstance(config, FlexArm2Config):
-            raise ValueError(f"config must be a FlexArm2Config, got {config!r}")
+        config = config_from(FlexArm2Config, config, kwargs)
         self.config = config
         self.metadata = dict(self.metadata, render_fps=int(round(1.0 / config.control_dt)))
         self.system = two_link_arm(config.params)
@@ -247,45 +241,13 @@ class FlexArm2Env(gym.Env):
         elbow = p.link1_length * np.array([np.cos(t1), np.sin(t1)])
         target = np.array([[0.0, 0.0], elbow, elbow + p.link2_length * np.array([np.cos(t1 + t2), np.sin(t1 + t2)])])
         frame = self._renderer.frame2(links[0], links[1], target)
-        if self.render_mode == "rgb_array":
-            return frame
-        self._renderer.show(frame, self.metadata["render_fps"])
-        return None
-
-    def close(self):
-        if self._renderer is not None:
-            self._renderer.close()
-            self._renderer = None
-
-    def __getstate__(self):
-        state = self.__dict__.copy()
-        state["_renderer"] = None  # a window does not travel between processes
-        return state
+        return self._present(frame)
 
     def tip_position(self) -> np.ndarray:
         """The payload's position in the plane [m] (link 2's deformed tip)."""
         return self._readout[6:8].copy()
 
 
-def _signature() -> inspect.Signature:
-    kw = inspect.Parameter.KEYWORD_ONLY
-    params = [inspect.Parameter("self", inspect.Parameter.POSITIONAL_OR_KEYWORD),
-              inspect.Parameter("render_mode", inspect.Parameter.POSITIONAL_OR_KEYWORD, default=None)]
-    params += [inspect.Parameter(f.name, kw, default=f.default) for f in dataclasses.fields(FlexArm2Config)]
-    params.append(inspect.Parameter("config", kw, default=None))
-    return inspect.Signature(params)
-
-
-FlexArm2Env.__init__.__signature__ = _signature()
-
-
-def _argument_table() -> str:
-    rows = ["| argument | default | meaning |", "|---|---|---|"]
-    for f in dataclasses.fields(FlexArm2Config):
-        default = f.default
-        shown = f"{default:.6g}" if isinstance(default, float) and math.isfinite(default) else repr(default)
-        rows.append(f"| {f.name} | {shown} | {f.metadata['doc']} |")
-    return "\n    ".join(rows)
-
-
-FlexArm2Env.__doc__ = FlexArm2Env.__doc__.replace("{arguments}", _argument_table())
+FlexArm2Env.__init__.__signature__ = env_signature(FlexArm2Config)
+FlexArm2Env.__doc__ = FlexArm2Env.__doc__.replace("{arguments}", argument_table(
+    FlexArm2Config, 'None, "rgb_array" (uint8 H x W x 3 frames) or "human" (a window, needs pygame)'))

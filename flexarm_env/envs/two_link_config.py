@@ -33,8 +33,9 @@ import numpy as np
 
 from ..model.two_link import TwoLinkParameters
 from ..simulation import make_integrator
-from ..validation import MAX_DURATION, MAX_STEP, MAX_SUBSTEPS, MIN_STEP, duration, real, steps_in, time_step
-from .config import MAX_NOISE, MAX_WEIGHT, TORQUE_RANGE
+from ..validation import MAX_DURATION, MAX_STEP, MAX_SUBSTEPS, MIN_STEP, real
+from .config import MAX_WEIGHT, TORQUE_RANGE
+from .env_arguments import MAX_NOISE, EpisodeTiming, check_observation
 
 __all__ = ["FlexArm2Config", "DEFAULT_PARAMETERS", "DEFAULT_MAX_TORQUES", "DEFAULT_HORIZON", "DEFAULT_CONTROL_DT",
            "MAX_EPISODE_STEPS", "RESET_OPTIONS", "WEIGHTS", "JOINT_ANGLE_BOUND"]
@@ -78,7 +79,7 @@ def joint_ranges(name, value):
 
 
 @dataclasses.dataclass(frozen=True)
-class FlexArm2Config:
+class FlexArm2Config(EpisodeTiming):
     """Every argument of FlexArm2-v0 (but ``render_mode``), checked; derived values as properties."""
 
     target: tuple[float, float] = _field((math.pi / 2, math.pi / 4), "target joint angles (shoulder, elbow) [rad]")
@@ -125,11 +126,7 @@ class FlexArm2Config:
         put("initial", joint_pair("initial", self.initial))
         put("target_range", joint_ranges("target_range", self.target_range))
         put("initial_range", joint_ranges("initial_range", self.initial_range))
-        put("dt", time_step(self.dt, "dt"))
-        put("control_dt", time_step(self.control_dt, "control_dt"))
-        put("horizon", duration(self.horizon, "horizon"))
-        put("_substeps", steps_in(self.control_dt, self.dt, "control_dt", "dt", max_steps=MAX_SUBSTEPS))
-        put("_horizon_steps", steps_in(self.horizon, self.control_dt, "horizon", "control_dt"))
+        self._check_timing()
         torques = self.max_torque
         if isinstance(torques, (str, bytes)) or np.ndim(torques) != 1 or len(torques) != 2:
             raise ValueError(f"max_torque must be two torques (shoulder, elbow) [N m], got {torques!r}")
@@ -140,22 +137,9 @@ class FlexArm2Config:
             make_integrator(self.integrator)
         except ValueError as e:
             raise ValueError(f"integrator: {e}") from None
-        if self.observation not in ("state", "sensors"):
-            raise ValueError(f"observation must be 'state' or 'sensors', got {self.observation!r}")
-        put("observation_noise", real("observation_noise", self.observation_noise, 0.0, MAX_NOISE))
-        put("sensor_noise", real("sensor_noise", self.sensor_noise, 0.0, MAX_NOISE))
+        check_observation(self)
         for name in WEIGHTS:
             put(name, real(name, getattr(self, name), 0.0, MAX_WEIGHT))
-
-    @property
-    def substeps(self) -> int:
-        """Simulator steps per control period."""
-        return self._substeps
-
-    @property
-    def horizon_steps(self) -> int:
-        """Control steps per episode."""
-        return self._horizon_steps
 
     @property
     def weights(self) -> dict:

@@ -174,7 +174,7 @@ def test_the_env_step_follows_the_arm_under_held_torques(torques):
 
 def test_the_default_arm_is_documented():
     assert DEFAULT_PARAMETERS.stator_inertia == 1e-2 and DEFAULT_PARAMETERS.n_modes == (2, 2)
-    assert "{arguments}" not in FlexArm2Env.__doc__ and "| max_torque |" in FlexArm2Env.__doc__
+    assert "{arguments}" not in FlexArm2Env.__doc__ and "| `max_torque` |" in FlexArm2Env.__doc__
 
 
 def test_vectorised_by_gymnasium_and_rendered():
