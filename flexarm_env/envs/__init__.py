@@ -45,6 +45,7 @@ def register_envs() -> None:
     for env_id, kwargs in {TWO_LINK_ENV_ID: {}, **TWO_LINK_VARIANTS}.items():
         if env_id not in gym.registry:
             gym.register(id=env_id, entry_point="flexarm_env.envs.two_link:FlexArm2Env",
+                         vector_entry_point="flexarm_env.envs.two_link_vector:FlexArm2VectorEnv",
                          max_episode_steps=TWO_LINK_STEPS, kwargs=dict(kwargs))
     for env_id, kwargs in VARIANTS.items():
         if env_id not in gym.registry:

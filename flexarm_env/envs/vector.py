@@ -55,7 +55,7 @@ from .sensors import SensorModel, sensor_readings
 from .slew_task import SlewTask
 from .task import BOUND_NAMES, REWARD_TERMS, evaluate_task
 
-__all__ = ["MAX_NUM_ENVS", "FlexArmVectorEnv", "batch_actions", "batch_step", "TaskArrays"]
+__all__ = ["MAX_NUM_ENVS", "BatchedVectorEnv", "FlexArmVectorEnv", "batch_actions", "batch_step", "TaskArrays"]
 
 _BOUND_NAMES = np.array(BOUND_NAMES, dtype=object)
 #: Most sub-environments: each holds 3 kB (2 modes) to 12 kB (8 modes) of model, state and
@@ -121,7 +121,76 @@ def batch_step(sim, settings, n_steps, restart, active, drives, arm, task_vector
             sensor_readings(q, qd, state.qdd, arm, sensors, target[k], noise[k], sensor_obs[k])
 
 
-class FlexArmVectorEnv(VectorEnv):
+class BatchedVectorEnv(VectorEnv):
+    """What the batched envs share: seeds and reset options checked for every sub-environment
+    before any changes, and ``SAME_STEP`` autoreset. A subclass has ``num_envs``, ``task``
+    (with ``episode_options``), ``_reset_one(i, seed, options)``, ``_observation(i)``,
+    ``_evaluate_reset(mask)`` (evaluate the reset sub-environments without stepping) and
+    ``_infos(mask, penalty, errors)``."""
+
+    def _seeds(self, seed) -> list:
+        """One seed (None or an integer >= 0) per sub-environment, checked."""
+        N = self.num_envs
+        if seed is None:
+            return [None] * N
+        if not isinstance(seed, (str, bytes)) and np.ndim(seed) == 0:
+            seed = integer("seed", seed, 0)
+            return [seed + i for i in range(N)]
+        seeds = list(seed) if not isinstance(seed, (str, bytes)) else None
+        if seeds is None or len(seeds) != N:
+            raise ValueError(f"seed must be None, an integer or a list of {N} of them, got {seed!r}")
+        return [None if s is None else integer(f"seed[{i}]", s, 0) for i, s in enumerate(seeds)]
+
+    @staticmethod
+    def _per_env_option(value, n: int) -> bool:
+        """True if an option's value holds one entry per sub-environment (scalar options)."""
+        return not isinstance(value, (str, bytes)) and np.ndim(value) == 1 and len(value) == n
+
+    def _reset_selection(self, seed, options) -> tuple[np.ndarray, list, dict]:
+        """(reset mask, seeds, {sub-environment: its checked options}): all checked before any change."""
+        N = self.num_envs
+        seeds = self._seeds(seed)
+        if options is not None and not isinstance(options, Mapping):
+            raise ValueError(f"options must be None or a dict, got {options!r}")
+        options = {} if options is None else dict(options)
+        mask = options.pop("reset_mask", None)
+        if mask is None:
+            mask = np.ones(N, dtype=bool)
+        else:
+            mask = np.asarray(mask)
+            if mask.shape != (N,) or mask.dtype != np.bool_ or not mask.any():
+                raise ValueError(f"options['reset_mask'] must be a boolean array of shape ({N},) with a True")
+        per_env = {k for k, v in options.items() if self._per_env_option(v, N)}
+        checked = {}
+        for i in np.flatnonzero(mask):
+            opts = {k: (v[i] if k in per_env else v) for k, v in options.items()}
+            try:
+                checked[i] = self.task.episode_options(opts)
+            except ValueError as e:
+                raise ValueError(f"sub-environment {i}: {e}") from None
+        return mask, seeds, checked
+
+    def _same_step_autoreset(self, obs, infos: dict, done: np.ndarray) -> None:
+        """Reset the ``done`` sub-environments in this step: their first observation and info go
+        into ``obs`` and ``infos``, what the ending step returned into ``final_obs`` / ``final_info``."""
+        N = self.num_envs
+        final_obs = np.full(N, None, dtype=object)
+        final_info = {k: v.copy() for k, v in infos.items()}
+        for i in np.flatnonzero(done):
+            final_obs[i] = obs[i].copy()
+            self._reset_one(i, None, None)
+        self._evaluate_reset(done)
+        reset_infos = self._infos(done, np.zeros(N), np.array([""] * N, dtype=object))
+        for i in np.flatnonzero(done):
+            obs[i] = self._observation(i)
+            for k, v in reset_infos.items():
+                if not k.startswith("_"):
+                    infos[k][i] = v[i]
+        infos["final_obs"], infos["_final_obs"] = final_obs, done.copy()
+        infos["final_info"], infos["_final_info"] = final_info, done.copy()
+
+
+class FlexArmVectorEnv(BatchedVectorEnv):
     """N FlexArm-v0 sub-environments on the batched kernel; kwargs as for FlexArm-v0."""
 
     #: The single env whose configuration, task and physics every sub-environment shares.
@@ -214,6 +283,9 @@ class FlexArmVectorEnv(VectorEnv):
         batch_step(self._sim, self._settings, n_steps, self._restart, active, self._drives, self._arm,
                    self.task.vector, self._sensors, self._use_sensors, self._out)
 
+    def _evaluate_reset(self, mask: np.ndarray) -> None:
+        self._evaluate(np.zeros(self.num_envs, dtype=bool), 0, mask)
+
     def _observation(self, i: int) -> np.ndarray:
         if self._use_sensors:
             return self._out.sensor_obs[i].astype(np.float32)
@@ -239,42 +311,9 @@ class FlexArmVectorEnv(VectorEnv):
         return out
 
     # -- VectorEnv API ------------------------------------------------------------------------
-    def _seeds(self, seed) -> list:
-        """One seed (None or an integer >= 0) per sub-environment, checked."""
-        N = self.num_envs
-        if seed is None:
-            return [None] * N
-        if not isinstance(seed, (str, bytes)) and np.ndim(seed) == 0:
-            seed = integer("seed", seed, 0)
-            return [seed + i for i in range(N)]
-        seeds = list(seed) if not isinstance(seed, (str, bytes)) else None
-        if seeds is None or len(seeds) != N:
-            raise ValueError(f"seed must be None, an integer or a list of {N} of them, got {seed!r}")
-        return [None if s is None else integer(f"seed[{i}]", s, 0) for i, s in enumerate(seeds)]
-
     def reset(self, *, seed=None, options=None):
         N = self.num_envs
-        seeds = self._seeds(seed)
-        if options is not None and not isinstance(options, Mapping):
-            raise ValueError(f"options must be None or a dict, got {options!r}")
-        options = {} if options is None else dict(options)
-        mask = options.pop("reset_mask", None)
-        if mask is None:
-            mask = np.ones(N, dtype=bool)
-        else:
-            mask = np.asarray(mask)
-            if mask.shape != (N,) or mask.dtype != np.bool_ or not mask.any():
-                raise ValueError(f"options['reset_mask'] must be a boolean array of shape ({N},) with a True")
-        per_env = {k: v for k, v in options.items()
-                   if not isinstance(v, (str, bytes)) and np.ndim(v) == 1 and len(v) == N}
-        # Check every option of every sub-environment before any changes.
-        checked = {}
-        for i in np.flatnonzero(mask):
-            opts = {k: (v[i] if k in per_env else v) for k, v in options.items()}
-            try:
-                checked[i] = self.task.episode_options(opts)
-            except ValueError as e:
-                raise ValueError(f"sub-environment {i}: {e}") from None
+        mask, seeds, checked = self._reset_selection(seed, options)
         for i in np.flatnonzero(mask):
             self._reset_one(i, seeds[i], checked[i])
         self._autoreset[mask] = False
@@ -339,20 +378,7 @@ class FlexArmVectorEnv(VectorEnv):
         if next_step:
             self._autoreset = done
         elif done.any():
-            final_obs = np.full(N, None, dtype=object)
-            final_info = {k: v.copy() for k, v in infos.items()}
-            for i in np.flatnonzero(done):
-                final_obs[i] = obs[i].copy()
-                self._reset_one(i, None, None)
-            self._evaluate(np.zeros(N, dtype=bool), 0, done)
-            reset_infos = self._infos(done, np.zeros(N), np.array([""] * N, dtype=object))
-            for i in np.flatnonzero(done):
-                obs[i] = self._observation(i)
-                for k, v in reset_infos.items():
-                    if not k.startswith("_"):
-                        infos[k][i] = v[i]
-            infos["final_obs"], infos["_final_obs"] = final_obs, done.copy()
-            infos["final_info"], infos["_final_info"] = final_info, done.copy()
+            self._same_step_autoreset(obs, infos, done)
         self._last_obs = obs
         return obs.copy(), rewards, terminated, truncated, infos
 

@@ -191,3 +191,67 @@ def test_vectorised_by_gymnasium_and_rendered():
     assert frame.shape == (500, 500, 3) and frame.dtype == np.uint8 and frame.min() < 100  # links drawn
     with pytest.raises(ValueError, match="render_mode"):
         FlexArm2Env(render_mode="ascii")
+
+
+def _single_rollout(seed, actions, **kwargs):
+    """One sub-environment's series as a single env with NEXT_STEP autoreset would give them."""
+    env = FlexArm2Env(**kwargs)
+    obs, info = env.reset(seed=seed)
+    out, reset_next = [(obs, 0.0, False, False, info["joint_angles"])], False
+    for a in actions:
+        if reset_next:
+            obs, info = env.reset()
+            out.append((obs, 0.0, False, False, info["joint_angles"]))
+            reset_next = False
+            continue
+        obs, r, te, tr, info = env.step(a)
+        out.append((obs, r, te, tr, info["joint_angles"]))
+        reset_next = te or tr
+    return out
+
+
+@pytest.mark.parametrize("kwargs", [{}, {"observation_noise": 0.05, "horizon": 0.3}], ids=["plain", "noisy-short"])
+def test_the_batched_env_is_n_single_envs_bit_for_bit(kwargs):
+    from flexarm_env.envs.two_link_vector import FlexArm2VectorEnv
+
+    N, steps = 3, 45
+    actions = np.stack([_smooth_actions(steps, seed=s) for s in range(N)], axis=1)  # (steps, N, 2)
+    venv = gym.make_vec("FlexArm2Goals-v0", num_envs=N, vectorization_mode="vector_entry_point", **kwargs)
+    assert isinstance(venv.unwrapped, FlexArm2VectorEnv)
+    obs, info = venv.reset(seed=10)
+    series = [(obs, np.zeros(N), np.zeros(N, bool), np.zeros(N, bool), info["joint_angles"])]
+    for k in range(steps):
+        o, r, te, tr, info = venv.step(actions[k].astype(np.float32))
+        series.append((o, r, te, tr, info["joint_angles"]))
+    for i in range(N):
+        single = _single_rollout(10 + i, actions[:, i].astype(np.float32), target_range=((-1.5707963267948966,
+                                 1.5707963267948966),) * 2, **kwargs)
+        for (so, sr, ste, str_, sa), (bo, br, bte, btr, ba) in zip(single, series, strict=True):
+            np.testing.assert_array_equal(bo[i], so)
+            assert br[i] == sr and bte[i] == ste and btr[i] == str_
+            np.testing.assert_array_equal(ba[i], sa)
+    venv.close()
+
+
+def test_the_batched_env_checks_its_input_and_resets_in_the_same_step():
+    from gymnasium.vector import AutoresetMode
+
+    from flexarm_env.envs.two_link_vector import FlexArm2VectorEnv
+
+    venv = FlexArm2VectorEnv(2, autoreset_mode=AutoresetMode.SAME_STEP, horizon=0.05)
+    venv.reset(seed=0)
+    for bad in (np.zeros((2, 1)), np.zeros(4), [[0.0, math.nan], [0.0, 0.0]]):
+        with pytest.raises(ValueError, match="actions"):
+            venv.step(bad)
+    x = venv._sim.x.copy()
+    with pytest.raises(ValueError, match="sub-environment 1"):
+        venv.reset(options={"target": [[0.1, 0.1], [0.1, 99.0]]})
+    np.testing.assert_array_equal(venv._sim.x, x)  # nothing changed
+    for _ in range(4):
+        venv.step(np.ones((2, 2), dtype=np.float32))
+    obs, _, _, truncated, info = venv.step(np.ones((2, 2), dtype=np.float32))
+    assert truncated.all() and info["_final_obs"].all()
+    assert info["time"].tolist() == [0.0, 0.0] and info["final_info"]["time"][0] == pytest.approx(0.05)
+    assert not np.array_equal(info["final_obs"][0], obs[0])  # the first observation of the next episode
+    with pytest.raises(ValueError, match="sync"):
+        FlexArm2VectorEnv(2, observation="sensors")

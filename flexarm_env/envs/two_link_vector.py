@@ -1,0 +1,248 @@
+"""Batched FlexArm2-v0: N two-link arms stepped together in one compiled, parallel loop.
+
+``gym.make_vec("FlexArm2-v0", num_envs=N, vectorization_mode="vector_entry_point")`` returns a
+:class:`FlexArm2VectorEnv`, a :class:`gymnasium.vector.VectorEnv`, with the numbers of N
+single FlexArm2-v0 envs: the substeps run the single simulator's compiled step
+(:mod:`flexarm_env.simulation.batch`) and the task the single env's compiled kernel
+(:func:`~flexarm_env.envs.reach_task.evaluate_reach`); each sub-environment has its own random
+generator (seeded ``seed + i``, as :class:`gymnasium.vector.SyncVectorEnv` does), so its
+drawn targets are a single env's. Autoreset ``NEXT_STEP`` (default) or ``SAME_STEP`` (with
+``info["final_obs"]`` / ``info["final_info"]``), ``info`` a dict of arrays with Gymnasium's
+``_key`` masks, a ``SimulationError`` ending its sub-environment only, actions of shape (N, 2),
+every option and seed checked before anything changes: FlexArm-v0's batched conventions.
+The state observation only (``observation="sensors"``: use ``vectorization_mode="sync"``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode
+from gymnasium.vector.utils import batch_space
+from numba import prange
+
+from .._jit import cached_njit
+from ..errors import SimulationError
+from ..model.packing import pack_model
+from ..simulation import STATUS_MESSAGES, StateLayout
+from ..simulation.batch import (
+    CORRECTION,
+    ITERATIONS,
+    STEPS_DONE,
+    advance_member,
+    allocate,
+    member_model,
+    member_residual,
+)
+from ..simulation.layout import OK, state_views
+from ..validation import integer
+from .reach_task import BOUND_NAMES, INFO_KEYS, READOUT, REWARD_TERMS, TIP_BAND, evaluate_reach
+from .two_link import FlexArm2Env
+from .vector import MAX_NUM_ENVS, BatchedVectorEnv
+
+__all__ = ["FlexArm2VectorEnv", "batch_reach_step"]
+
+_BOUND_NAMES = np.array(BOUND_NAMES, dtype=object)
+
+
+@cached_njit(parallel=True)
+def batch_reach_step(sim, settings, n_steps, restart, active, drives, arrays, torques, targets, bands, obs, terms,
+                     readout, codes, status, residual):
+    """Step the ``active`` arms ``n_steps`` with their torques held, then evaluate every arm's task."""
+    fb, ib, x, wf, piv, info = sim  # prange loses writes through a tuple's attributes: unpack first
+    for k in prange(x.shape[0]):
+        model = member_model(fb[k], ib)
+        if active[k]:
+            status[k] = advance_member(model, settings, n_steps, torques[k], restart[k], drives, x[k], wf[k], piv[k],
+                                       info[k])
+        state = state_views(x[k], model.n, model.m)
+        codes[k] = evaluate_reach(state.q, state.qd, arrays, torques[k], targets[k], bands[k], obs[k], terms[k],
+                                  readout[k])
+        residual[k] = member_residual(model, x[k], drives[0])
+
+
+class FlexArm2VectorEnv(BatchedVectorEnv):
+    """N FlexArm2-v0 sub-environments on the batched kernel; kwargs as for FlexArm2-v0."""
+
+    env_class = FlexArm2Env
+
+    def __init__(self, num_envs: int = 1, autoreset_mode=AutoresetMode.NEXT_STEP, render_mode=None,
+                 max_episode_steps: int | None = None, **kwargs):
+        num_envs = integer("num_envs", num_envs, 1, MAX_NUM_ENVS)
+        if render_mode is not None:
+            raise ValueError("the batched env does not render; use gym.make('FlexArm2-v0', render_mode=...)")
+        try:
+            self.autoreset_mode = AutoresetMode(autoreset_mode)
+        except ValueError:
+            raise ValueError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {autoreset_mode!r}") from None
+        if self.autoreset_mode == AutoresetMode.DISABLED:
+            raise ValueError("autoreset_mode must be NEXT_STEP or SAME_STEP")
+        self.template = t = self.env_class(**kwargs)
+        self.config = c = t.config
+        if c.observation != "state":
+            raise ValueError("the batched FlexArm2-v0 observes the state; for observation='sensors' use "
+                             "vectorization_mode='sync'")
+        self.task = t.task
+        self.num_envs = N = int(num_envs)
+        if max_episode_steps is not None:
+            max_episode_steps = integer("max_episode_steps", max_episode_steps, 1)
+        self.max_steps = c.horizon_steps if max_episode_steps is None else min(int(max_episode_steps), c.horizon_steps)
+        self.render_mode = None
+        self.metadata = dict(t.metadata, autoreset_mode=self.autoreset_mode)
+        self.single_observation_space = t.observation_space
+        self.single_action_space = t.action_space
+        self.observation_space = batch_space(t.observation_space, N)
+        self.action_space = batch_space(t.action_space, N)
+        system = t.system
+        fb, ib = pack_model(system.model)
+        self._sim = allocate(system, N, fb.size, ib)
+        self._sim.fb[:] = fb
+        self._settings = t.simulator.settings
+        self._layout = StateLayout.of(system)
+        self._x_saved = np.zeros_like(self._sim.x)
+        self._drives = np.zeros((c.substeps + 1, 0, 3))
+        self._restart = np.ones(N, dtype=bool)
+        self._steps = np.zeros(N, dtype=np.int64)
+        self._torques = np.zeros((N, 2))
+        self._targets = np.tile(np.asarray(c.target, dtype=float), (N, 1))
+        self._bands = np.ones((N, 2))
+        self._obs = np.zeros((N, self.task.state_spec.dim))
+        self._terms = np.zeros((N, len(REWARD_TERMS)))
+        self._readout = np.zeros((N, len(READOUT)))
+        self._codes = np.zeros(N, dtype=np.int64)
+        self._status = np.zeros(N, dtype=np.int64)
+        self._residual = np.zeros(N)
+        self._autoreset = np.zeros(N, dtype=bool)
+        self._last_obs = np.zeros((N, t.observation_space.shape[0]), dtype=np.float32)
+        self._rngs = [seeding.np_random()[0] for _ in range(N)]
+        self._times = np.zeros(N)  # each sub-environment's info["time"] [s]
+
+    # -- per sub-environment ------------------------------------------------------------
+    def _reset_one(self, i: int, seed, options) -> None:
+        if seed is not None:
+            self._rngs[i], _ = seeding.np_random(seed)
+        target, initial = self.task.episode_settings(options or {}, self._rngs[i])
+        q, qd = self.template.system.assemble(*self.task.initial_state(initial))  # as the single env's reset
+        x = self._sim.x
+        x[i] = 0.0
+        x[i, self._layout.positions] = q
+        x[i, self._layout.velocities] = qd
+        self._restart[i] = True
+        self._steps[i] = 0
+        self._torques[i] = 0.0
+        self._targets[i] = target
+        self._bands[i] = self.task.angle_bands(target, initial)
+
+    def _evaluate(self, active: np.ndarray, n_steps: int) -> None:
+        batch_reach_step(self._sim, self._settings, n_steps, self._restart, active, self._drives, self.task.arrays,
+                         self._torques, self._targets, self._bands, self._obs, self._terms, self._readout,
+                         self._codes, self._status, self._residual)
+
+    def _evaluate_reset(self, mask: np.ndarray) -> None:
+        self._evaluate(np.zeros(self.num_envs, dtype=bool), 0)
+
+    def _observation(self, i: int) -> np.ndarray:
+        """Sub-environment i's observation (its noise from its own generator, as a single env's)."""
+        sigma = self.config.observation_noise
+        if sigma <= 0:
+            return self._obs[i].astype(np.float32)
+        obs = self._obs[i].copy()
+        obs[:-2] += self._rngs[i].normal(0.0, sigma, obs.size - 2)
+        b = self.task.state_spec.bounds
+        return np.clip(obs, -b, b).astype(np.float32)
+
+    def _observations(self) -> np.ndarray:
+        if self.config.observation_noise <= 0:  # no per-env randomness: one cast for the batch
+            return self._obs.astype(np.float32)
+        return np.stack([self._observation(i) for i in range(self.num_envs)])
+
+    def _infos(self, mask: np.ndarray, penalty: np.ndarray, errors) -> dict:
+        times = self._times
+        r = self._readout
+        targets, bands = self._targets, self._bands
+        settled = (np.all(np.abs(r[:, 0:2] - targets) <= bands, axis=1) & np.all(np.abs(r[:, 4:6]) <= TIP_BAND, axis=1))
+        dt_c = self.config.control_dt
+        values = (times, r[:, 0:2].copy(), r[:, 2:4].copy(), r[:, 4:6].copy(), r[:, 6:8].copy(), self._torques.copy(),
+                  targets.copy(), self._sim.x[:, self._layout.multipliers].copy(), self._residual.copy(), settled,
+                  *(-dt_c * self._terms[:, k] for k in range(len(REWARD_TERMS))), penalty,
+                  _BOUND_NAMES[self._codes], errors)
+        out = dict(zip(INFO_KEYS, values, strict=True))
+        for k in list(out):
+            out["_" + k] = mask.copy()
+        return out
+
+    # -- VectorEnv API ------------------------------------------------------------------------
+    @staticmethod
+    def _per_env_option(value, n: int) -> bool:
+        """Options are joint-angle pairs: one per sub-environment is an (n, 2) array."""
+        return not isinstance(value, (str, bytes)) and np.ndim(value) == 2 and np.shape(value)[0] == n
+
+    def reset(self, *, seed=None, options=None):
+        N = self.num_envs
+        mask, seeds, checked = self._reset_selection(seed, options)
+        for i in np.flatnonzero(mask):
+            self._reset_one(i, seeds[i], checked[i])
+        self._autoreset[mask] = False
+        self._evaluate_reset(mask)
+        for i in np.flatnonzero(mask):
+            self._last_obs[i] = self._observation(i)
+        self._times = self._steps * self.config.control_dt
+        return self._last_obs.copy(), self._infos(mask, np.zeros(N), np.array([""] * N, dtype=object))
+
+    def step(self, actions):
+        N = self.num_envs
+        try:
+            a = np.asarray(actions, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"actions must be an array of numbers of shape ({N}, 2), got {actions!r}") from None
+        if a.shape != (N, 2):
+            raise ValueError(f"actions must have shape ({N}, 2), got shape {a.shape}")
+        if not np.all(np.isfinite(a)):
+            bad = np.flatnonzero(~np.all(np.isfinite(a), axis=1)).tolist()
+            raise ValueError(f"actions must be finite; sub-environments {bad} are not")
+        c = self.config
+        sim = self._sim
+        next_step = self.autoreset_mode == AutoresetMode.NEXT_STEP
+        resetting = self._autoreset.copy() if next_step else np.zeros(N, dtype=bool)
+        for i in np.flatnonzero(resetting):
+            self._reset_one(i, None, None)
+        active = ~resetting
+        self._torques[active] = (np.clip(a, -1.0, 1.0) * np.asarray(c.max_torque))[active]
+        np.copyto(self._x_saved, sim.x)
+        self._evaluate(active, c.substeps)
+        ok = self._status == OK
+        failed = active & ~ok
+        self._times = times = self._steps * c.control_dt + np.where(active, c.control_dt, 0.0)
+        errors = np.array([""] * N, dtype=object)
+        if failed.any():
+            for i in np.flatnonzero(failed):
+                done = int(sim.info[i, STEPS_DONE])
+                if done == 0:
+                    sim.x[i] = self._x_saved[i]
+                t_good = (int(self._steps[i]) * c.substeps + done) * c.dt
+                times[i] = t_good
+                errors[i] = str(SimulationError(STATUS_MESSAGES[int(self._status[i])], t_good + c.dt,
+                                                int(sim.info[i, ITERATIONS]), float(sim.info[i, CORRECTION])))
+            self._evaluate(np.zeros(N, dtype=bool), 0)
+        self._restart[active] = ~ok[active]
+        self._steps[active] += 1
+        terminated = active & ((self._codes != 0) | failed)
+        truncated = active & ~terminated & (self._steps >= self.max_steps)
+        penalty = np.zeros(N)
+        for i in np.flatnonzero(terminated):
+            penalty[i] = self.task.termination_penalty(int(self._steps[i]), self._bands[i])
+        rewards = np.where(active, -c.control_dt * self._terms.sum(axis=1) + penalty, 0.0)
+        obs = self._observations()
+        infos = self._infos(np.ones(N, dtype=bool), penalty, errors)
+        self._status[:] = OK
+        done = terminated | truncated
+        if next_step:
+            self._autoreset = done
+        elif done.any():
+            self._times = np.where(done, 0.0, self._times)  # the reset sub-environments start again
+            self._same_step_autoreset(obs, infos, done)
+        self._last_obs = obs
+        return obs.copy(), rewards, terminated, truncated, infos
+
+    def close_extras(self, **kwargs):
+        self.template.close()
