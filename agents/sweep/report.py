@@ -114,7 +114,8 @@ def format_markdown(rows: list[dict], cases, title: str) -> str:
     head = [h for h in head if h is not None]
     lines = [f"# {title}", "",
              "Over seeds: median and interquartile mean (IQM) with 95 % percentile-bootstrap intervals; "
-             "the nominal step (0 to 90 deg, 0.1 kg)"
+             + ("the nominal move ((0, 0) to (90, 45) deg)" if "two_link" in cases else
+                "the nominal step (0 to 90 deg, 0.1 kg)")
              + (f"; worst settle: the median over seeds of the worst settling time over {', '.join(cases)}"
                 if len(cases) > 1 else "") + ". Classical controllers are deterministic (one row each).", "",
              "| " + " | ".join(head) + " |",
@@ -202,9 +203,10 @@ def plot_learning_curves(path: pathlib.Path, results: list[dict], controllers: d
     from .stats import iqm
 
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4), dpi=100)
-    from .trial import UNSETTLED_SCORE
+    from ..model_files import TWO_LINK_ENV_IDS
+    from .trial import unsettled_score
 
-    cap = UNSETTLED_SCORE
+    cap = unsettled_score(any(r["spec"]["env_id"] in TWO_LINK_ENV_IDS for r in results))
     for k, (name, (t, ret, st)) in enumerate(curves.items()):
         color = f"C{k % 10}"
         for ax, data in ((a1, ret), (a2, np.minimum(st, cap))):

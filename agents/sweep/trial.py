@@ -32,16 +32,25 @@ import time
 import numpy as np
 
 from flexarm_env.envs.task import DEFAULT_HORIZON
+from flexarm_env.envs.two_link_config import DEFAULT_HORIZON as TWO_LINK_HORIZON
 
 from ..config import ConfigError
 from ..run_folder import atomic_write
 from .config import RunSpec
 
-__all__ = ["prepare_worker", "run_one", "run_trial", "run_lock", "RESULT_FILE", "UNSETTLED_SCORE", "summarize_runs",
+__all__ = ["prepare_worker", "run_one", "run_trial", "run_lock", "RESULT_FILE", "UNSETTLED_SCORE", "unsettled_score",
+           "summarize_runs",
            "score", "plain_rows"]
 
 RESULT_FILE = "sweep_result.json"
 UNSETTLED_SCORE = 2 * DEFAULT_HORIZON  # the settling "time" of a step that never settles, where it must be finite
+#: The same for the two-link arm (twice FlexArm2-v0's 8 s horizon).
+TWO_LINK_UNSETTLED_SCORE = 2 * TWO_LINK_HORIZON
+
+
+def unsettled_score(two_link: bool) -> float:
+    """The finite stand-in for a settling time of inf: twice the arm's episode length [s]."""
+    return TWO_LINK_UNSETTLED_SCORE if two_link else UNSETTLED_SCORE
 
 
 def prepare_worker(env_ids=("FlexArm-v0",), threads: int = 1) -> dict:
@@ -135,7 +144,7 @@ def score(rows: list[dict]) -> dict:
     variants; ``worst_task_settling_time`` over the task's cases (:data:`TASK_CASES`);
     ``unmodelled_chatter`` / ``unmodelled_settling_time``: the worst episode chatter and
     settling time of the unmodelled-modes case (NaN without it); ``*_score``: the settling
-    times with :data:`UNSETTLED_SCORE` for inf (what Tune and Optuna see)."""
+    times with :func:`unsettled_score` for inf (what Tune and Optuna see)."""
     nominal = next(r for r in rows if r["case"] in ("nominal", "two_link"))
     settling = [r["settling_time"] for r in rows]
     out = {"settling_time": nominal["settling_time"], "peak_tip_deflection": nominal["peak_tip_deflection"],
@@ -148,7 +157,7 @@ def score(rows: list[dict]) -> dict:
     unmodelled = [r for r in rows if r["case"] == "unmodelled"]
     out["unmodelled_chatter"] = max(r["torque_chatter_episode"] for r in unmodelled) if unmodelled else math.nan
     out["unmodelled_settling_time"] = max(r["settling_time"] for r in unmodelled) if unmodelled else math.nan
-    cap = UNSETTLED_SCORE
+    cap = unsettled_score(nominal["case"] == "two_link")
     out["settling_score"] = out["settling_time"] if out["settled"] else cap
     out["worst_settling_score"] = out["worst_settling_time"] if math.isfinite(out["worst_settling_time"]) else cap
     return out
