@@ -137,11 +137,11 @@ def _run_recorded(sim: MBDSimulator, torque, kind: str, n_steps: int, hold: int,
         else:
             sim._advance_recorded(inputs[:n_steps], recording, 0)
     elif kind == "time":  # sampled every control period, held
-        for k0 in range(0, n_steps + 1, hold):
+        for k0 in range(0, n_steps, hold):
             t = k0 * dt
             inputs[k0:k0 + hold] = _input_value(torque(t), t, na, "the torque function")
         sim._advance_recorded(inputs[:n_steps], recording, 0)
-        inputs[n_steps] = _input_value(torque(n_steps * dt), n_steps * dt, na, "the torque function")
+        inputs[n_steps] = _input_value(torque(n_steps * dt), n_steps * dt, na, "the torque function")  # the last row
     else:
         for k0 in range(0, n_steps, hold):
             t = k0 * dt
