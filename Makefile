@@ -24,9 +24,11 @@ $(STAMP): $(PY) pyproject.toml
 warmup: $(STAMP)
 	$(VENV)/bin/flexarm warmup
 
-# The paper's example, then the shipped agents next to the classical baselines (no training).
+# The paper's example, the two-link arm's controllers, then the shipped agents next to the
+# classical baselines (no training).
 demo: warmup
 	$(VENV)/bin/flexarm compare --out out/compare
+	$(VENV)/bin/flexarm compare --arm two-link --out out/compare
 	$(VENV)/bin/flexarm evaluate --pretrained --controllers fl composite pd zv zvd time_optimal --out out/evaluate
 
 # The quick-start test command: everything but the tests marked slow (CLI subprocesses, Ray,
