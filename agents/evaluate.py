@@ -87,7 +87,8 @@ CASES = {
     "targets": [({}, {**NOMINAL, "target": d * DEG}, [0]) for d in TARGETS],
     "unmodelled": [({"n_modes": n, "observed_modes": 2}, NOMINAL, [0]) for n in UNMODELLED],
 }
-SHOWN = {"nominal": [0], "payload": [0, 2, 4, 6], "noise": [0, 1, 2], "targets": [0, 1, 3, 4, 5], "unmodelled": [0, 1]}
+SHOWN = {"nominal": [0], "payload": [0, 2, 4, 6], "noise": [0, 1, 2], "targets": [0, 1, 3, 4, 5], "unmodelled": [0, 1],
+         "two_link": [0], "two_link_goals": [0, 1, 2, 3]}
 
 
 def variant_label(case, env_kwargs, options):
@@ -387,6 +388,14 @@ def plot(out: pathlib.Path, series, summary) -> list[pathlib.Path]:
         for j, label in enumerate(shown):
             for k, (name, run) in enumerate(variants[label].items()):
                 color = f"C{k % 10}"
+                if "angles" in run:  # the two-link arm: the shoulder solid, the elbow (link 2) dashed
+                    for joint, style in ((0, "-"), (1, "--")):
+                        axes[0, j].plot(run["t"], np.degrees(run["angles"][:, joint]), color=color, ls=style, lw=1.2,
+                                        label=name if joint == 0 else None)
+                        axes[1, j].plot(run["t"], 1e3 * run["tips"][:, joint], color=color, ls=style, lw=1.2)
+                        axes[2, j].step(run["t"], run["torques"][:, joint], where="post", color=color, ls=style,
+                                        lw=1.0)
+                    continue
                 axes[0, j].plot(run["t"], np.degrees(run["theta"]), color=color, lw=1.2, label=name)
                 axes[1, j].plot(run["t"], 1e3 * run["tip_deflection"], color=color, lw=1.2)
                 axes[2, j].step(run["t"], run["torque"], where="post", color=color, lw=1.0)
@@ -398,7 +407,8 @@ def plot(out: pathlib.Path, series, summary) -> list[pathlib.Path]:
         for ax in axes.ravel():
             ax.grid(alpha=0.3)
         axes[0, -1].legend(fontsize=7, loc="lower right")
-        fig.suptitle(f"FlexArm-v0: {case}")
+        fig.suptitle(f"{'FlexArm2-v0 (shoulder solid, elbow dashed)' if case in TWO_LINK_CASES else 'FlexArm-v0'}: "
+                     f"{case}")
         fig.tight_layout()
         path = out / f"{case}.png"
         fig.savefig(path)

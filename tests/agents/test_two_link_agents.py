@@ -94,3 +94,11 @@ def test_a_sweep_is_of_one_arm():
         _config(env_ids=["FlexArm-v0"], cases=["nominal"], controllers=["two_link_pd"])
     with pytest.raises(ConfigError, match="unknown controller"):
         controller_spec("two_link_lqr")
+
+
+def test_flexarm_evaluate_runs_the_two_link_cases_and_draws_them(tmp_path, capsys):
+    from agents.evaluate import main
+
+    main(["--controllers", "two_link_pd", "--cases", "two_link", "--out", str(tmp_path)])
+    assert "two_link_pd" in capsys.readouterr().out
+    assert (tmp_path / "two_link.png").is_file() and (tmp_path / "metrics.csv").is_file()
