@@ -90,6 +90,21 @@ def _model() -> str:
     return "read-outs, linearize"
 
 
+def _two_link() -> str:
+    import gymnasium as gym
+    import numpy as np
+
+    env = gym.make("FlexArm2-v0")
+    env.reset(seed=0)
+    env.step(env.action_space.high)
+    env.close()
+    venv = gym.make_vec("FlexArm2-v0", num_envs=2, vectorization_mode="vector_entry_point")
+    venv.reset(seed=0)
+    venv.step(np.ones((2, 2), dtype=np.float32))
+    venv.close()
+    return "single and batched"
+
+
 #: name -> (runner, description); the runner returns a short note on what it ran.
 TARGETS = {
     "env": (_env, "FlexArm-v0 with each MBD integrator"),
@@ -97,8 +112,9 @@ TARGETS = {
     "simulate": (_simulate, "flexarm_env.simulation.simulate"),
     "sensors": (_sensors, "FlexArm-v0 with sensor observations"),
     "model": (_model, "model read-outs and linearization (controllers)"),
+    "two_link": (_two_link, "FlexArm2-v0, single and batched"),
 }
-DEFAULT_TARGETS = ("env", "vector", "simulate")
+DEFAULT_TARGETS = ("env", "vector", "simulate", "two_link")
 
 
 def warm(names=DEFAULT_TARGETS, report=None) -> dict:
