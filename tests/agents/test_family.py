@@ -102,9 +102,12 @@ def test_the_interface_of_a_policy_goes_into_every_case():
 
 
 def test_every_case_pins_the_task():
+    from agents.evaluate import TWO_LINK_CASES, TWO_LINK_NOMINAL
+
     for case, variants in CASES.items():
+        pinned = TWO_LINK_NOMINAL if case in TWO_LINK_CASES else NOMINAL  # the two-link arm's task: target, initial
         for _, options, _ in variants:
-            assert set(options) == set(NOMINAL), case
+            assert set(options) == set(pinned), case
     assert [round(math.degrees(o["target"])) for _, o, _ in CASES["targets"]] == list(TARGETS)
     assert {15, 30, 60, 120, 180} <= set(TARGETS) and min(TARGETS) < 0
 
