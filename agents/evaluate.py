@@ -282,16 +282,26 @@ def _remote_group(spec: PolicySpec, model_bytes, case, env_kwargs, episodes, max
                               batched)
 
 
+def _of_arm(spec: PolicySpec, case: str) -> bool:
+    """True if ``case`` is a case of the arm ``spec``'s policy acts on (one link or two)."""
+    from .model_files import TWO_LINK_ENV_IDS
+
+    return (spec.env_id in TWO_LINK_ENV_IDS) == (case in TWO_LINK_CASES)
+
+
 def evaluate(specs, cases, max_torque=DEFAULT_MAX_TORQUE, batched=True, address=None):
     """Every policy on every case: (rows of metrics, {case: {variant: {policy: series}}}).
 
+    Each policy runs the cases of its own arm (FlexArm-v0's, or the two-link arm's
+    :data:`TWO_LINK_CASES`); a case no policy can run is left out.
     Policies on FlexArm-v0 run each group of variants sharing env kwargs as one batched
     rollout (``batched``); residual agents, whose env wraps a controller, run one by one.
     With ``address`` (``local`` for an embedded Ray, ``auto``, ``host:port``) each (policy,
     group) is a Ray task; the rows are the same, in the same order, as without.
     """
+    cases = [c for c in cases if any(_of_arm(spec, c) for spec in specs)]  # each policy on its arm's cases
     series, tasks = _groups(cases)
-    jobs = [(spec, case, kw, episodes) for spec in specs for case, kw, episodes in tasks]
+    jobs = [(spec, case, kw, episodes) for spec in specs for case, kw, episodes in tasks if _of_arm(spec, case)]
     if address is None:
         outputs = [evaluate_group(spec, case, kw, episodes, max_torque, batched) for spec, case, kw, episodes in jobs]
     else:

@@ -102,3 +102,11 @@ def test_flexarm_evaluate_runs_the_two_link_cases_and_draws_them(tmp_path, capsy
     main(["--controllers", "two_link_pd", "--cases", "two_link", "--out", str(tmp_path)])
     assert "two_link_pd" in capsys.readouterr().out
     assert (tmp_path / "two_link.png").is_file() and (tmp_path / "metrics.csv").is_file()
+
+
+def test_each_policy_runs_the_cases_of_its_own_arm():
+    """flexarm evaluate's default is every case: a one-link policy runs FlexArm-v0's, a two-link one its own."""
+    rows, series = evaluate([controller_spec("pd"), controller_spec("two_link_pd")], ["nominal", "two_link"])
+    assert sorted((r["policy"], r["case"]) for r in rows) == [("pd", "nominal"), ("two_link_pd", "two_link")]
+    rows, series = evaluate([controller_spec("pd")], ["nominal", "two_link", "two_link_goals"])
+    assert {r["case"] for r in rows} == {"nominal"} and set(series) == {"nominal"}
