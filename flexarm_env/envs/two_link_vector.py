@@ -18,7 +18,6 @@ from __future__ import annotations
 import numpy as np
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
-from gymnasium.vector.utils import batch_space
 from numba import prange
 
 from .._jit import cached_njit
@@ -35,10 +34,9 @@ from ..simulation.batch import (
     member_residual,
 )
 from ..simulation.layout import OK, state_views
-from ..validation import integer
 from .reach_task import BOUND_NAMES, INFO_KEYS, READOUT, REWARD_TERMS, TIP_BAND, evaluate_reach
 from .two_link import FlexArm2Env
-from .vector import MAX_NUM_ENVS, BatchedVectorEnv
+from .vector import BatchedVectorEnv
 
 __all__ = ["FlexArm2VectorEnv", "batch_reach_step"]
 
@@ -68,31 +66,11 @@ class FlexArm2VectorEnv(BatchedVectorEnv):
 
     def __init__(self, num_envs: int = 1, autoreset_mode=AutoresetMode.NEXT_STEP, render_mode=None,
                  max_episode_steps: int | None = None, **kwargs):
-        num_envs = integer("num_envs", num_envs, 1, MAX_NUM_ENVS)
-        if render_mode is not None:
-            raise ValueError("the batched env does not render; use gym.make('FlexArm2-v0', render_mode=...)")
-        try:
-            self.autoreset_mode = AutoresetMode(autoreset_mode)
-        except ValueError:
-            raise ValueError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {autoreset_mode!r}") from None
-        if self.autoreset_mode == AutoresetMode.DISABLED:
-            raise ValueError("autoreset_mode must be NEXT_STEP or SAME_STEP")
-        self.template = t = self.env_class(**kwargs)
-        self.config = c = t.config
+        t = self._setup(num_envs, autoreset_mode, render_mode, max_episode_steps, kwargs)
+        c, N = self.config, self.num_envs
         if c.observation != "state":
             raise ValueError("the batched FlexArm2-v0 observes the state; for observation='sensors' use "
                              "vectorization_mode='sync'")
-        self.task = t.task
-        self.num_envs = N = int(num_envs)
-        if max_episode_steps is not None:
-            max_episode_steps = integer("max_episode_steps", max_episode_steps, 1)
-        self.max_steps = c.horizon_steps if max_episode_steps is None else min(int(max_episode_steps), c.horizon_steps)
-        self.render_mode = None
-        self.metadata = dict(t.metadata, autoreset_mode=self.autoreset_mode)
-        self.single_observation_space = t.observation_space
-        self.single_action_space = t.action_space
-        self.observation_space = batch_space(t.observation_space, N)
-        self.action_space = batch_space(t.action_space, N)
         system = t.system
         fb, ib = pack_model(system.model)
         self._sim = allocate(system, N, fb.size, ib)

@@ -52,7 +52,6 @@ from ..simulation.layout import OK, state_views
 from ..validation import integer
 from .flexarm import FlexArmEnv
 from .sensors import SensorModel, sensor_readings
-from .slew_task import SlewTask
 from .task import BOUND_NAMES, REWARD_TERMS, evaluate_task
 
 __all__ = ["MAX_NUM_ENVS", "BatchedVectorEnv", "FlexArmVectorEnv", "batch_actions", "batch_step", "TaskArrays"]
@@ -128,6 +127,36 @@ class BatchedVectorEnv(VectorEnv):
     ``_evaluate_reset(mask)`` (evaluate the reset sub-environments without stepping) and
     ``_infos(mask, penalty, errors)``."""
 
+    def _setup(self, num_envs, autoreset_mode, render_mode, max_episode_steps, kwargs: dict):
+        """The checks and attributes every batched env starts with: ``template`` (a single env of
+        ``env_class`` made from ``kwargs``), ``config``, ``task``, ``num_envs``, ``max_steps``, the
+        autoreset mode, metadata and the spaces. Returns the template."""
+        num_envs = integer("num_envs", num_envs, 1, MAX_NUM_ENVS)
+        if render_mode is not None:
+            raise ValueError(f"the batched env does not render; use the single env ({self.env_class.__name__}) "
+                             "with render_mode=...")
+        try:
+            self.autoreset_mode = AutoresetMode(autoreset_mode)
+        except ValueError:
+            raise ValueError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {autoreset_mode!r}") from None
+        if self.autoreset_mode == AutoresetMode.DISABLED:
+            raise ValueError("autoreset_mode must be NEXT_STEP or SAME_STEP")
+        self.template = t = self.env_class(**kwargs)  # also the attributes SB3's get_attr reads
+        self.config = c = t.config
+        self.task = t.task
+        self.num_envs = N = int(num_envs)
+        if max_episode_steps is not None:
+            max_episode_steps = integer("max_episode_steps", max_episode_steps, 1)
+        # truncation like gym.make's TimeLimit on top of the env's own horizon
+        self.max_steps = c.horizon_steps if max_episode_steps is None else min(int(max_episode_steps), c.horizon_steps)
+        self.render_mode = None
+        self.metadata = dict(t.metadata, autoreset_mode=self.autoreset_mode)
+        self.single_observation_space = t.observation_space
+        self.single_action_space = t.action_space
+        self.observation_space = batch_space(t.observation_space, N)
+        self.action_space = batch_space(t.action_space, N)
+        return t
+
     def _seeds(self, seed) -> list:
         """One seed (None or an integer >= 0) per sub-environment, checked."""
         N = self.num_envs
@@ -198,31 +227,10 @@ class FlexArmVectorEnv(BatchedVectorEnv):
 
     def __init__(self, num_envs: int = 1, autoreset_mode=AutoresetMode.NEXT_STEP, render_mode=None,
                  max_episode_steps: int | None = None, **kwargs):
-        num_envs = integer("num_envs", num_envs, 1, MAX_NUM_ENVS)
-        if render_mode is not None:
-            raise ValueError("the batched env does not render; use gym.make('FlexArm-v0', render_mode=...)")
-        try:
-            self.autoreset_mode = AutoresetMode(autoreset_mode)
-        except ValueError:
-            raise ValueError(f"autoreset_mode must be NEXT_STEP or SAME_STEP, got {autoreset_mode!r}") from None
-        if self.autoreset_mode == AutoresetMode.DISABLED:
-            raise ValueError("autoreset_mode must be NEXT_STEP or SAME_STEP")
-        self.template = t = self.env_class(**kwargs)  # also the attributes SB3's get_attr reads
-        self.config = c = t.config
+        t = self._setup(num_envs, autoreset_mode, render_mode, max_episode_steps, kwargs)
+        c, N = self.config, self.num_envs
         if c.model != "mbd":
             raise ValueError("the batched env runs the MBD model; for model='lagrange' use vectorization_mode='sync'")
-        self.task: SlewTask = t.task
-        self.num_envs = N = int(num_envs)
-        if max_episode_steps is not None:
-            max_episode_steps = integer("max_episode_steps", max_episode_steps, 1)
-        # truncation like gym.make's TimeLimit on top of the env's own horizon
-        self.max_steps = c.horizon_steps if max_episode_steps is None else min(int(max_episode_steps), c.horizon_steps)
-        self.render_mode = None
-        self.metadata = dict(t.metadata, autoreset_mode=self.autoreset_mode)
-        self.single_observation_space = t.observation_space
-        self.single_action_space = t.action_space
-        self.observation_space = batch_space(t.observation_space, N)
-        self.action_space = batch_space(t.action_space, N)
         self.family = PayloadFamily(c.params)
         physics = t.physics
         self._arm = physics.coordinates
