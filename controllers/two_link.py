@@ -248,21 +248,25 @@ class TwoLinkComposite(TwoLinkController):
             self._gains[key] = K
         return K
 
-    def slow_torque(self, angles, rates) -> np.ndarray:
-        """The rigid arm's computed torque (q_f = 0) for the commanded joint accelerations [N m]."""
+    def _rigid_terms(self, angles, rates):
+        """(M_L, h) of the reduced model at the measured joints with q_f = 0: its mass matrix and
+        velocity terms (M_L z'' = tau_z + h there; no elastic force)."""
         m = self.model
         x = np.r_[angles, np.zeros(m.n1 + m.n2), rates, np.zeros(m.n1 + m.n2)]
         M = m.mass_matrix(x[:m.n])
-        drift = m.accelerations(x, np.zeros(2))  # M^-1 h (no elastic force at q_f = 0)
-        h = M @ drift
+        return M, M @ m.accelerations(x, np.zeros(2))
+
+    def slow_torque(self, angles, rates, terms=None) -> np.ndarray:
+        """The rigid arm's computed torque (q_f = 0) for the commanded joint accelerations [N m];
+        ``terms``: :meth:`_rigid_terms` already evaluated."""
+        M, h = self._rigid_terms(angles, rates) if terms is None else terms
         return M[:2, :2] @ self.commanded_acceleration(angles, rates) - h[:2]
 
     def control(self, t, angles, rates, q_f, q_f_dot) -> np.ndarray:
-        m = self.model
-        slow = self.slow_torque(angles, rates)
-        x = np.r_[angles, np.zeros(m.n1 + m.n2), rates, np.zeros(m.n1 + m.n2)]
-        h = m.mass_matrix(x[:m.n]) @ m.accelerations(x, np.zeros(2))
-        _, _, P_fr, P_ff = self._blocks(angles[1])
+        M, h = terms = self._rigid_terms(angles, rates)
+        slow = self.slow_torque(angles, rates, terms)
+        P = np.linalg.inv(M)  # the compliance at q_f = 0 (as _blocks, which the fast gain uses)
+        P_fr, P_ff = P[2:, :2], P[2:, 2:]
         zeta_bar = np.linalg.solve(P_ff, P_fr @ (slow + h[:2]) + P_ff @ h[2:])
         eta = np.r_[self.K_ff @ q_f - zeta_bar, self.epsilon * (self.K_ff @ q_f_dot)]
         fast = -self.fast_gain(angles[1]) @ eta

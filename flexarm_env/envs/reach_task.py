@@ -17,7 +17,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .._jit import cached_njit
-from ..model.two_link import ELBOW, LINKS, SHOULDER
+from ..model.two_link import LINKS
 from .sensors import (
     ACCEL_BOUND,
     ACCEL_NOISE,
@@ -334,7 +334,3 @@ class ReachTask:
         """-(time left) x (the cost rate at the state bounds): ending early never pays."""
         left = max(self.config.horizon_steps - steps, 0) * self.config.control_dt
         return -left * self.cost_rate_at_bounds(bands)
-
-    @staticmethod
-    def joint_names() -> tuple[str, str]:
-        return SHOULDER, ELBOW

@@ -21,13 +21,9 @@ from gymnasium.vector import AutoresetMode
 from numba import prange
 
 from .._jit import cached_njit
-from ..errors import SimulationError
 from ..model.packing import pack_model
-from ..simulation import STATUS_MESSAGES, StateLayout
+from ..simulation import StateLayout
 from ..simulation.batch import (
-    CORRECTION,
-    ITERATIONS,
-    STEPS_DONE,
     advance_member,
     allocate,
     member_model,
@@ -191,16 +187,10 @@ class FlexArm2VectorEnv(BatchedVectorEnv):
         ok = self._status == OK
         failed = active & ~ok
         self._times = times = self._steps * c.control_dt + np.where(active, c.control_dt, 0.0)
-        errors = np.array([""] * N, dtype=object)
+        errors, good_time = self._put_back_failed(failed, self._status)
+        for i, t_good in good_time.items():
+            times[i] = t_good
         if failed.any():
-            for i in np.flatnonzero(failed):
-                done = int(sim.info[i, STEPS_DONE])
-                if done == 0:
-                    sim.x[i] = self._x_saved[i]
-                t_good = (int(self._steps[i]) * c.substeps + done) * c.dt
-                times[i] = t_good
-                errors[i] = str(SimulationError(STATUS_MESSAGES[int(self._status[i])], t_good + c.dt,
-                                                int(sim.info[i, ITERATIONS]), float(sim.info[i, CORRECTION])))
             self._evaluate(np.zeros(N, dtype=bool), 0)
         self._restart[active] = ~ok[active]
         self._steps[active] += 1

@@ -199,6 +199,22 @@ class BatchedVectorEnv(VectorEnv):
                 raise ValueError(f"sub-environment {i}: {e}") from None
         return mask, seeds, checked
 
+    def _put_back_failed(self, failed: np.ndarray, status: np.ndarray) -> tuple[np.ndarray, dict]:
+        """As MBDSimulator.step: a sub-environment that failed in its first substep gets back what
+        the restart or the jump changed (from ``_x_saved``). Returns the error messages (N,) and
+        {sub-environment: time of its last good simulator step [s]} of the ``failed`` ones."""
+        c, sim = self.config, self._sim
+        errors = np.array([""] * self.num_envs, dtype=object)
+        good_time = {}
+        for i in np.flatnonzero(failed):
+            done = int(sim.info[i, STEPS_DONE])
+            if done == 0:
+                sim.x[i] = self._x_saved[i]
+            good_time[i] = t_good = (int(self._steps[i]) * c.substeps + done) * c.dt
+            errors[i] = str(SimulationError(STATUS_MESSAGES[int(status[i])], t_good + c.dt,
+                                            int(sim.info[i, ITERATIONS]), float(sim.info[i, CORRECTION])))
+        return errors, good_time
+
     def _same_step_autoreset(self, obs, infos: dict, done: np.ndarray) -> None:
         """Reset the ``done`` sub-environments in this step: their first observation and info go
         into ``obs`` and ``infos``, what the ending step returned into ``final_obs`` / ``final_info``."""
@@ -351,22 +367,12 @@ class FlexArmVectorEnv(BatchedVectorEnv):
         self._evaluate(active, c.substeps, np.ones(N, dtype=bool))
         ok = o.status == OK
         failed = active & ~ok
-        # As MBDSimulator.step: a sub-environment that failed in its first substep gets back
-        # what the restart or the jump changed, and every one is evaluated at its last good step.
-        sim_time = {}
+        # the failed ones put back, and every one evaluated at its last good step
+        errors, sim_time = self._put_back_failed(failed, o.status)
         if failed.any():
-            for i in np.flatnonzero(failed):
-                done = int(sim.info[i, STEPS_DONE])
-                if done == 0:
-                    sim.x[i] = self._x_saved[i]
-                sim_time[i] = (int(self._steps[i]) * c.substeps + done) * c.dt
             self._evaluate(np.zeros(N, dtype=bool), 0, np.zeros(N, dtype=bool))
         self._restart[active] = ~ok[active]
         self._steps[active] += 1
-        errors = np.array([""] * N, dtype=object)
-        for i, t_good in sim_time.items():
-            errors[i] = str(SimulationError(STATUS_MESSAGES[int(o.status[i])], t_good + c.dt,
-                                            int(sim.info[i, ITERATIONS]), float(sim.info[i, CORRECTION])))
         terminated = active & ((o.codes != 0) | failed)
         truncated = active & ~terminated & (self._steps >= self.max_steps)
         penalty = np.zeros(N)
