@@ -2,25 +2,43 @@
 
 An entry is ``<sha256 of the key>.npz`` in ``$XDG_CACHE_HOME/flexarm/optimal`` (default
 ``~/.cache``), holding the solution's arrays and the key itself as JSON. A cache file is
-untrusted input: it is read with ``allow_pickle=False``, its stored key must equal the
-requested one, and the solution is checked (shapes, finite values, bounds) before it is
-used; an entry that fails any of this is ignored and solved again. Entries are written to a
-temporary file and renamed into place, so concurrent processes (a sweep's workers) never
-see half a file and the last writer wins with an identical entry.
+untrusted input (anyone who can write the folder, or a copied folder, may have changed it):
+
+- only the arrays the caller names are read, each checked before its data is: a plain
+  numeric or text dtype (never an object array, so nothing is unpickled), at most
+  :data:`MAX_ELEMENTS` elements and :data:`MAX_ENTRY_BYTES` in the file;
+- its stored key must equal the requested one;
+- the caller's ``build`` checks the solution itself (for a time-optimal slew: its fields
+  against the key, shapes, bounds, and that its states follow from its torques,
+  :mod:`.reproduce`) and raises ``ValueError`` otherwise.
+
+An entry that fails any of this is ignored with one warning naming it and why, and solved
+again (the new solution replaces it). Entries are written to a temporary file and renamed
+into place, so concurrent processes (a sweep's workers) never see half a file and the last
+writer wins with an identical entry.
 """
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
+import math
 import os
 import pathlib
 import tempfile
 import warnings
+import zipfile
 
 import numpy as np
 
-__all__ = ["cache_dir", "load", "store", "entry_path"]
+__all__ = ["cache_dir", "load", "store", "entry_path", "read_arrays", "MAX_ELEMENTS", "MAX_ENTRY_BYTES"]
+
+#: Most elements of one array of an entry (a plan of 100 000 periods of an 8-mode arm holds
+#: 1.8 million states).
+MAX_ELEMENTS = 2_000_000
+#: Largest entry file [bytes], and largest array in it once uncompressed.
+MAX_ENTRY_BYTES = 64 * 2**20
 
 
 def cache_dir(directory=None) -> pathlib.Path:
@@ -39,18 +57,52 @@ def entry_path(key: dict, directory=None) -> pathlib.Path:
     return cache_dir(directory) / f"{digest}.npz"
 
 
-def load(key: dict, build, directory=None):
-    """The cached solution of ``key`` (``build(arrays)`` of the entry), or None."""
+def read_arrays(path, names) -> dict:
+    """The arrays ``names`` of the ``.npz`` file ``path``, each checked before it is read
+    (see the module docstring); ``ValueError`` naming what is wrong otherwise."""
+    path = pathlib.Path(path)
+    if path.stat().st_size > MAX_ENTRY_BYTES:
+        raise ValueError(f"the file has {path.stat().st_size} bytes, more than {MAX_ENTRY_BYTES}")
+    arrays = {}
+    with zipfile.ZipFile(path) as archive:
+        for name in names:
+            try:
+                info = archive.getinfo(f"{name}.npy")
+            except KeyError:
+                raise ValueError(f"it has no array {name!r}") from None
+            if info.file_size > MAX_ENTRY_BYTES:
+                raise ValueError(f"its array {name!r} has {info.file_size} bytes, more than {MAX_ENTRY_BYTES}")
+            with archive.open(info) as f:
+                version = np.lib.format.read_magic(f)
+                if version == (1, 0):
+                    shape, _, dtype = np.lib.format.read_array_header_1_0(f)
+                elif version == (2, 0):
+                    shape, _, dtype = np.lib.format.read_array_header_2_0(f)
+                else:
+                    raise ValueError(f"its array {name!r} has an unknown format version {version}")
+                if dtype.hasobject or dtype.kind not in "biufU":
+                    raise ValueError(f"its array {name!r} has dtype {dtype}, not a number or text")
+                if math.prod(shape) > MAX_ELEMENTS:
+                    raise ValueError(f"its array {name!r} has shape {shape}, more than {MAX_ELEMENTS} elements")
+            with archive.open(info) as f:
+                arrays[name] = np.lib.format.read_array(f, allow_pickle=False)
+    return arrays
+
+
+def load(key: dict, build, names, directory=None):
+    """The cached solution of ``key`` (``build(arrays)`` of the entry's arrays ``names``), or
+    None when there is no entry or it is not to be trusted (one warning saying why)."""
     path = entry_path(key, directory)
     if not path.is_file():
         return None
     try:
-        with np.load(path, allow_pickle=False) as data:
-            if str(data["__key__"]) != _key_text(key):
-                return None
-            return build({k: data[k] for k in data.files if k != "__key__"})
-    except Exception as e:  # any unreadable or inconsistent entry is solved again
-        warnings.warn(f"ignoring the unreadable optimal-control cache entry {str(path)!r}: {e}", RuntimeWarning,
+        arrays = read_arrays(path, ["__key__", *names])
+        stored = arrays.pop("__key__")
+        if stored.shape != () or stored.dtype.kind != "U" or str(stored) != _key_text(key):
+            raise ValueError("its stored key is not the requested one")
+        return build(arrays)
+    except Exception as e:  # any unreadable, inconsistent or tampered entry is solved again
+        warnings.warn(f"ignoring the optimal-control cache entry {str(path)!r} (solving again): {e}", RuntimeWarning,
                       stacklevel=3)
         return None
 
@@ -61,9 +113,14 @@ def store(key: dict, arrays: dict, directory=None) -> pathlib.Path | None:
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-        with os.fdopen(fd, "wb") as f:
-            np.savez(f, __key__=np.array(_key_text(key)), **arrays)
-        os.replace(tmp, path)
+        try:
+            with os.fdopen(fd, "wb") as f:
+                np.savez(f, __key__=np.array(_key_text(key)), **arrays)
+            os.replace(tmp, path)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
+            raise
     except OSError as e:
         warnings.warn(f"could not write the optimal-control cache entry {str(path)!r}: {e}", RuntimeWarning,
                       stacklevel=3)

@@ -37,7 +37,8 @@ import time
 import numpy as np
 
 from .casadi_import import casadi
-from .time_optimal import _scales, sampled_substeps
+from .reproduce import state_scales
+from .time_optimal import sampled_substeps
 from .tracking import TimeOptimalTracking
 
 __all__ = ["NonlinearMPC"]
@@ -117,7 +118,7 @@ class NonlinearMPC(TimeOptimalTracking):
         nx, H = model.n_states, self.horizon
         sub = sampled_substeps(model, self.control_dt)
         F = model.step(sub)
-        scale = _scales(model, 1.0, self.max_torque)
+        scale = state_scales(model.lagrange, model.rigid_inertia, 1.0, self.max_torque)
         scale[0] = 1.0
         S = ca.DM(scale)
         Xs = ca.MX.sym("X", nx, H + 1)

@@ -35,24 +35,29 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+import warnings
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
 from flexarm_env.envs.task import DEFAULT_MAX_TORQUE
 from flexarm_env.model import ArmParameters
+from flexarm_env.model.lagrange import LagrangeModel
 from flexarm_env.validation import real, time_step
 
 from . import cache as solution_cache
 from .casadi_import import casadi
 from .model import REFINE_SUBSTEPS_PER_PERIOD, OptimalControlModel
 from .options import SolverOptions, solver_options
+from .reproduce import check_reproduces, state_scales
 
 __all__ = ["TimeOptimalSlew", "InfeasibleSlewError", "SolveError", "solve_time_optimal", "rigid_bound",
            "SOLVER_VERSION"]
 
 #: Bumped whenever a change of the algorithm changes its solutions (part of the cache key).
 SOLVER_VERSION = 5
+#: Most pieces (periods, arcs or intervals) of a slew read from the cache.
+MAX_PIECES = 100_000
 _SUCCESS = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
@@ -143,6 +148,11 @@ class TimeOptimalSlew:
         lo = np.clip(self.edges[:-1], t0, t1)
         hi = np.clip(self.edges[1:], t0, t1)
         return float(np.sum(self.torques * (hi - lo)) / (t1 - t0))
+
+    @classmethod
+    def array_names(cls) -> list[str]:
+        """The names of :meth:`to_arrays` (what a cache entry holds)."""
+        return [f.name for f in dataclasses.fields(cls)]
 
     def to_arrays(self) -> dict:
         return {f.name: np.asarray(getattr(self, f.name) if getattr(self, f.name) is not None else np.nan)
@@ -253,30 +263,63 @@ def solve_time_optimal(step: float = math.pi / 2, max_torque: float = DEFAULT_MA
            "control_dt": control_dt, "params": dataclasses.asdict(params), "linear": bool(linear),
            "basis": dataclasses.asdict(basis), "opening": list(opening),
            "options": dataclasses.asdict(opts)}
-    slew = solution_cache.load(key, TimeOptimalSlew.from_arrays, cache_dir) if cache else None
+    slew = None
+    if cache:
+        request = (abs(step), max_torque, tip_bound, control_dt, params, bool(linear), basis, opening)
+        slew = solution_cache.load(key, lambda arrays: _trusted(arrays, *request), TimeOptimalSlew.array_names(),
+                                   cache_dir)
     if slew is None:
         slew = _solve(abs(step), max_torque, params, tip_bound, control_dt, bool(linear), opts, basis, opening)
         if cache:
-            solution_cache.store(key, slew.to_arrays(), cache_dir)
+            _store(key, slew, request, cache_dir)
     if sign < 0:
         slew = dataclasses.replace(slew, step=-slew.step, torques=-slew.torques, states=-slew.states)
     return slew
+
+
+def _trusted(arrays, step, max_torque, tip_bound, control_dt, params, linear, basis, opening) -> TimeOptimalSlew:
+    """The slew of a cache entry's ``arrays`` if it is the solution of this request: its fields
+    equal the request's, its torques open with ``opening``, it holds at most
+    :data:`MAX_PIECES` pieces, and its states follow from its torques on the request's arm
+    (:func:`.reproduce.check_reproduces`); ``ValueError`` naming the first mismatch otherwise."""
+    slew = TimeOptimalSlew.from_arrays(arrays)
+    expected = {"step": step, "max_torque": max_torque, "tip_bound": tip_bound, "control_dt": control_dt,
+                "n_modes": params.n_modes, "linear": linear}
+    for name, value in expected.items():
+        if getattr(slew, name) != value:
+            raise ValueError(f"its {name} is {getattr(slew, name)!r}, the request's {value!r}")
+    if slew.torques.size > MAX_PIECES:
+        raise ValueError(f"it has {slew.torques.size} pieces, more than {MAX_PIECES}")
+    if control_dt is not None:
+        if slew.method != "sampled" or not np.allclose(slew.edges, np.arange(slew.edges.size) * control_dt,
+                                                       rtol=0.0, atol=1e-9 * control_dt):
+            raise ValueError(f"it is not held over periods of {control_dt!r} s")
+    elif slew.method == "sampled":
+        raise ValueError("it is a sampled slew, the request a continuous-time one")
+    if opening and not np.allclose(slew.torques[: len(opening)], opening, rtol=0.0, atol=1e-9 * max_torque):
+        raise ValueError("its first torques are not the requested opening")
+    lag = LagrangeModel(params, basis)
+    check_reproduces(slew, params, basis, linear, state_scales(lag, params.rigid_inertia, step, max_torque))
+    return slew
+
+
+def _store(key, slew, request, cache_dir) -> None:
+    """Cache ``slew`` if it would be trusted when read back (never an entry refused on every read)."""
+    arrays = slew.to_arrays()
+    try:
+        _trusted(arrays, *request)
+    except ValueError as e:
+        warnings.warn(f"the time-optimal slew is not cached: {e}", RuntimeWarning, stacklevel=3)
+        return
+    solution_cache.store(key, arrays, cache_dir)
 
 
 # -- the solve -------------------------------------------------------------------------------------------
 
 
 def _scales(model: OptimalControlModel, step: float, max_torque: float) -> np.ndarray:
-    """A typical size of each state component: the step, the quasi-static deflection of each
-    mode under full acceleration, and the matching rates."""
-    lag = model.lagrange
-    n = model.n_modes
-    acc = max_torque / model.rigid_inertia
-    q_static = np.abs(np.linalg.solve(lag.K, lag.s)) * acc
-    omega = np.sqrt(np.diag(lag.K) / np.diag(lag.M_ff))
-    q_scale = np.maximum(q_static, 1e-6)
-    rate = 2 * step / rigid_bound(step, max_torque, model.rigid_inertia)
-    return np.concatenate([[step], q_scale, [rate], q_scale * omega])[: 2 * (1 + n)]
+    """A typical size of each state component (:func:`.reproduce.state_scales`)."""
+    return state_scales(model.lagrange, model.rigid_inertia, step, max_torque)
 
 
 def _ipopt(opts: SolverOptions) -> dict:
@@ -633,7 +676,6 @@ def final_state_error(slew: TimeOptimalSlew, params: ArmParameters, linear: bool
                       basis: ArmParameters | None = None) -> float:
     """The terminal error of ``slew``'s torque integrated by ``solve_ivp`` (DOP853) on the
     numpy Lagrange model, each component relative to ``x_scale`` (default: the solver's)."""
-    from flexarm_env.model.lagrange import LagrangeModel
 
     lag = LagrangeModel(params, basis)
     n = params.n_modes

@@ -186,7 +186,7 @@ def test_cache_reuses_and_distrusts_its_entries(cache, monkeypatch):
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             redone = solve(cache, params=ArmParameters(n_modes=1))
-        assert any("ignoring the unreadable" in str(w.message) for w in caught)
+        assert any("ignoring the optimal-control cache entry" in str(w.message) for w in caught)
         assert redone.t_final == pytest.approx(first.t_final, abs=1e-12)
     # an entry holding a pickle is never unpickled
     np.savez(entry, __key__=np.array([{"x": 1}], dtype=object))
