@@ -10,19 +10,28 @@ Layout of ``<out>/<name>/``::
     model.zip         the model at the end of the last finished session
     checkpoints/      rl_model_<steps>_steps.zip (the policy at every evaluation), and resume points
                       resume_<steps>_steps.zip with, for SAC/TD3, resume_replay_buffer_<steps>_steps.pkl
-    signatures.json   HMAC-SHA256 of every replay buffer this tool wrote, under a key of this user
+    signatures.json   HMAC-SHA256 of every replay buffer this tool wrote, under a key of this user; each
+                      covers the run's id (``run_id`` in config.yml, random, made with the run), the
+                      buffer's file name and its bytes
+    .train.lock       held (``fcntl.flock``) by the process training the run: a second session of the
+                      same run is refused; the system lets go of it when that process ends or is killed
     abandoned/<time>/ what a session killed past its newest resume point wrote after it (moved
                       there when the run resumes from that point; never deleted)
 
 A replay buffer is a pickle: loading one runs whatever code it holds. ``--resume`` loads a
 buffer only when its signature, made with this user's key (``~/.config/flexarm/run-key``)
-when the tool wrote it, matches: a buffer handed over from elsewhere is refused unless the
-user says it is trusted.
+when the tool wrote it, matches: a buffer handed over from elsewhere, copied from another run
+or renamed is refused unless the user says it is trusted. The key is made once, atomically
+(concurrent first runs agree on one key), and used only while it is a plain file of this
+user that no one else may read or write: a key file that is a symlink, another user's, or
+open to the group or others is refused, never replaced.
 """
 
 from __future__ import annotations
 
+import contextlib
 import datetime
+import errno
 import hashlib
 import hmac
 import json
@@ -30,14 +39,29 @@ import os
 import pathlib
 import re
 import secrets
+import stat
+import tempfile
+import time
+import unicodedata
+import warnings
 
 import yaml
 
 from .config import ConfigError
 
-__all__ = ["RunFolder", "validate_run_name", "check_writable", "utc_now", "atomic_write", "CHECKPOINT_RE"]
+__all__ = ["RunFolder", "validate_run_name", "check_writable", "utc_now", "atomic_write", "CHECKPOINT_RE",
+           "MAX_RUN_NAME_BYTES", "LOCK_FILE", "key_path", "check_run_key", "new_run_id"]
 
 CHECKPOINT_RE = re.compile(r"^(rl_model|resume)_(\d+)_steps\.zip$")
+#: The longest run name, in bytes of its UTF-8 file name: a file name has at most 255, and the folder
+#: of a failed run is moved to ``.abandoned/<name>-<time>`` (26 more).
+MAX_RUN_NAME_BYTES = 200
+#: Characters a run name cannot hold: controls (newline, tab, escape, DEL, C1), invisible format
+#: marks (zero-width, bidirectional overrides), lone surrogates, line and paragraph separators.
+_NAME_BAD_CATEGORIES = ("Cc", "Cf", "Cs", "Zl", "Zp")
+LOCK_FILE = ".train.lock"
+KEY_BYTES = 32
+SIGNATURE_VERSION = "v2"  # HMAC over (run id, file name, bytes); v1 (older runs): over the bytes only
 
 
 def utc_now() -> str:
@@ -45,12 +69,28 @@ def utc_now() -> str:
 
 
 def validate_run_name(name: str) -> str:
-    """A run name is one plain path component: it cannot leave ``--out``."""
+    """A run name is one plain path component: it cannot leave ``--out``, holds no control or
+    invisible character, and is at most :data:`MAX_RUN_NAME_BYTES` bytes long."""
     if not isinstance(name, str) or not name or name in (".", "..") or name != name.strip():
         raise ConfigError(f"--name must be a plain folder name, got {name!r}")
     if "/" in name or "\\" in name or "\0" in name or os.path.isabs(name) or pathlib.PurePath(name).name != name:
         raise ConfigError(f"--name must be a plain folder name inside --out (no '/', '..' or absolute path), "
                           f"got {name!r}")
+    for i, c in enumerate(name):
+        if unicodedata.category(c) in _NAME_BAD_CATEGORIES:
+            raise ConfigError(f"--name must not hold a control character (newline, tab, escape, invisible or "
+                              f"bidirectional mark), got {name!r} (U+{ord(c):04X} at position {i})")
+    try:
+        size = len(os.fsencode(name))
+    except UnicodeEncodeError:
+        raise ConfigError(f"--name {name!r} cannot be a file name with this system's file name encoding") from None
+    if size > MAX_RUN_NAME_BYTES:
+        shown = f"{name[:40]!r}..."
+        if size == len(name):
+            raise ConfigError(f"--name is {len(name)} characters long, a run name is at most {MAX_RUN_NAME_BYTES}: "
+                              f"got {shown}")
+        raise ConfigError(f"--name is {size} bytes long in UTF-8 ({len(name)} characters), a run name is at most "
+                          f"{MAX_RUN_NAME_BYTES} bytes: got {shown}")
     return name
 
 
@@ -69,27 +109,139 @@ def check_writable(directory) -> pathlib.Path:
     return directory
 
 
-def _key() -> bytes:
+def key_path() -> pathlib.Path:
+    """This user's run key: ``$XDG_CONFIG_HOME/flexarm/run-key`` (default ``~/.config/flexarm/run-key``)."""
     base = pathlib.Path(os.environ.get("XDG_CONFIG_HOME") or pathlib.Path.home() / ".config") / "flexarm"
-    path = base / "run-key"
-    if path.is_file():
-        key = path.read_bytes()
-        if len(key) >= 32:
-            return key
-    base.mkdir(parents=True, exist_ok=True)
-    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
-    with os.fdopen(fd, "wb") as fh:
-        key = secrets.token_bytes(32)
-        fh.write(key)
-    return key
+    return base / "run-key"
 
 
-def _digest(path: pathlib.Path) -> str:
+_KEY_REMEDY = ("delete it to have a new key made (the replay buffers signed with the old key can then be resumed "
+               "only with --trust-model-file)")
+
+
+def _read_key(path: pathlib.Path):
+    """(bytes, stat) of the key file, checked (see :func:`_key`); None when there is none."""
+    flags = os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0)
+    try:
+        fd = os.open(path, flags)
+    except FileNotFoundError:
+        return None
+    except OSError as e:
+        if e.errno == errno.ELOOP or os.path.islink(path):
+            raise ConfigError(f"run key {str(path)!r} is a symlink: the key that signs replay buffers must be a "
+                              f"plain file of this user; {_KEY_REMEDY}") from None
+        raise ConfigError(f"run key {str(path)!r} cannot be read: {e.strerror or e}") from None
+    with os.fdopen(fd, "rb") as fh:
+        st = os.fstat(fh.fileno())  # of the file opened: no swap between the check and the read
+        if not stat.S_ISREG(st.st_mode):
+            raise ConfigError(f"run key {str(path)!r} is not a regular file; {_KEY_REMEDY}")
+        me = os.geteuid()
+        if st.st_uid != me:
+            raise ConfigError(f"run key {str(path)!r} is owned by user {st.st_uid}, not by this user ({me}): "
+                              f"another user could sign a replay buffer that --resume would load; {_KEY_REMEDY}")
+        mode = stat.S_IMODE(st.st_mode)
+        if mode & 0o077:
+            raise ConfigError(f"run key {str(path)!r} has mode {mode:04o}: it is readable or writable by group or "
+                              "other users, who could then sign a replay buffer that --resume would load (and so "
+                              f"run their code as you); {_KEY_REMEDY}")
+        return fh.read(1 << 16), st
+
+
+def _fsync_dir(directory: pathlib.Path) -> None:
+    try:
+        fd = os.open(directory, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def _create_key(path: pathlib.Path) -> bool:
+    """Make a key at ``path`` unless a file is there; True if this call made it.
+
+    The key is written and synced to a private temporary file (O_EXCL) in the same folder,
+    then hard-linked to its name, which fails if the name exists: of concurrent first runs
+    one key wins, whole, and the others read it. Nothing is ever overwritten.
+    """
+    path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
+    key = secrets.token_bytes(KEY_BYTES)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)  # O_EXCL, mode 0600
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(key)
+            fh.flush()
+            os.fsync(fh.fileno())
+        try:
+            os.link(tmp, path)
+        except FileExistsError:
+            return False
+        except OSError:  # no hard links on this file system: O_EXCL on the name itself
+            flags = os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | getattr(os, "O_CLOEXEC", 0)
+            try:
+                fd = os.open(path, flags, 0o600)
+            except FileExistsError:
+                return False
+            with os.fdopen(fd, "wb") as fh:
+                fh.write(key)
+                fh.flush()
+                os.fsync(fh.fileno())
+        _fsync_dir(path.parent)
+        return True
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+
+
+def _key() -> bytes:
+    """This user's run key (:func:`key_path`), made on first use.
+
+    Refused (:class:`ConfigError`, naming the file and what is wrong) unless it is a regular
+    file, not a symlink, owned by this user, with no permission for the group or others, and
+    at least 32 bytes long: a key someone else can read or replace lets them sign a pickle.
+    """
+    path = key_path()
+    deadline = time.monotonic() + 0.5
+    for _ in range(1000):
+        found = _read_key(path)
+        if found is None:
+            _create_key(path)
+            continue  # read what is there now: this call's key or the one of a process that came first
+        data, st = found
+        if len(data) >= KEY_BYTES:
+            return data
+        if time.time() - st.st_mtime < 2 and time.monotonic() < deadline:
+            time.sleep(0.02)  # being written by a first run on a file system without hard links
+            continue
+        raise ConfigError(f"run key {str(path)!r} holds {len(data)} bytes, not a key flexarm wrote ({KEY_BYTES} "
+                          f"bytes or more); {_KEY_REMEDY}")
+    raise ConfigError(f"run key {str(path)!r} keeps appearing and disappearing: another process is deleting it")
+
+
+def check_run_key() -> None:
+    """Raise :class:`ConfigError` now, before training, if the run key cannot be used (see :func:`_key`)."""
+    _key()
+
+
+def new_run_id() -> str:
+    """A run's id: random, stored in its config.yml when it is created; buffer signatures cover it."""
+    return secrets.token_hex(16)
+
+
+def _digest(path: pathlib.Path, run_id: str) -> str:
+    """The signature of the buffer ``path`` in the run ``run_id``: an HMAC of the run id, the file
+    name and the bytes, so that a buffer copied from another run, or renamed, does not match."""
     mac = hmac.new(_key(), digestmod=hashlib.sha256)
+    header = json.dumps({"purpose": "flexarm replay buffer", "run_id": run_id, "file": path.name},
+                        sort_keys=True).encode()
+    mac.update(len(header).to_bytes(8, "big") + header)
     with open(path, "rb") as fh:
         for block in iter(lambda: fh.read(1 << 20), b""):
             mac.update(block)
-    return mac.hexdigest()
+    return f"{SIGNATURE_VERSION}:{mac.hexdigest()}"
 
 
 def atomic_write(path: pathlib.Path, text: str) -> None:
@@ -157,6 +309,48 @@ class RunFolder:
 
     def write_config(self, config: dict) -> None:
         atomic_write(self.path / "config.yml", yaml.safe_dump(config, sort_keys=False))
+
+    @property
+    def run_id(self) -> str | None:
+        """The run's id (``run_id`` in config.yml); None for a run written by an older flexarm."""
+        run_id = self.read_config().get("run_id")
+        return run_id if isinstance(run_id, str) and run_id else None
+
+    @contextlib.contextmanager
+    def lock(self):
+        """Hold the run's lock (``fcntl.flock`` on ``.train.lock``) for the ``with`` block.
+
+        Raises :class:`ConfigError` at once if another process holds it (the file names that
+        process's pid and host). The system drops the lock when its holder ends, even killed.
+        On a file system that refuses locks, warns and goes on unlocked.
+        """
+        import fcntl
+
+        path = self.path / LOCK_FILE
+        try:
+            fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | getattr(os, "O_CLOEXEC", 0), 0o644)
+        except OSError as e:
+            raise ConfigError(f"cannot open the lock file {str(path)!r} of the run: {e.strerror or e}") from None
+        with os.fdopen(fd, "r+") as fh:
+            try:
+                fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+                locked = True
+            except BlockingIOError:
+                fh.seek(0)
+                holder = fh.read(200).strip() or "unknown"
+                raise ConfigError(f"run {str(self.path)!r} is being trained by another process (pid and host: "
+                                  f"{holder}): one session of a run at a time; wait for it to end") from None
+            except OSError as e:
+                warnings.warn(f"cannot lock the run {str(self.path)!r} ({e.strerror or e}): make sure no other "
+                              "process trains it at the same time", UserWarning, stacklevel=3)
+                locked = False
+            if locked:
+                fh.seek(0)
+                fh.truncate()
+                fh.write(f"{os.getpid()} {os.uname().nodename}\n")
+                fh.flush()
+            yield
+        # closing the file dropped the lock
 
     def append_command(self, command: str, when: str) -> None:
         with open(self.path / "command.txt", "a") as fh:
@@ -249,17 +443,28 @@ class RunFolder:
         return table if isinstance(table, dict) else {}
 
     def sign(self, file: pathlib.Path) -> None:
+        run_id = self.run_id
+        if run_id is None:
+            raise ConfigError(f"run config {str(self.path / 'config.yml')!r} has no run_id: cannot sign {str(file)!r}")
         table = self._signatures()
-        table[file.name] = _digest(file)
+        table[file.name] = _digest(file, run_id)
         atomic_write(self.path / "signatures.json", json.dumps(table, indent=1, sort_keys=True))
 
     def verify(self, file: pathlib.Path) -> None:
-        """Raise unless ``file`` carries this user's signature, made when this tool wrote it."""
+        """Raise unless ``file`` carries this user's signature, made when this tool wrote it in this
+        run under this name."""
+        file = pathlib.Path(file)
+        pickle_warning = ("a buffer is a pickle, loading it runs the code in it. If you trust it, pass "
+                          "--trust-model-file")
         expected = self._signatures().get(file.name)
-        if expected is None or not hmac.compare_digest(expected, _digest(file)):
-            raise ConfigError(f"replay buffer {str(file)!r} was not written by flexarm train for this user (or was "
-                              "changed since): a buffer is a pickle, loading it runs the code in it. If you trust "
-                              "it, pass --trust-model-file")
+        run_id = self.run_id
+        if isinstance(expected, str) and (run_id is None or not expected.startswith(f"{SIGNATURE_VERSION}:")):
+            raise ConfigError(f"replay buffer {str(file)!r} was signed by an older flexarm train, whose signatures "
+                              f"do not tie a buffer to its run: {pickle_warning}, or train the run again")
+        if not isinstance(expected, str) or not hmac.compare_digest(expected.encode("utf-8", "replace"),
+                                                                    _digest(file, run_id).encode()):
+            raise ConfigError(f"replay buffer {str(file)!r} was not written by flexarm train in this run for this "
+                              "user (or was changed, renamed or copied from another run since): " + pickle_warning)
 
     def forget(self, file: pathlib.Path) -> None:
         table = self._signatures()

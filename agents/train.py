@@ -6,12 +6,16 @@ is never overwritten (a run that failed before its first resume point is moved t
 seed, versions, status, total wall time and one entry per session), command.txt (every
 command, with its time), evaluations.npz, best_model.zip, model.zip, and checkpoints/ (the policy at every
 evaluation, and resume points: the model with its replay buffer). See agents.run_folder.
---resume RUN_FOLDER (or a resume checkpoint in it) continues that run in its folder.
+--resume RUN_FOLDER (or a resume checkpoint in it) continues that run in its folder, with the
+settings of its last session (evaluation frequency, replay buffers kept, threads, tensorboard)
+unless an option overrides one, and its algorithm, env, kwargs, seed and hyperparameters, which
+cannot change. One process trains a run at a time (a lock file in the run folder).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import json
 import pathlib
@@ -32,7 +36,15 @@ from .config import (
     positive_int,
     sb3_arguments,
 )
-from .run_folder import CHECKPOINT_RE, RunFolder, check_writable, utc_now, validate_run_name
+from .run_folder import (
+    CHECKPOINT_RE,
+    RunFolder,
+    check_run_key,
+    check_writable,
+    new_run_id,
+    utc_now,
+    validate_run_name,
+)
 
 __all__ = ["main", "train", "TrainingInterrupted", "ENV_IDS_BY_FLAG"]
 
@@ -42,6 +54,12 @@ ENV_IDS_BY_FLAG = {False: ENV_ID, True: RESIDUAL_ID}
 RESUME_EVERY = 5          # a resume point every fifth evaluation, and at the end of every session
 KEEP_BUFFERS = 2          # replay buffers kept on disk (each is buffer_size transitions: 16-24 MB for SAC here)
 MAX_THREADS = 256
+EVAL_FREQ = 10000
+DEVICE = "cpu"
+#: A session's settings (recorded in its entry of config.yml's ``sessions``), their options, and
+#: their defaults for a new run; a resumed run takes those of its last session unless an option is given.
+SESSION_SETTINGS = {"eval_freq": ("--eval-freq", EVAL_FREQ), "keep_buffers": ("--keep-buffers", KEEP_BUFFERS),
+                    "threads": ("--threads", 1), "tensorboard": ("--tensorboard", False)}
 
 
 class TrainingInterrupted(KeyboardInterrupt):
@@ -178,13 +196,18 @@ def _off_policy(algo: str) -> bool:
     return issubclass(algo_class(algo), OffPolicyAlgorithm)
 
 
-def _checked_arguments(eval_freq, threads, timesteps, keep_buffers, seed, env_kwargs):
-    """The numeric arguments validated: (eval_freq, threads, timesteps, seed)."""
-    eval_freq = positive_int("--eval-freq", eval_freq)
-    threads = positive_int("--threads", threads, upper=MAX_THREADS)
-    timesteps = positive_int("--timesteps", timesteps, allow_none=True)
+def _check_keep_buffers(keep_buffers, name="--keep-buffers"):
     if isinstance(keep_buffers, bool) or not isinstance(keep_buffers, int) or keep_buffers < 0:
-        raise ConfigError(f"--keep-buffers must be 0 (keep all) or a positive integer, got {keep_buffers!r}")
+        raise ConfigError(f"{name} must be 0 (keep all) or a positive integer, got {keep_buffers!r}")
+    return int(keep_buffers)
+
+
+def _checked_arguments(eval_freq, threads, timesteps, keep_buffers, seed, env_kwargs):
+    """The numeric arguments validated (None: not given): (eval_freq, threads, timesteps, keep_buffers, seed)."""
+    eval_freq = positive_int("--eval-freq", eval_freq, allow_none=True)
+    threads = positive_int("--threads", threads, upper=MAX_THREADS, allow_none=True)
+    timesteps = positive_int("--timesteps", timesteps, allow_none=True)
+    keep_buffers = None if keep_buffers is None else _check_keep_buffers(keep_buffers)
     import numbers
 
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, numbers.Integral)
@@ -193,7 +216,38 @@ def _checked_arguments(eval_freq, threads, timesteps, keep_buffers, seed, env_kw
     seed = None if seed is None else int(seed)
     if env_kwargs is not None and not isinstance(env_kwargs, dict):
         raise ConfigError(f"env_kwargs must be a mapping, got {env_kwargs!r}")
-    return eval_freq, threads, timesteps, seed
+    return eval_freq, threads, timesteps, keep_buffers, seed
+
+
+def _saved_settings(run_path: pathlib.Path, config: dict) -> dict:
+    """The session settings of a run: those of its last session that recorded each one (runs written
+    by older versions recorded eval_freq and threads only: the others are then the defaults)."""
+    where = str(run_path / "config.yml")
+    saved = {"eval_freq": EVAL_FREQ, "keep_buffers": KEEP_BUFFERS, "threads": 1,
+             "tensorboard": (run_path / "tensorboard").is_dir()}
+    for session in config.get("sessions") or []:
+        if isinstance(session, dict):
+            saved.update({k: session[k] for k in SESSION_SETTINGS if k in session})
+    saved["eval_freq"] = positive_int(f"eval_freq in {where!r}", saved["eval_freq"])
+    saved["threads"] = positive_int(f"threads in {where!r}", saved["threads"], upper=MAX_THREADS)
+    saved["keep_buffers"] = _check_keep_buffers(saved["keep_buffers"], f"keep_buffers in {where!r}")
+    if not isinstance(saved["tensorboard"], bool):
+        raise ConfigError(f"tensorboard in {where!r} must be true or false, got {saved['tensorboard']!r}")
+    return saved
+
+
+def _session_settings(plan: _Plan, given: dict) -> tuple[dict, list[str]]:
+    """(settings, notes): a new run's given settings or defaults; a resumed run's own, except those
+    given, each of which differing from the run's is told in a note."""
+    if plan.new_run:
+        return {k: given[k] if given[k] is not None else default for k, (_, default) in SESSION_SETTINGS.items()}, []
+    saved = _saved_settings(plan.run_path, plan.config)
+    settings, notes = dict(saved), []
+    for key, (option, _) in SESSION_SETTINGS.items():
+        if given[key] is not None and given[key] != saved[key]:
+            settings[key] = given[key]
+            notes.append(f"flexarm train: {option} {given[key]} overrides the run's {saved[key]} from this session on")
+    return settings, notes
 
 
 def _plan_run(algo, env_id, timesteps, seed, env_kwargs, out, resume, hyperparams_file, run_name, trust,
@@ -311,7 +365,7 @@ def _make_model(plan: _Plan, trainer, kwargs, venv, eval_env, venv_seed: int, of
 
     if plan.new_run:
         try:
-            return algo_class(plan.algo)(trainer["policy"], venv, seed=plan.seed, device="cpu", verbose=0, **kwargs)
+            return algo_class(plan.algo)(trainer["policy"], venv, seed=plan.seed, device=DEVICE, verbose=0, **kwargs)
         except (TypeError, ValueError, AssertionError, KeyError) as e:
             venv.close()
             raise ConfigError(f"{plan.algo.upper()} does not accept these hyperparameters: {e}") from None
@@ -360,8 +414,10 @@ def _total_wall_time(config: dict) -> float:
     return round(sum(s["wall_time_s"] or 0 for s in config["sessions"]), 1)
 
 
-def _open_session(plan: _Plan, command, eval_freq: int, threads: int, printer) -> _Session:
-    """Create (or reopen) the run folder, set aside a killed session's leftovers, write config and command."""
+def _open_session(plan: _Plan, command, settings: dict, printer, locks: contextlib.ExitStack) -> _Session:
+    """Create (or reopen) the run folder, set aside a killed session's leftovers, write config and command.
+
+    A new run's folder is locked (in ``locks``) as soon as it is made; a resumed one already is."""
     import gymnasium as gym
     import numpy as np
     import stable_baselines3
@@ -374,15 +430,20 @@ def _open_session(plan: _Plan, command, eval_freq: int, threads: int, printer) -
         moved = _move_aside(plan.run_path, started)
         printer(f"flexarm train: the run in {plan.run_path} failed before its first resume point (nothing to "
                 f"resume): moved it to {moved} and starting the run again")
-    run = RunFolder.create(plan.run_path.parent, plan.run_path.name) if plan.new_run else RunFolder(plan.run_path)
+    if plan.new_run:
+        run = RunFolder.create(plan.run_path.parent, plan.run_path.name)
+        locks.enter_context(run.lock())
+    else:
+        run = RunFolder(plan.run_path)
     versions = {"stable_baselines3": str(stable_baselines3.__version__), "torch": str(torch.__version__),
                 "gymnasium": str(gym.__version__), "numpy": str(np.__version__), "flexarm": flexarm_env.__version__}
     config = plan.config or {"algo": plan.algo, "env_id": plan.env_id, "env_kwargs": plan.env_kwargs,
-                             "seed": plan.seed, "hyperparams": plan.hyper, "sessions": []}
+                             "seed": plan.seed, "hyperparams": plan.hyper, "run_id": new_run_id(), "sessions": []}
+    config.setdefault("run_id", new_run_id())  # a run of an older version: its buffers from now on are tied to it
     config.setdefault("sessions", [])
     session = {"command": command or "", "started": started, "from_step": plan.start, "to_step": None,
-               "wall_time_s": None, "status": "running", "eval_freq": eval_freq, "threads": threads,
-               "versions": versions}
+               "wall_time_s": None, "status": "running", **{k: settings[k] for k in SESSION_SETTINGS},
+               "device": DEVICE, "versions": versions}
     if plan.set_aside:
         moved = run.set_aside(plan.start, started)
         session["set_aside"] = {"after_step": plan.start, "files": [str(p.relative_to(run.path)) for p in moved]}
@@ -451,41 +512,61 @@ def _save_final(model, session: _Session, points, meta: dict, venv, eval_env) ->
     eval_env.close()
 
 
-def train(algo=None, env_id=None, timesteps=None, seed=None, env_kwargs=None, out="runs", eval_freq=10000,
-          tensorboard=False, resume=None, threads=1, progress=True, hyperparams_file=None, command=None,
-          run_name=None, keep_buffers=KEEP_BUFFERS, trust_model_file=False, printer=print, hyperparams=None):
+def train(algo=None, env_id=None, timesteps=None, seed=None, env_kwargs=None, out="runs", eval_freq=None,
+          tensorboard=None, resume=None, threads=None, progress=True, hyperparams_file=None, command=None,
+          run_name=None, keep_buffers=None, trust_model_file=False, printer=print, hyperparams=None):
     """Train (or, with ``resume``, continue) a run; returns (run folder, config).
 
-    With ``resume`` (a run folder or a resume checkpoint in one) the algorithm, env, seed,
+    With ``resume`` (a run folder or a resume checkpoint in it) the algorithm, env, seed,
     kwargs and hyperparameters come from the run's config.yml (``algo``, ``env_id``,
-    ``seed``, ``env_kwargs`` given as None mean "the run's"; a different value is refused) and
-    ``timesteps`` is the total over all sessions. Raises :class:`ConfigError` for anything
-    that cannot be used, before any file is written, and :class:`TrainingInterrupted` after
-    SIGINT/SIGTERM, once a resume point is saved. ``hyperparams`` (a new run only) overrides
-    entries of the hyperparameter file; the run's config.yml records the merged set.
+    ``seed``, ``env_kwargs`` given as None mean "the run's"; a different value is refused),
+    ``timesteps`` is the total over all sessions, and ``eval_freq``, ``keep_buffers``,
+    ``threads`` and ``tensorboard`` given as None are those of the run's last session (a
+    value given overrides it, which ``printer`` is told); for a new run None means 10000,
+    2, 1 and False. One process trains a run at a time: a second one is refused. Raises
+    :class:`ConfigError` for anything that cannot be used, before any file is written, and
+    :class:`TrainingInterrupted` after SIGINT/SIGTERM, once a resume point is saved.
+    ``hyperparams`` (a new run only) overrides entries of the hyperparameter file; the run's
+    config.yml records the merged set.
     """
     import torch
 
     _import_dependencies()
-    eval_freq, threads, timesteps, seed = _checked_arguments(eval_freq, threads, timesteps, keep_buffers, seed,
-                                                             env_kwargs)
-    plan = _plan_run(algo, env_id, timesteps, seed, env_kwargs, out, resume, hyperparams_file, run_name,
-                     trust_model_file, hyperparams)
-    trainer, kwargs, off_policy = _resolve_config(plan, timesteps, eval_freq)
-    torch.set_num_threads(threads)
-    eval_env, venv, venv_seed = _make_envs(plan, trainer)
-    _check_tensorboard(tensorboard)
-    model = _make_model(plan, trainer, kwargs, venv, eval_env, venv_seed, off_policy, trust_model_file)
-    _check_disk(model, off_policy, plan, eval_freq, keep_buffers)
+    eval_freq, threads, timesteps, keep_buffers, seed = _checked_arguments(eval_freq, threads, timesteps,
+                                                                           keep_buffers, seed, env_kwargs)
+    if tensorboard is not None and not isinstance(tensorboard, bool):
+        raise ConfigError(f"--tensorboard must be true or false, got {tensorboard!r}")
+    given = {"eval_freq": eval_freq, "keep_buffers": keep_buffers, "threads": threads, "tensorboard": tensorboard}
+    with contextlib.ExitStack() as locks:  # the run's lock, held to the end of the session
+        if resume is not None:
+            locks.enter_context(RunFolder.of(resume).lock())  # before its config is read
+        plan = _plan_run(algo, env_id, timesteps, seed, env_kwargs, out, resume, hyperparams_file, run_name,
+                         trust_model_file, hyperparams)
+        settings, notes = _session_settings(plan, given)
+        eval_freq, keep_buffers = settings["eval_freq"], settings["keep_buffers"]
+        trainer, kwargs, off_policy = _resolve_config(plan, timesteps, eval_freq)
+        if off_policy:
+            check_run_key()  # the key that signs the replay buffers, before any file is written
+        torch.set_num_threads(settings["threads"])
+        eval_env, venv, venv_seed = _make_envs(plan, trainer)
+        _check_tensorboard(settings["tensorboard"])
+        model = _make_model(plan, trainer, kwargs, venv, eval_env, venv_seed, off_policy, trust_model_file)
+        _check_disk(model, off_policy, plan, eval_freq, keep_buffers)
 
-    # -- from here on, files are written ------------------------------------------------------
-    session = _open_session(plan, command, eval_freq, threads, printer)
-    _set_logger(model, session, tensorboard)
-    meta, evaluation, interrupts, points = _callbacks(plan, session.run, eval_env, eval_freq, keep_buffers,
-                                                      off_policy, printer)
-    _learn(model, plan, session, evaluation, interrupts, points, progress, venv)
-    _save_final(model, session, points, meta, venv, eval_env)
-    return session.run.path, session.config
+        # -- from here on, files are written ------------------------------------------------------
+        session = _open_session(plan, command, settings, printer, locks)
+        if not plan.new_run:
+            buffer = f" and {plan.buffer.name}" if plan.buffer is not None else ""
+            printer(f"flexarm train: resuming the run {plan.run_path} at step {plan.start} from {plan.checkpoint}"
+                    f"{buffer}, to {plan.total} steps (an evaluation every {eval_freq} steps)")
+            for note in notes:
+                printer(note)
+        _set_logger(model, session, settings["tensorboard"])
+        meta, evaluation, interrupts, points = _callbacks(plan, session.run, eval_env, eval_freq, keep_buffers,
+                                                          off_policy, printer)
+        _learn(model, plan, session, evaluation, interrupts, points, progress, venv)
+        _save_final(model, session, points, meta, venv, eval_env)
+        return session.run.path, session.config
 
 
 HELP_EPILOG = """\
@@ -501,14 +582,22 @@ resume and interruption:
   prints where, and exits with 130 / 143; a second Ctrl-C aborts at once. The end of every
   run is a resume point too. 'flexarm train --resume RUN_FOLDER [--timesteps TOTAL]'
   continues the run in its own folder: evaluation history extended, best model replaced only
-  by a better one, the command appended, wall time summed.
+  by a better one, the command appended, wall time summed. It keeps every setting of the run:
+  the algorithm, env, --env-kwargs, seed and hyperparameters cannot change; --eval-freq (and
+  with it the resume-point frequency), --keep-buffers, --threads and --tensorboard are those
+  of its last session unless given (an override is said, and recorded). One process trains a
+  run at a time: a second session of the same run is refused while the first runs (the lock
+  file <run>/.train.lock is let go by the system when its process ends, even if killed).
 
 security:
   Model (.zip) and replay-buffer (.pkl) files can hold code. Models are loaded without
   unpickling anything (spaces, classes and schedules are supplied by flexarm; a file with any
   other pickled entry is refused); replay buffers are loaded only when this user's flexarm
-  signed them when writing them. --trust-model-file lifts both guards: use it only for files
-  you trust as you would a program.
+  signed them when writing them, in that run, under that name (a buffer copied from another
+  run or renamed is refused). The signing key, ~/.config/flexarm/run-key (under
+  $XDG_CONFIG_HOME if set), is made on the first run; it must stay a plain file of yours that
+  no one else can read or write, or it is refused. --trust-model-file lifts both guards: use
+  it only for files you trust as you would a program.
 """
 
 
@@ -532,17 +621,20 @@ def main(argv=None) -> int:
     parser.add_argument("--out", default="runs", help="folder that holds the run folders (default: runs)")
     parser.add_argument("--name", default=None,
                         help="run folder name, one plain name inside --out (default: <algo>_<env id>_<seed>)")
-    parser.add_argument("--eval-freq", type=int, default=10000,
+    parser.add_argument("--eval-freq", type=int, default=None,
                         help="env steps between evaluations and policy checkpoints; a resume point every "
-                             f"{RESUME_EVERY}th (default: 10000)")
-    parser.add_argument("--keep-buffers", type=int, default=KEEP_BUFFERS,
-                        help=f"replay buffers kept on disk, newest first; 0 keeps all (default: {KEEP_BUFFERS})")
-    parser.add_argument("--tensorboard", action="store_true", help="log to <run>/tensorboard (default: off)")
+                             f"{RESUME_EVERY}th (default: {EVAL_FREQ}; when resuming, the run's)")
+    parser.add_argument("--keep-buffers", type=int, default=None,
+                        help=f"replay buffers kept on disk, newest first; 0 keeps all (default: {KEEP_BUFFERS}; "
+                             "when resuming, the run's)")
+    parser.add_argument("--tensorboard", action=argparse.BooleanOptionalAction, default=None,
+                        help="log to <run>/tensorboard, or not (default: off; when resuming, the run's)")
     parser.add_argument("--resume", default=None, metavar="RUN",
                         help="continue this run folder from its newest resume point, or from the given "
                              "resume_<steps>_steps.zip or model.zip in it (default: start a new run)")
-    parser.add_argument("--threads", type=int, default=1,
-                        help="torch threads, 1 per run lets 2 runs share 2 cores (default: 1)")
+    parser.add_argument("--threads", type=int, default=None,
+                        help="torch threads, 1 per run lets 2 runs share 2 cores (default: 1; when resuming, "
+                             "the run's)")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar (default: shown)")
     parser.add_argument("--trust-model-file", action="store_true",
                         help="load the resumed model and replay buffer with SB3's full loader, which runs code "
