@@ -13,7 +13,10 @@ cache (same folder, same files) behind :class:`GuardedCache`, which
 - prints one line to stderr when the first kernel of a process really compiles (a cache
   miss), so that the first run's pause is explained; a cache hit prints nothing.
 
-Errors of the file system (``OSError``: a read-only or missing folder) are numba's as before.
+Errors of the file system (``OSError``: a folder that turns read-only or disappears during the
+run) are numba's as before; a folder that cannot be written at the start is replaced by
+:func:`flexarm_env._numba_cache.configure` (a temporary folder, or no cache: :func:`cached_njit`
+then compiles without one).
 
 Compile time (an empty cache: about 26 s to the first env step before these choices, 14 s
 after, 17 s since the kernel's evaluate is a sequence of named inlined parts; on two cores;
@@ -38,6 +41,7 @@ from numba import njit
 from numba.core import config
 from numba.core.caching import FunctionCache
 
+from ._numba_cache import in_memory
 from .errors import CorruptCacheWarning
 
 __all__ = ["cached_njit", "GuardedCache", "KERNELS", "compile_counts", "silence_compile_notice"]
@@ -132,6 +136,11 @@ def cached_njit(func=None, **options):
     """
 
     def decorate(f):
+        if in_memory():  # no writable cache folder (flexarm_env._numba_cache.configure warned): no cache
+            dispatcher = njit(**options)(f)
+            if hasattr(dispatcher, "_cache"):
+                KERNELS.append(dispatcher)
+            return dispatcher
         dispatcher = njit(cache=True, **options)(f)
         if hasattr(dispatcher, "_cache"):  # not a plain function (NUMBA_DISABLE_JIT=1)
             dispatcher._cache = GuardedCache(dispatcher.py_func)

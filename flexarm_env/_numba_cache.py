@@ -5,7 +5,7 @@ calls in another module does: after editing (or upgrading) one module, a cached 
 go on running the old callee, silently (we caught a step computed by an out-of-date Newton
 iteration this way). So every flexarm kernel caches into a directory named after a hash of
 all the package's sources: any change to any of them recompiles everything, once. A cache
-directory set by the user (``NUMBA_CACHE_DIR``) is left alone. Entries that do not load
+directory set by the user (``NUMBA_CACHE_DIR``) is left alone if it can be written. Entries that do not load
 (a corrupt or empty file) are discarded and recompiled by :mod:`flexarm_env._jit`.
 
 Concurrent processes (the workers of a sweep on one node) share the folder. Numba writes each
@@ -20,17 +20,32 @@ only folders named ``numba-<16 hex digits>``, never the current one, never one o
 :data:`KEEP_FOLDERS` most recently used (other checkouts or versions), never one used within
 :data:`MIN_AGE` (``configure`` marks a folder used by touching it: a process may still be
 running on it), never one whose compile lock is held; errors are ignored.
+
+A folder that cannot be written (a read-only home or cache, ``HOME`` under a file, an
+unwritable ``NUMBA_CACHE_DIR``) never stops the import: :func:`configure` caches into a
+private temporary folder instead (``<tmp>/flexarm-<uid>/numba-<hash>``, mode 0700 and owned
+by the user, so that no other user can plant an entry; else a fresh ``mkdtemp`` folder,
+removed at exit), or, with no writable temporary folder either, compiles in memory (no
+cache: every process compiles again). One :class:`~flexarm_env.errors.CacheNotWritableWarning`
+per process says which folder is not writable and where the kernels go instead.
 """
 
 from __future__ import annotations
 
+import atexit
 import contextlib
 import hashlib
 import os
 import pathlib
 import re
 import shutil
+import stat
+import tempfile
 import time
+import warnings
+from collections.abc import MutableMapping
+
+from .errors import CacheNotWritableWarning
 
 #: Cache folders kept besides the current one: the most recently used (one per checkout or version in use).
 KEEP_FOLDERS = 4
@@ -48,29 +63,131 @@ def source_hash(package_dir: pathlib.Path) -> str:
     return h.hexdigest()[:16]
 
 
-def configure() -> None:
-    if os.environ.get("NUMBA_CACHE_DIR"):
-        return
-    package = pathlib.Path(__file__).parent
-    base = pathlib.Path(os.environ.get("XDG_CACHE_HOME") or pathlib.Path.home() / ".cache")
-    target = base / "flexarm" / f"numba-{source_hash(package)}"
-    created = not target.is_dir()
-    try:
-        target.mkdir(parents=True, exist_ok=True)
-    except OSError:  # pragma: no cover - read-only home: numba's default locations
-        return
-    with contextlib.suppress(OSError):
-        os.utime(target)  # its last use (see prune_stale)
-    if created:
-        with contextlib.suppress(OSError):  # cleaning up never stands in the way of a run
-            prune_stale(target.parent, target)
-    os.environ["NUMBA_CACHE_DIR"] = str(target)
-    try:  # numba already imported by the user: set its config before our kernels compile
-        from numba.core import config
+class _State:
+    """What :func:`configure` decided for this process."""
 
-        config.CACHE_DIR = str(target)
-    except ImportError:  # pragma: no cover
-        pass
+    #: No folder could be written: the kernels compile without a cache (see :func:`in_memory`).
+    in_memory = False
+
+
+def in_memory() -> bool:
+    """True if no cache folder could be written in this process: :func:`flexarm_env._jit.cached_njit`
+    then compiles without numba's on-disk cache (every process compiles again)."""
+    return _State.in_memory
+
+
+def _not_writable(folder: pathlib.Path) -> str | None:
+    """None if ``folder`` exists (made if need be) and a file can be written in it, else why not
+    (numba's own test of a cache folder: a temporary file)."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=folder).close()
+    except OSError as e:
+        return e.strerror or type(e).__name__
+    return None
+
+
+def _private_temporary_folder(name: str) -> pathlib.Path | None:
+    """A writable folder for the cache that only this user can write: ``<tmp>/flexarm-<uid>/<name>``
+    (kept across processes) if ``flexarm-<uid>`` is this user's own folder of mode 0700 (not a link),
+    else a new ``mkdtemp`` folder removed at exit; None if neither can be made."""
+    try:
+        uid = os.getuid()
+    except AttributeError:  # pragma: no cover - not POSIX: no owner to check, a folder of this process only
+        uid = None
+    if uid is not None:
+        try:
+            base = pathlib.Path(tempfile.gettempdir()) / f"flexarm-{uid}"
+            with contextlib.suppress(FileExistsError):
+                base.mkdir(mode=0o700)
+            st = os.lstat(base)
+            if stat.S_ISDIR(st.st_mode) and st.st_uid == uid and not st.st_mode & 0o077:
+                folder = base / name
+                created = not folder.is_dir()
+                if _not_writable(folder) is None:
+                    with contextlib.suppress(OSError):
+                        os.utime(folder)  # its last use (see prune_stale)
+                    if created:  # the folders of older sources go as in the user's cache folder
+                        with contextlib.suppress(OSError):
+                            prune_stale(base, folder)
+                    return folder
+        except OSError:
+            pass
+    try:
+        folder = pathlib.Path(tempfile.mkdtemp(prefix=f"flexarm-{name}-"))
+    except OSError:
+        return None
+    atexit.register(shutil.rmtree, folder, ignore_errors=True)
+    return folder
+
+
+def _default_base(environ) -> pathlib.Path | None:
+    """The user's cache folder: ``$XDG_CACHE_HOME``, else ``$HOME/.cache`` (None: no home known)."""
+    if environ.get("XDG_CACHE_HOME"):
+        return pathlib.Path(environ["XDG_CACHE_HOME"])
+    if environ.get("HOME"):
+        return pathlib.Path(environ["HOME"]) / ".cache"
+    try:
+        return pathlib.Path.home() / ".cache"
+    except (RuntimeError, KeyError, OSError):  # no HOME and no password entry
+        return None
+
+
+def configure(environ: MutableMapping[str, str] | None = None) -> pathlib.Path | None:
+    """Point numba's cache at flexarm's folder (``<cache>/flexarm/numba-<source hash>``, or
+    ``NUMBA_CACHE_DIR`` if set and writable) and return it; a folder that cannot be written is
+    replaced (one :class:`~flexarm_env.errors.CacheNotWritableWarning`) by a private temporary
+    one, or None: no folder at all, the kernels compile in memory.
+
+    ``environ`` is the environment read and set (``NUMBA_CACHE_DIR``); by default the process's,
+    whose numba configuration is then set too (and :func:`in_memory`). Another mapping is only
+    read and written: what this process runs on does not change.
+    """
+    live = environ is None
+    env = os.environ if live else environ
+    name = f"numba-{source_hash(pathlib.Path(__file__).parent)}"
+    given = env.get("NUMBA_CACHE_DIR")
+    if given:
+        wanted = pathlib.Path(given)
+        why = _not_writable(wanted)
+        if why is None:
+            return wanted  # the user's folder, left alone
+        what = f"NUMBA_CACHE_DIR {given!r}"
+    else:
+        base = _default_base(env)
+        wanted = None if base is None else base / "flexarm" / name
+        created = wanted is not None and not wanted.is_dir()
+        why = "no home folder" if wanted is None else _not_writable(wanted)
+        if why is None:
+            with contextlib.suppress(OSError):
+                os.utime(wanted)  # its last use (see prune_stale)
+            if created:
+                with contextlib.suppress(OSError):  # cleaning up never stands in the way of a run
+                    prune_stale(wanted.parent, wanted)
+            return _use(wanted, env, live)
+        what = f"the cache folder {str(wanted)!r}" if wanted is not None else "the cache folder"
+    folder = _private_temporary_folder(name)
+    if folder is None:
+        instead = ("no temporary folder can be written either: compiling in memory, without a cache (every "
+                   "process compiles again; set NUMBA_CACHE_DIR to a writable folder)")
+        if live:
+            _State.in_memory = True
+    else:
+        instead = f"caching the compiled kernels in {str(folder)!r} instead"
+    warnings.warn(f"flexarm: {what} is not writable ({why}); {instead}", CacheNotWritableWarning, stacklevel=2)
+    return None if folder is None else _use(folder, env, live)
+
+
+def _use(folder: pathlib.Path, env, live: bool) -> pathlib.Path:
+    env["NUMBA_CACHE_DIR"] = str(folder)
+    if live:
+        try:  # numba already imported by the user: set its config before our kernels compile
+            from numba.core import config
+
+            config.CACHE_DIR = str(folder)
+        except ImportError:  # pragma: no cover
+            pass
+    return folder
 
 
 def _last_use(folder: pathlib.Path) -> float:
@@ -135,8 +252,9 @@ def prune_stale(base: pathlib.Path, current: pathlib.Path, keep: int = KEEP_FOLD
 
 
 def cache_folder() -> pathlib.Path | None:
-    """The folder numba caches flexarm's kernels in (``NUMBA_CACHE_DIR``), or None (numba's default)."""
-    folder = os.environ.get("NUMBA_CACHE_DIR")
+    """The folder numba caches flexarm's kernels in (``NUMBA_CACHE_DIR``), or None (numba's default,
+    or no cache: :func:`in_memory`)."""
+    folder = None if _State.in_memory else os.environ.get("NUMBA_CACHE_DIR")
     return pathlib.Path(folder) if folder else None
 
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-__all__ = ["SimulationError", "CorruptCacheWarning", "ModeBasisWarning"]
+__all__ = ["SimulationError", "CorruptCacheWarning", "CacheNotWritableWarning", "ModeBasisWarning"]
 
 
 class SimulationError(RuntimeError):
@@ -30,6 +30,16 @@ class CorruptCacheWarning(RuntimeWarning):
 
     Emitted at most once per process by :class:`flexarm_env._jit.GuardedCache`; the message
     names the cache folder.
+    """
+
+
+class CacheNotWritableWarning(RuntimeWarning):
+    """numba's cache folder cannot be written (a read-only home or cache folder, an unwritable
+    ``NUMBA_CACHE_DIR``): flexarm caches its kernels in a private temporary folder instead, or
+    compiles them in memory.
+
+    Emitted at most once per process by :func:`flexarm_env._numba_cache.configure`; the
+    message names the folder refused and what is used instead.
     """
 
 
