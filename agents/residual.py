@@ -20,7 +20,7 @@ import numpy as np
 
 from controllers import make_controller
 from flexarm_env.envs.flexarm import FlexArmEnv
-from flexarm_env.validation import flag, real
+from flexarm_env.validation import flag, real, real_array
 
 __all__ = ["ResidualComposite", "make_residual_env", "RESIDUAL_ID", "BASES"]
 
@@ -86,7 +86,7 @@ class ResidualComposite(gym.Wrapper):
         return self._observe(obs, 0.0), info
 
     def step(self, action):
-        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        a = real_array("action", action, "one finite number").reshape(-1)
         if a.size != 1 or not np.all(np.isfinite(a)):
             raise ValueError(f"action must be one finite number, got {action!r}")
         if self._base is None:

@@ -16,7 +16,7 @@ import numpy as np
 
 from controllers.two_link import TWO_LINK_CONTROLLERS
 from flexarm_env.envs.two_link import FlexArm2Env
-from flexarm_env.validation import real
+from flexarm_env.validation import real, real_array
 
 __all__ = ["TwoLinkResidual", "make_two_link_residual_env", "TWO_LINK_RESIDUAL_ID", "register"]
 
@@ -50,7 +50,7 @@ class TwoLinkResidual(gym.Wrapper):
         return self._observe(obs), info
 
     def step(self, action):
-        a = np.asarray(action, dtype=np.float64)
+        a = real_array("action", action, "two finite numbers")
         if a.shape != (2,) or not np.all(np.isfinite(a)):
             raise ValueError(f"action must be two finite numbers, got {action!r}")
         if self._base is None:

@@ -4,7 +4,9 @@ Every check raises ``ValueError`` naming the input and its value, at the call th
 received it, so that a bad input never surfaces later as a numpy warning, an
 ``OverflowError`` or a NaN. Numbers may be Python or numpy scalars (``np.float32(0.1)``,
 ``np.int64(3)``); booleans are not numbers here, and an integer input takes no float,
-not even an integral one.
+not even an integral one. Arrays of numbers (the envs' actions, :func:`real_array`) hold
+integers or floats: numpy would cast a complex array to its real part and parse a string,
+so both are refused, with booleans, bytes, objects and dates.
 
 The time limits below are physical, not numerical: any step is solved to tolerance.
 """
@@ -13,11 +15,13 @@ from __future__ import annotations
 
 import math
 import numbers
+import reprlib
 
 import numpy as np
 
 __all__ = [
     "real",
+    "real_array",
     "integer",
     "flag",
     "time_step",
@@ -63,6 +67,44 @@ def real(name: str, value, low=None, high=None, *, low_open: bool = False, unit:
     if low is not None and (x < low or (low_open and x == low)) or high is not None and x > high:
         raise ValueError(f"{name} must be {_interval(low, high, low_open, unit)}, got {value!r}")
     return x
+
+
+#: The kinds of numpy dtype :func:`real_array` takes: signed and unsigned integers, floats.
+REAL_KINDS = "iuf"
+_SHORT = reprlib.Repr()  # (keyword arguments: Python 3.12)
+_SHORT.maxstring = _SHORT.maxother = 60
+_SHORT.maxlist = _SHORT.maxtuple = 8
+
+
+def _shown(value) -> str:
+    """A short one-line repr of ``value`` for a message (a long array or list is cut)."""
+    text = np.array2string(value, threshold=8, edgeitems=2) if isinstance(value, np.ndarray) else _SHORT.repr(value)
+    return " ".join(text.split())
+
+
+def real_array(name: str, value, expected: str) -> np.ndarray:
+    """``value`` (a number, a sequence or an array) as a float64 array of any shape (the
+    caller checks it, and the values), or ValueError naming ``name``, the value and its
+    dtype unless it holds integers or floats (Python or numpy, of any precision; one beyond
+    float64 becomes infinite). ``expected`` says what ``name`` should be, for the message.
+
+    Refused: complex numbers (numpy would drop the imaginary part, with a ComplexWarning),
+    strings and bytes (numpy would parse ``"0.5"``), booleans, objects and dates.
+    """
+    if isinstance(value, (str, bytes)):
+        raise ValueError(f"{name} must be {expected}, got the {type(value).__name__} {_shown(value)}")
+    try:
+        a = np.asarray(value)
+    except (TypeError, ValueError):  # a ragged sequence
+        raise ValueError(f"{name} must be {expected}, got {_shown(value)}") from None
+    if a.dtype.kind not in REAL_KINDS:
+        raise ValueError(f"{name} must hold real numbers (integers or floats), got {_shown(value)} of dtype {a.dtype}")
+    if a.dtype != np.float64:
+        if a.dtype.itemsize > 8:  # a long double beyond float64: infinite, for the caller's finite check
+            with np.errstate(over="ignore"):
+                return a.astype(np.float64)
+        a = a.astype(np.float64)  # exact, or rounded (int64): never beyond float64 (the hot path: no errstate)
+    return a
 
 
 def integer(name: str, value, low=None, high=None) -> int:

@@ -18,6 +18,7 @@ from gymnasium import spaces
 
 from ..errors import SimulationError
 from ..simulation import LagrangeArm, MBDArm
+from ..validation import real_array
 from .config import FlexArmConfig
 from .env_arguments import argument_table, check_render_mode, config_from, env_signature
 from .rendering import ArmRenderer, Rendered
@@ -54,8 +55,9 @@ class FlexArmEnv(Rendered, gym.Env):
 
     The torque is held over the control period (``control_dt``, a whole number of
     simulator steps ``dt``). An action has shape (1,) (or is a scalar); finite values
-    outside [-1, 1] are clipped; NaN, infinity or another shape raises ``ValueError``
-    before anything changes. The default ``max_torque`` = 20 N m
+    outside [-1, 1] are clipped; NaN, infinity, another shape or what is not a real number
+    (complex, a string, bytes, a boolean, an object) raises ``ValueError`` before anything
+    changes. The default ``max_torque`` = 20 N m
     lets the time-optimal rest-to-rest slew of 90 degrees take 0.49 s, about two and a
     half periods of the first flexible mode (5.1 Hz): fast enough that vibration is the
     problem to solve, with room to spare for the classical controllers' peak torques.
@@ -249,10 +251,7 @@ class FlexArmEnv(Rendered, gym.Env):
         return self._observe(), info
 
     def step(self, action):
-        try:
-            a = np.asarray(action, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ValueError(f"action must be a number or an array of shape (1,), got {action!r}") from None
+        a = real_array("action", action, "a number or an array of shape (1,)")
         if a.shape not in ((1,), ()):
             raise ValueError(f"action must have shape (1,), got shape {a.shape}")
         a = float(a.reshape(()))

@@ -29,7 +29,7 @@ from .sensors import (
     STRAIN_SCALE,
 )
 from .task import ANGLE_BAND_FRACTION, ANGLE_SCALE, MIN_ANGLE_BAND, TIP_BAND, TIP_SCALE, check_bounds
-from .two_link_config import JOINT_ANGLE_BOUND, RESET_OPTIONS, FlexArm2Config, joint_pair
+from .two_link_config import JOINT_ANGLE_BOUND, RESET_OPTIONS, FlexArm2Config, check_joint_steps, joint_pair
 
 __all__ = ["ReachTask", "ObservationSpec2", "ReachArrays", "evaluate_reach", "REWARD_TERMS", "BOUND_NAMES",
            "INFO_KEYS", "SENSOR_NAMES", "READOUT"]
@@ -250,15 +250,33 @@ class ReachTask:
 
     # -- episode start ----------------------------------------------------------------
     def episode_options(self, options) -> dict:
-        """Checked reset options (before anything changes): ``target``, ``initial``."""
+        """Checked reset options (before anything changes): ``target``, ``initial``; draws nothing.
+
+        As on FlexArm-v0, a joint step over 2 pi is refused: from the pinned initial angles
+        (or the configured ones, or any of ``initial_range``) to the pinned target (or the
+        configured one, or any of ``target_range``), so that no draw can make it.
+        """
         if options is None:
             return {}
         if not isinstance(options, collections.abc.Mapping):
             raise ValueError(f"options must be a dict, got {options!r}")
         unknown = set(options) - set(RESET_OPTIONS)
         if unknown:
-            raise ValueError(f"unknown reset option(s) {sorted(unknown)}; use {RESET_OPTIONS}")
-        return {k: joint_pair(f"options[{k!r}]", v) for k, v in options.items()}
+            raise ValueError(f"unknown reset option(s) {sorted(unknown, key=str)}; use {RESET_OPTIONS}")
+        out = {k: joint_pair(f"options[{k!r}]", v) for k, v in options.items()}
+        if out:
+            c = self.config
+            ends = {}
+            for key, drawn in (("target", c.target_range), ("initial", c.initial_range)):
+                if key in out:
+                    ends[key] = (tuple((a, a) for a in out[key]), f"options[{key!r}]")
+                elif drawn is not None:
+                    ends[key] = (drawn, f"{key}_range")
+                else:
+                    ends[key] = (tuple((a, a) for a in getattr(c, key)), key)
+            (target, target_name), (initial, initial_name) = ends["target"], ends["initial"]
+            check_joint_steps(target, initial, target_name, initial_name)
+        return out
 
     def episode_settings(self, options: dict, rng) -> tuple[np.ndarray, np.ndarray]:
         """(target, initial) joint angles [rad]: drawn (initial first, then target) where the config
@@ -274,6 +292,7 @@ class ReachTask:
             initial = np.array(options["initial"])
         if "target" in options:
             target = np.array(options["target"])
+        check_joint_steps(tuple((t, t) for t in target.tolist()), tuple((a, a) for a in initial.tolist()))
         return target, initial
 
     def initial_state(self, initial) -> tuple[np.ndarray, np.ndarray]:

@@ -18,6 +18,7 @@ from gymnasium import spaces
 from ..errors import SimulationError
 from ..model.two_link import two_link_arm
 from ..simulation import MBDSimulator
+from ..validation import real_array
 from .env_arguments import argument_table, check_render_mode, config_from, env_signature
 from .reach_task import BOUND_NAMES, INFO_KEYS, READOUT, REWARD_TERMS, TIP_BAND, ReachTask
 from .rendering import Rendered
@@ -45,8 +46,9 @@ class FlexArm2Env(Rendered, gym.Env):
 
     ``Box(-1, 1, (2,), float32)``: the shoulder and elbow torques divided by ``max_torque``
     (0.3 and 0.1 N m: why, in :mod:`flexarm_env.envs.two_link_config`), held over the
-    control period. Finite values outside [-1, 1] are clipped; NaN, infinity or another
-    shape raises ``ValueError`` before anything changes.
+    control period. Finite values outside [-1, 1] are clipped; NaN, infinity, another
+    shape or what is not a real number (complex, a string, bytes, a boolean, an object)
+    raises ``ValueError`` before anything changes.
 
     ## Observation Space
 
@@ -91,6 +93,8 @@ class FlexArm2Env(Rendered, gym.Env):
     ``initial_range`` and ``target_range`` draw them at every reset from ``self.np_random``
     (initial first): ``FlexArm2Goals-v0`` draws targets in +-90 degrees for both joints.
     ``reset(options={"target": ..., "initial": ...})`` pins them, checked before anything changes.
+    As on FlexArm-v0, a joint step (target minus initial angle) over 2 pi is a ``ValueError``,
+    from the arguments, or from reset options against any start or target the config may draw.
 
     ## Episode End
 
@@ -156,10 +160,7 @@ class FlexArm2Env(Rendered, gym.Env):
         return self._observe(), self._info(0.0, "", "")
 
     def step(self, action):
-        try:
-            a = np.asarray(action, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ValueError(f"action must be an array of shape (2,), got {action!r}") from None
+        a = real_array("action", action, "an array of shape (2,)")
         if a.shape != (2,):
             raise ValueError(f"action must have shape (2,), got shape {a.shape}")
         a0, a1 = a.tolist()

@@ -38,7 +38,7 @@ from .config import MAX_WEIGHT, TORQUE_RANGE
 from .env_arguments import MAX_NOISE, EpisodeTiming, check_observation
 
 __all__ = ["FlexArm2Config", "DEFAULT_PARAMETERS", "DEFAULT_MAX_TORQUES", "DEFAULT_HORIZON", "DEFAULT_CONTROL_DT",
-           "MAX_EPISODE_STEPS", "RESET_OPTIONS", "WEIGHTS", "JOINT_ANGLE_BOUND"]
+           "MAX_EPISODE_STEPS", "RESET_OPTIONS", "WEIGHTS", "JOINT_ANGLE_BOUND", "JOINTS", "check_joint_steps"]
 
 DEFAULT_PARAMETERS = TwoLinkParameters(stator_inertia=1e-2, n_modes=(2, 2))
 DEFAULT_MAX_TORQUES = (0.3, 0.1)  # [N m] shoulder, elbow
@@ -48,6 +48,7 @@ MAX_EPISODE_STEPS = round(DEFAULT_HORIZON / DEFAULT_CONTROL_DT)
 #: Joint angles, targets and their errors stay within +-2 pi [rad].
 JOINT_ANGLE_BOUND = 2 * math.pi
 RESET_OPTIONS = ("target", "initial")
+JOINTS = ("shoulder", "elbow")
 WEIGHTS = ("angle_weight", "tip_weight", "rate_weight", "torque_weight", "settle_weight")
 
 
@@ -60,6 +61,26 @@ def joint_pair(name, value, bound=JOINT_ANGLE_BOUND) -> tuple[float, float]:
     if isinstance(value, (str, bytes)) or np.ndim(value) != 1 or len(value) != 2:
         raise ValueError(f"{name} must be two joint angles (shoulder, elbow) [rad], got {value!r}")
     return tuple(real(f"{name}[{i}]", v, -bound, bound, unit="rad") for i, v in enumerate(value))
+
+
+def _angles(lo: float, hi: float) -> str:
+    return f"= {lo:g}" if lo == hi else f"in [{lo:g}, {hi:g}]"
+
+
+def check_joint_steps(target, initial, target_name: str = "target", initial_name: str = "initial") -> None:
+    """ValueError if a joint's step from an initial angle to a target can exceed 2 pi (its
+    angle error would start beyond the state bounds), as FlexArm-v0 refuses a slew over 2 pi.
+
+    ``target`` and ``initial`` hold per joint (shoulder, elbow) the (low, high) interval the
+    angle lies in [rad] (low = high: a fixed angle); ``*_name`` name them for the message.
+    """
+    for j, joint in enumerate(JOINTS):
+        (t_lo, t_hi), (s_lo, s_hi) = target[j], initial[j]
+        step = max(t_hi - s_lo, s_hi - t_lo)
+        if step > JOINT_ANGLE_BOUND:
+            raise ValueError(f"the {joint} step from {initial_name}[{j}] {_angles(s_lo, s_hi)} to {target_name}[{j}] "
+                             f"{_angles(t_lo, t_hi)} exceeds 2 pi ({'up to ' if t_lo < t_hi or s_lo < s_hi else ''}"
+                             f"{step:g} rad)")
 
 
 def joint_ranges(name, value):
@@ -126,6 +147,10 @@ class FlexArm2Config(EpisodeTiming):
         put("initial", joint_pair("initial", self.initial))
         put("target_range", joint_ranges("target_range", self.target_range))
         put("initial_range", joint_ranges("initial_range", self.initial_range))
+        check_joint_steps(self.target_range or tuple((t, t) for t in self.target),
+                          self.initial_range or tuple((a, a) for a in self.initial),
+                          "target_range" if self.target_range else "target",
+                          "initial_range" if self.initial_range else "initial")
         self._check_timing()
         torques = self.max_torque
         if isinstance(torques, (str, bytes)) or np.ndim(torques) != 1 or len(torques) != 2:

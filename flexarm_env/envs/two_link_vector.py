@@ -30,6 +30,7 @@ from ..simulation.batch import (
     member_residual,
 )
 from ..simulation.layout import OK, state_views
+from ..validation import real_array
 from .reach_task import BOUND_NAMES, INFO_KEYS, READOUT, REWARD_TERMS, TIP_BAND, evaluate_reach
 from .two_link import FlexArm2Env
 from .vector import BatchedVectorEnv
@@ -165,10 +166,7 @@ class FlexArm2VectorEnv(BatchedVectorEnv):
 
     def step(self, actions):
         N = self.num_envs
-        try:
-            a = np.asarray(actions, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ValueError(f"actions must be an array of numbers of shape ({N}, 2), got {actions!r}") from None
+        a = real_array("actions", actions, f"an array of numbers of shape ({N}, 2)")
         if a.shape != (N, 2):
             raise ValueError(f"actions must have shape ({N}, 2), got shape {a.shape}")
         if not np.all(np.isfinite(a)):

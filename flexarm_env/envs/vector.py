@@ -18,8 +18,9 @@ observation with reward 0), or ``SAME_STEP`` (it resets in the step that ended t
 mode the SB3 adapter (:mod:`flexarm_env.envs.sb3`) uses. ``info`` is a dict of arrays with
 Gymnasium's ``_key`` masks. A ``SimulationError`` in one sub-environment terminates that
 one only, its state (observation, multipliers, ``info["time"]``) left at its last good
-simulator step as in FlexArm-v0. Actions have shape (N, 1) or (N,); ``reset`` checks the
-seeds and every option of every sub-environment before it changes any. The MBD model
+simulator step as in FlexArm-v0. Actions are real numbers (as FlexArm-v0's) of shape (N, 1)
+or (N,); ``reset`` checks the seeds and every option of every sub-environment before it
+changes any. The MBD model
 only (``model="lagrange"`` has no batched kernel: use ``vectorization_mode="sync"``).
 """
 
@@ -49,7 +50,7 @@ from ..simulation.batch import (
     member_residual,
 )
 from ..simulation.layout import OK, state_views
-from ..validation import integer
+from ..validation import integer, real_array
 from .flexarm import FlexArmEnv
 from .sensors import SensorModel, sensor_readings
 from .task import BOUND_NAMES, REWARD_TERMS, evaluate_task
@@ -79,13 +80,14 @@ class TaskArrays(NamedTuple):
 
 
 def batch_actions(actions, num_envs: int, dtype) -> np.ndarray:
-    """``actions`` as an array of shape (num_envs, 1) or (num_envs,), or a ValueError naming the shape."""
+    """``actions`` as an array of shape (num_envs, 1) or (num_envs,), or a ValueError naming the
+    shape, or the actions and their dtype if they are not real numbers (complex, strings, ...:
+    :func:`~flexarm_env.validation.real_array`)."""
     N = num_envs
-    try:
+    a = real_array("actions", actions, f"an array of numbers of shape ({N}, 1) or ({N},)")
+    if a.dtype != dtype:
         with np.errstate(over="ignore"):  # beyond float32: infinite, refused by the step
-            a = np.asarray(actions, dtype=dtype)
-    except (TypeError, ValueError):
-        raise ValueError(f"actions must be an array of numbers of shape ({N}, 1) or ({N},), got {actions!r}") from None
+            a = a.astype(dtype)
     if a.shape not in ((N, 1), (N,)):
         raise ValueError(f"actions must have shape ({N}, 1) or ({N},), got shape {a.shape}")
     return a
