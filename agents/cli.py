@@ -1,15 +1,27 @@
 """The flexarm command: compare (classical baselines), train, evaluate, select, sweep, ship (agents), warmup.
 
 Subcommands import their dependencies lazily: ``flexarm compare`` needs neither torch nor
-Stable-Baselines3.
+Stable-Baselines3. A command that needs an optional dependency which is not installed says,
+in one line, which extra installs it (``pip install 'flexarm[optimal]'``), and exits with 2.
 """
 
 from __future__ import annotations
 
+import importlib
 import re
 import sys
 
-__all__ = ["USAGE", "main", "plain_text", "plural"]
+__all__ = ["USAGE", "EXTRAS", "main", "plain_text", "plural", "available", "missing_module", "missing_extra"]
+
+#: The optional dependencies by top-level module: (the package's name, the extra that installs it).
+EXTRAS = {
+    "yaml": ("PyYAML", "rl"), "torch": ("PyTorch", "rl"), "stable_baselines3": ("Stable-Baselines3", "rl"),
+    "tqdm": ("tqdm", "rl"), "rich": ("rich", "rl"), "matplotlib": ("matplotlib", "plot"),
+    "casadi": ("CasADi", "optimal"), "ray": ("Ray", "sweep"), "optuna": ("Optuna", "sweep"),
+    "rliable": ("rliable", "sweep"), "pandas": ("pandas", "sweep"), "rl_zoo3": ("rl-baselines3-zoo", "zoo"),
+    "tensorboard": ("TensorBoard", "tensorboard"), "pygame": ("pygame", "render"), "moviepy": ("moviepy", "render"),
+    "mujoco": ("MuJoCo", "bench"),
+}
 
 USAGE = """usage: flexarm {compare,train,evaluate,select,sweep,ship,warmup} [options]
 
@@ -40,30 +52,56 @@ def plain_text(text: str) -> str:
     return _RST_LITERAL.sub(r"\1", _RST_ROLE.sub(r"\1", text))
 
 
+def available(module: str) -> bool:
+    """True if the (optional) ``module`` imports."""
+    try:
+        importlib.import_module(module)
+    except ImportError:
+        return False
+    return True
+
+
+def missing_module(exc: BaseException) -> str | None:
+    """The optional module of :data:`EXTRAS` whose failed import raised ``exc`` (or, through its
+    ``__cause__`` / ``__context__`` chain, caused it) and that does not import, or None (another
+    error, such as a name missing from an installed package)."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        seen.add(id(exc))
+        if isinstance(exc, ImportError) and exc.name:
+            top = exc.name.split(".")[0]
+            if top in EXTRAS and not available(top):
+                return top
+        exc = exc.__cause__ or exc.__context__
+    return None
+
+
+def missing_extra(module: str) -> str:
+    """One line: ``module``'s package is not installed, and the extra that installs it."""
+    package, extra = EXTRAS[module]
+    return f"{package} is not installed: pip install 'flexarm[{extra}]'"
+
+
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     if not argv or argv[0] in ("-h", "--help"):
         print(USAGE)
         return 0 if argv else 2
     command, rest = argv[0], argv[1:]
-    if command == "compare":
-        from agents.compare import main as run
-    elif command == "train":
-        from agents.train import main as run
-    elif command == "evaluate":
-        from agents.evaluate import main as run
-    elif command == "select":
-        from agents.select import main as run
-    elif command == "sweep":
-        from agents.sweep.cli import main as run
-    elif command == "ship":
-        from agents.sweep.ship import main as run
-    elif command == "warmup":
-        from flexarm_env.warmup import main as run
-    else:
+    modules = {"compare": "agents.compare", "train": "agents.train", "evaluate": "agents.evaluate",
+               "select": "agents.select", "sweep": "agents.sweep.cli", "ship": "agents.sweep.ship",
+               "warmup": "flexarm_env.warmup"}
+    if command not in modules:
         print(f"flexarm: unknown command {command!r}\n\n{USAGE}", file=sys.stderr)
         return 2
-    return run(rest)
+    try:
+        return importlib.import_module(modules[command]).main(rest)
+    except ImportError as e:  # an optional dependency the command needs: one line, not a traceback
+        module = missing_module(e)
+        if module is None:
+            raise
+        print(f"flexarm {command}: error: {missing_extra(module)}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -11,6 +11,10 @@ control period; the other baselines (PD, ZV- and ZVD-shaped slews) on MBD-HHT fo
 * ``fig2.png`` .. ``fig9.png``: the paper's figures 2-9, first and second modal variable,
   control torque and joint angle under feedback linearization (2-5) and composite control
   (6-9), the MBD and Lagrange curves on one plot.
+
+It needs no extra beyond the package's own dependencies: without matplotlib (the ``plot``
+extra) the figures are skipped, and without CasADi (the ``optimal`` extra) the tracked
+minimum-time slew and NMPC, each with one line saying which extra to install.
 """
 
 from __future__ import annotations
@@ -20,22 +24,24 @@ import csv
 import inspect
 import math
 import pathlib
+import sys
 import tempfile
 import time
 
 import numpy as np
 
-from controllers import TimeOptimalTracking, time_optimal_slew
-from controllers.compare import metrics_rows, run_comparison
+from controllers import CONTROLLERS, TimeOptimalTracking, make_controller, time_optimal_slew
+from controllers.compare import FORMULATIONS, ON_EVERY_FORMULATION, metrics_rows, run_comparison
 from flexarm_env.envs.config import TORQUE_RANGE
 from flexarm_env.envs.task import DEFAULT_CONTROL_DT, DEFAULT_MAX_TORQUE
 from flexarm_env.model import ArmParameters
+from flexarm_env.simulation import simulate
 from flexarm_env.simulation.run import MAX_SAMPLES
 from flexarm_env.validation import MAX_SUBSTEPS, duration, real, steps_in, time_step
 
-from .cli import plain_text, plural
+from .cli import available, missing_extra, plain_text, plural
 
-__all__ = ["check_arguments", "write_outputs", "format_rows", "main"]
+__all__ = ["check_arguments", "run_available", "write_outputs", "format_rows", "main"]
 
 PAPER_FIGURES = {  # figure: (controller, quantity)
     2: ("fl", "q1"), 3: ("fl", "q2"), 4: ("fl", "torque"), 5: ("fl", "theta"),
@@ -76,8 +82,32 @@ def check_arguments(t_final: float, dt: float, control_dt: float, max_torque: fl
                          f"rest) cannot be computed for it ({e}); give a smaller torque") from None
 
 
-def write_outputs(out: pathlib.Path, runs, rows):
-    """Write metrics.csv, timeseries.csv and fig2.png .. fig9.png into ``out``; returns the figures' paths."""
+#: The baselines that need CasADi (the ``optimal`` extra).
+OPTIMAL_CONTROLLERS = ("time_optimal", "nmpc")
+
+
+def run_available(t_final, dt, control_dt, max_torque, skip=()):
+    """:func:`controllers.compare.run_comparison` without the controllers ``skip`` names (those
+    whose extra is not installed): the same runs, in the same order, of the others."""
+    if not skip:
+        return run_comparison(t_final, dt, control_dt, max_torque)
+    params = ArmParameters()
+    kw = dict(target=math.pi / 2, max_torque=max_torque, params=params, control_dt=control_dt)
+    controllers = {name: make_controller(name, **kw) for name in CONTROLLERS if name not in skip}
+    plan = [(c, m, i) for c in ON_EVERY_FORMULATION for m, i in FORMULATIONS]
+    plan += [(c, "mbd", "hht") for c in controllers if c not in ON_EVERY_FORMULATION]
+    runs, walls = {}, {}
+    for name, model, integrator in plan:
+        t0 = time.perf_counter()
+        runs[(name, model, integrator)] = simulate(controllers[name], t_final, model, integrator, dt, params,
+                                                   control_dt=control_dt)
+        walls[(name, model, integrator)] = time.perf_counter() - t0
+    return runs, walls, controllers
+
+
+def write_outputs(out: pathlib.Path, runs, rows, figures: bool = True):
+    """Write metrics.csv, timeseries.csv and (``figures``, with matplotlib) fig2.png .. fig9.png
+    into ``out``; returns the figures' paths."""
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "metrics.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=list(rows[0]))
@@ -92,6 +122,8 @@ def write_outputs(out: pathlib.Path, runs, rows):
             for k in range(len(r.t)):
                 w.writerow([name, model, integrator, f"{r.t[k]:.4f}", f"{r.theta[k]:.9g}", f"{r.theta_dot[k]:.9g}",
                             f"{r.tip_deflection[k]:.9g}", f"{r.torque[k]:.9g}"] + [f"{v:.9g}" for v in r.q[k]])
+    if not figures:
+        return []
     import matplotlib
 
     matplotlib.use("Agg")
@@ -187,12 +219,18 @@ def main(argv=None) -> int:
         from .compare_two_link import main_two_link
 
         return main_two_link(out)
+    skip = () if available("casadi") else OPTIMAL_CONTROLLERS
+    figures = available("matplotlib")
+    if skip:
+        print(f"flexarm compare: skipped {', '.join(skip)}: {missing_extra('casadi')}", file=sys.stderr)
+    if not figures:
+        print(f"flexarm compare: skipped the figures: {missing_extra('matplotlib')}", file=sys.stderr)
     try:
-        runs, walls, controllers = run_comparison(args.t_final, args.dt, args.control_dt, args.max_torque)
+        runs, walls, controllers = run_available(args.t_final, args.dt, args.control_dt, args.max_torque, skip)
     except ValueError as e:
         parser.exit(2, f"flexarm compare: error: {e}\n")
     rows = metrics_rows(runs, args.max_torque)
-    files = write_outputs(out, runs, rows)
+    files = write_outputs(out, runs, rows, figures)
     fl, cc = controllers["fl"], controllers["composite"]
     K, _, E = cc.fast_gain(0.0)
     t_opt, _ = time_optimal_slew(math.pi / 2, args.max_torque)
@@ -206,8 +244,9 @@ def main(argv=None) -> int:
           f"time-optimal with mode 1 at rest {t_opt:.4f} s, ZV {zv.slew_time(math.pi / 2):.3f} s, "
           f"ZVD {zvd.slew_time(math.pi / 2):.3f} s\n")
     print(format_rows(rows))
-    print(f"\nwrote {plural(len(files), 'figure')}, metrics.csv and timeseries.csv to {args.out} in "
-          f"{time.perf_counter() - t0:.1f} s")
+    wrote = f"{plural(len(files), 'figure')}, metrics.csv and timeseries.csv" if figures else \
+        "metrics.csv and timeseries.csv"
+    print(f"\nwrote {wrote} to {args.out} in {time.perf_counter() - t0:.1f} s")
     return 0
 
 

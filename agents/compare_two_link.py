@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import math
 import pathlib
+import sys
 
 import gymnasium as gym
 import numpy as np
@@ -19,7 +20,7 @@ import numpy as np
 from controllers.metrics import joint_step_metrics
 from controllers.two_link import TWO_LINK_CONTROLLERS
 
-from .cli import plural
+from .cli import missing_extra, plural
 
 __all__ = ["run_two_link", "main_two_link", "JOINTS"]
 
@@ -120,6 +121,8 @@ def write_two_link_outputs(out: pathlib.Path, results) -> list[str]:
 def main_two_link(out: pathlib.Path) -> int:
     results = run_two_link()
     files = write_two_link_outputs(out, results)
+    if "two_link.png" not in files:
+        print(f"flexarm compare: skipped the figure: {missing_extra('matplotlib')}", file=sys.stderr)
     print("FlexArm2-v0: from rest at (0, 0) to (90, 45) degrees, |tau| <= (0.3, 0.1) N m, 8 s, joint loops "
           "critically damped at 1 rad/s; composite: fast LQR Q = 35 I, R = 8 I\n")
     print(format_table(results))

@@ -41,6 +41,12 @@ Writes ``metrics.csv`` (one row per policy, case, variant and seed, the metrics 
 ``<case>.png``: joint angle, tip deflection and torque of every policy, one column per
 variant shown, plus ``payload_settling.png`` (settling time and peak tip deflection against
 payload).
+
+Each policy runs the cases of its arm (one link: nominal ... unmodelled; two links:
+two_link, two_link_goals); a policy with none of its cases in --cases is skipped with one
+line, and if nothing is left to run the command exits with 2. Without matplotlib (the
+``plot`` extra) the figures are skipped, and without CasADi (``optimal``) the time_optimal
+and nmpc controllers, each with one line saying which extra to install.
 """
 
 from __future__ import annotations
@@ -56,7 +62,7 @@ import numpy as np
 
 from flexarm_env.envs.task import DEFAULT_MAX_TORQUE
 
-from .cli import plain_text, plural
+from .cli import available, missing_extra, missing_module, plain_text, plural
 from .config import ConfigError
 from .policies import CONTROLLER_NAMES, PolicySpec, controller_spec, parse_agent, pretrained_specs
 from .run_folder import check_writable
@@ -289,6 +295,62 @@ def _of_arm(spec: PolicySpec, case: str) -> bool:
     return (spec.env_id in TWO_LINK_ENV_IDS) == (case in TWO_LINK_CASES)
 
 
+#: The controllers that need CasADi (the ``optimal`` extra).
+OPTIMAL_CONTROLLERS = ("time_optimal", "nmpc")
+
+
+def _arm(spec: PolicySpec) -> str:
+    from .model_files import TWO_LINK_ENV_IDS
+
+    return "two-link" if spec.env_id in TWO_LINK_ENV_IDS else "one-link"
+
+
+def _cases_of(arm: str) -> list[str]:
+    return [c for c in CASES if (c in TWO_LINK_CASES) == (arm == "two-link")]
+
+
+def plan_cases(specs, cases, explicit: bool = True) -> tuple[list[str], list[str]]:
+    """(the cases that run, one line per policy or case left out): each policy runs the cases of
+    its arm (:func:`evaluate`); a policy none of whose cases is in ``cases`` is left out, and, if
+    ``explicit`` (given on the command line), a case no policy runs. ConfigError (one line,
+    naming the policies, their arm and its cases) if nothing at all would run."""
+    cases = list(dict.fromkeys(cases))
+    if not cases:
+        raise ConfigError("nothing to evaluate: --cases is empty; choose from " + ", ".join(CASES))
+    arms = {}
+    for spec in specs:
+        arms.setdefault(_arm(spec), []).append(spec.name)
+    idle = {arm: names for arm, names in arms.items() if not set(_cases_of(arm)) & set(cases)}
+    run = [c for c in cases if any(c in _cases_of(arm) for arm in arms)]
+
+    def acts(arm):
+        return "acts" if len(idle[arm]) == 1 else "act"
+
+    if not run:
+        raise ConfigError(f"--cases {' '.join(cases)}: no policy given runs these cases; " + "; ".join(
+            f"{', '.join(idle[arm])} {acts(arm)} on the {arm} arm, whose cases are {', '.join(_cases_of(arm))}"
+            for arm in idle))
+    notes = [f"skipped {', '.join(idle[arm])}: {'it acts' if acts(arm) == 'acts' else 'they act'} on the {arm} "
+             f"arm, and --cases has none of its cases ({', '.join(_cases_of(arm))})" for arm in idle]
+    if explicit:
+        notes += [f"skipped case {c}: no policy given acts on the {'two-link' if c in TWO_LINK_CASES else 'one-link'}"
+                  " arm" for c in cases if c not in run]
+    return run, notes
+
+
+def without_missing_extras(specs) -> tuple[list, list[str]]:
+    """(``specs`` less the optimal-control controllers when CasADi is not installed, one line
+    saying so, or none). ConfigError if that leaves nothing."""
+    optimal = [s for s in specs if s.kind == "controller" and s.name in OPTIMAL_CONTROLLERS]
+    if not optimal or available("casadi"):
+        return list(specs), []
+    names = [s.name for s in optimal]
+    kept = [s for s in specs if s not in optimal]
+    if not kept:
+        raise ConfigError(f"--controllers {' '.join(names)}: {missing_extra('casadi')}")
+    return kept, [f"skipped {', '.join(names)}: {missing_extra('casadi')}"]
+
+
 def evaluate(specs, cases, max_torque=DEFAULT_MAX_TORQUE, batched=True, address=None):
     """Every policy on every case: (rows of metrics, {case: {variant: {policy: series}}}).
 
@@ -458,8 +520,8 @@ def main(argv=None) -> int:
                         help="an agent file, repeatable; ALGO and ENV_ID default to what the file says (default: none)")
     parser.add_argument("--controllers", nargs="*", default=["fl", "composite", "zvd"], choices=CONTROLLER_NAMES,
                         help="classical controllers (default: fl composite zvd)")
-    parser.add_argument("--cases", nargs="*", default=list(CASES), choices=list(CASES),
-                        help=f"cases (default: {' '.join(CASES)})")
+    parser.add_argument("--cases", nargs="*", default=None, choices=list(CASES),
+                        help=f"cases; each policy runs those of its arm (default: {' '.join(CASES)})")
     parser.add_argument("--out", default="out/evaluate", help="output folder (default: out/evaluate)")
     parser.add_argument("--address", default=None,
                         help="run each (policy, case group) as a task on Ray: 'local' (an embedded Ray), 'auto', "
@@ -477,8 +539,18 @@ def main(argv=None) -> int:
         specs += [parse_agent(a, args.trust_model_file) for a in args.agent]
         if not specs:
             raise ConfigError("nothing to evaluate: give --controllers, --agent or --pretrained")
+        specs, notes = without_missing_extras(specs)
+        cases, skipped = plan_cases(specs, list(CASES) if args.cases is None else args.cases,
+                                    explicit=args.cases is not None)
+        notes += skipped
+        if args.address is not None and not available("ray"):
+            raise ConfigError(f"--address {args.address!r}: {missing_extra('ray')}")
         check_writable(out)  # before the evaluation, not after it
-        rows, series = evaluate(specs, args.cases, address=args.address)
+        for note in notes:
+            print(f"flexarm evaluate: {note}", file=sys.stderr)
+        rows, series = evaluate(specs, cases, address=args.address)
+        if not rows:  # pragma: no cover - plan_cases leaves a case for some policy
+            raise ConfigError("nothing was evaluated")
     except (ConfigError, ValueError, OSError) as e:
         print(f"flexarm evaluate: error: {e}", file=sys.stderr)
         return 2
@@ -489,14 +561,22 @@ def main(argv=None) -> int:
     summary = summarize(rows)
     text = format_summary(summary)
     (out / "summary.md").write_text(text + "\n")
-    files = plot(out, series, summary)
+    try:
+        files = plot(out, series, summary)
+    except ImportError as e:
+        if missing_module(e) != "matplotlib":
+            raise
+        files = None
+        print(f"flexarm evaluate: skipped the figures: {missing_extra('matplotlib')}", file=sys.stderr)
     print(text)
     fell_back = [r for r in summary if r["solver_fallbacks"]]
     for r in fell_back:
         print(f"{r['policy']} / {r['case']} / {r['variant']}: {r['solver_fallbacks']} control steps fell back to "
               "the safe torque after a failed solve")
-    print(f"\n{plural(len(specs), 'policy', 'policies')}, {plural(len(rows), 'episode')}; wrote metrics.csv, "
-          f"summary.md and {plural(len(files), 'figure')} to {out} in {time.perf_counter() - t0:.1f} s")
+    wrote = ("metrics.csv and summary.md" if files is None
+             else f"metrics.csv, summary.md and {plural(len(files), 'figure')}")
+    print(f"\n{plural(len(specs), 'policy', 'policies')}, {plural(len(rows), 'episode')}; wrote {wrote} to {out} in "
+          f"{time.perf_counter() - t0:.1f} s")
     return 0
 
 

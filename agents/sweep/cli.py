@@ -35,6 +35,37 @@ security:
 """
 
 
+def load_runtime_env(path: str) -> dict:
+    """``--runtime-env FILE``: a Ray runtime_env mapping, in YAML or JSON; ConfigError in one
+    line naming the file (not readable, not text, not YAML or JSON, not a mapping of names)."""
+    import yaml
+
+    from ..config import ConfigError
+
+    try:
+        with open(path, encoding="utf-8") as fh:
+            value = yaml.safe_load(fh)
+    except OSError as e:
+        raise ConfigError(f"--runtime-env {path!r}: {e.strerror or e}") from None
+    except UnicodeDecodeError:
+        raise ConfigError(f"--runtime-env {path!r} is not a text file: give a YAML or JSON mapping") from None
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None)
+        where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
+        problem = getattr(e, "problem", None) or (str(e).splitlines() or [type(e).__name__])[0]
+        raise ConfigError(f"--runtime-env {path!r} is not YAML or JSON{where}: {problem}") from None
+    if not isinstance(value, dict):
+        got = "an empty file" if value is None else f"a {type(value).__name__}"
+        raise ConfigError(f"--runtime-env {path!r} must hold a mapping (a Ray runtime_env), got {got}")
+    if not all(isinstance(k, str) for k in value):
+        raise ConfigError(f"--runtime-env {path!r}: its keys must be names, got {sorted(map(repr, value))}")
+    env_vars = value.get("env_vars", {})
+    if not isinstance(env_vars, dict) or not all(isinstance(k, str) and isinstance(v, str)
+                                                 for k, v in env_vars.items()):
+        raise ConfigError(f"--runtime-env {path!r}: env_vars must map names to strings")
+    return value
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="flexarm sweep", description=__doc__.split("\n\n")[0],
                                      epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -62,23 +93,12 @@ def main(argv=None) -> int:
         return 2
 
     try:
-        import yaml
-
         from .config import load_sweep_config
 
         config = load_sweep_config(args.config)
         if args.num_cpus is not None and args.num_cpus < 1:
             raise ConfigError(f"--num-cpus must be a positive integer, got {args.num_cpus}")
-        runtime_env = None
-        if args.runtime_env is not None:
-            try:
-                runtime_env = yaml.safe_load(open(args.runtime_env, encoding="utf-8"))
-            except (OSError, yaml.YAMLError) as e:
-                raise ConfigError(f"--runtime-env {args.runtime_env!r}: {e}") from None
-            if not isinstance(runtime_env, dict):
-                raise ConfigError(f"--runtime-env {args.runtime_env!r} must hold a mapping")
-            if not isinstance(runtime_env.get("env_vars", {}), dict):
-                raise ConfigError(f"--runtime-env {args.runtime_env!r}: env_vars must map names to strings")
+        runtime_env = None if args.runtime_env is None else load_runtime_env(args.runtime_env)
         if args.dry_run:
             from .engine import check_address
             from .preflight import preflight
