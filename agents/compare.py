@@ -30,18 +30,17 @@ import time
 
 import numpy as np
 
-from controllers import CONTROLLERS, TimeOptimalTracking, make_controller, time_optimal_slew
-from controllers.compare import FORMULATIONS, ON_EVERY_FORMULATION, metrics_rows, run_comparison
+from controllers import TimeOptimalTracking, time_optimal_slew
+from controllers.compare import metrics_rows, run_comparison
 from flexarm_env.envs.config import TORQUE_RANGE
 from flexarm_env.envs.task import DEFAULT_CONTROL_DT, DEFAULT_MAX_TORQUE
 from flexarm_env.model import ArmParameters
-from flexarm_env.simulation import simulate
 from flexarm_env.simulation.run import MAX_SAMPLES
 from flexarm_env.validation import MAX_SUBSTEPS, duration, real, steps_in, time_step
 
 from .cli import available, missing_extra, plain_text, plural
 
-__all__ = ["check_arguments", "run_available", "write_outputs", "format_rows", "main"]
+__all__ = ["check_arguments", "write_outputs", "format_rows", "main"]
 
 PAPER_FIGURES = {  # figure: (controller, quantity)
     2: ("fl", "q1"), 3: ("fl", "q2"), 4: ("fl", "torque"), 5: ("fl", "theta"),
@@ -84,25 +83,6 @@ def check_arguments(t_final: float, dt: float, control_dt: float, max_torque: fl
 
 #: The baselines that need CasADi (the ``optimal`` extra).
 OPTIMAL_CONTROLLERS = ("time_optimal", "nmpc")
-
-
-def run_available(t_final, dt, control_dt, max_torque, skip=()):
-    """:func:`controllers.compare.run_comparison` without the controllers ``skip`` names (those
-    whose extra is not installed): the same runs, in the same order, of the others."""
-    if not skip:
-        return run_comparison(t_final, dt, control_dt, max_torque)
-    params = ArmParameters()
-    kw = dict(target=math.pi / 2, max_torque=max_torque, params=params, control_dt=control_dt)
-    controllers = {name: make_controller(name, **kw) for name in CONTROLLERS if name not in skip}
-    plan = [(c, m, i) for c in ON_EVERY_FORMULATION for m, i in FORMULATIONS]
-    plan += [(c, "mbd", "hht") for c in controllers if c not in ON_EVERY_FORMULATION]
-    runs, walls = {}, {}
-    for name, model, integrator in plan:
-        t0 = time.perf_counter()
-        runs[(name, model, integrator)] = simulate(controllers[name], t_final, model, integrator, dt, params,
-                                                   control_dt=control_dt)
-        walls[(name, model, integrator)] = time.perf_counter() - t0
-    return runs, walls, controllers
 
 
 def write_outputs(out: pathlib.Path, runs, rows, figures: bool = True):
@@ -226,7 +206,7 @@ def main(argv=None) -> int:
     if not figures:
         print(f"flexarm compare: skipped the figures: {missing_extra('matplotlib')}", file=sys.stderr)
     try:
-        runs, walls, controllers = run_available(args.t_final, args.dt, args.control_dt, args.max_torque, skip)
+        runs, walls, controllers = run_comparison(args.t_final, args.dt, args.control_dt, args.max_torque, skip=skip)
     except ValueError as e:
         parser.exit(2, f"flexarm compare: error: {e}\n")
     rows = metrics_rows(runs, args.max_torque)

@@ -32,14 +32,14 @@ FORMULATIONS = [("mbd", "newmark"), ("mbd", "hht"), ("lagrange", "RK45")]  # (mo
 ON_EVERY_FORMULATION = ("fl", "composite")
 
 
-def _controllers(control_dt, max_torque, params):
-    """Every controller of :data:`controllers.CONTROLLERS`, by short name, for the step to 90 degrees."""
+def _controllers(control_dt, max_torque, params, skip=()):
+    """The controllers of :data:`controllers.CONTROLLERS` but ``skip``, by short name, for the step to 90 degrees."""
     kw = dict(target=math.pi / 2, max_torque=max_torque, params=params, control_dt=control_dt)
-    return {name: make_controller(name, **kw) for name in CONTROLLERS}
+    return {name: make_controller(name, **kw) for name in CONTROLLERS if name not in skip}
 
 
 def run_comparison(t_final=DEFAULT_HORIZON, dt=1e-3, control_dt=DEFAULT_CONTROL_DT, max_torque=DEFAULT_MAX_TORQUE,
-                   params=ArmParameters()):
+                   params=ArmParameters(), skip=()):
     """Simulate every run of the comparison.
 
     Feedback linearization (``"fl"``) and composite control (``"composite"``) on each of
@@ -59,6 +59,9 @@ def run_comparison(t_final=DEFAULT_HORIZON, dt=1e-3, control_dt=DEFAULT_CONTROL_
         Torque limit of the controllers [N m] (default 20).
     params : ArmParameters, optional
         The arm, simulated and modelled by the controllers (default: the paper's).
+    skip : collection of str, optional
+        Short names of controllers left out (the optimal ones where CasADi is missing);
+        the other runs are the same, in the same order.
 
     Returns
     -------
@@ -67,17 +70,20 @@ def run_comparison(t_final=DEFAULT_HORIZON, dt=1e-3, control_dt=DEFAULT_CONTROL_
     walls : dict
         The same keys: wall-clock time of each simulation [s].
     controllers : dict
-        ``{name: Controller}`` for the seven short names.
+        ``{name: Controller}`` for the seven short names (less ``skip``).
 
     Raises
     ------
     ValueError
         For an input :func:`~flexarm_env.simulation.simulate` or a controller rejects.
     """
-    controllers = _controllers(control_dt, max_torque, params)
+    unknown = sorted(set(skip) - set(CONTROLLERS))
+    if unknown:
+        raise ValueError(f"skip names unknown controllers {unknown}; the controllers are {list(CONTROLLERS)}")
+    controllers = _controllers(control_dt, max_torque, params, skip)
     runs, walls = {}, {}
-    plan = [(c, m, i) for c in ON_EVERY_FORMULATION for m, i in FORMULATIONS]
-    plan += [(c, "mbd", "hht") for c in CONTROLLERS if c not in ON_EVERY_FORMULATION]
+    plan = [(c, m, i) for c in ON_EVERY_FORMULATION if c in controllers for m, i in FORMULATIONS]
+    plan += [(c, "mbd", "hht") for c in controllers if c not in ON_EVERY_FORMULATION]
     for name, model, integrator in plan:
         t0 = time.perf_counter()
         runs[(name, model, integrator)] = simulate(

@@ -135,18 +135,20 @@ def test_compare_runs_without_matplotlib_and_casadi(tmp_path, capsys, monkeypatc
 
 
 def test_compare_runs_the_same_plan_as_run_comparison_without_the_skipped(monkeypatch):
-    """The runs without the optimal baselines: run_comparison's, in its order, less those two."""
+    """The runs without the optimal baselines: run_comparison's, in its order, less those two;
+    an unknown name to skip is refused."""
     from agents import compare
     from controllers import compare as library
 
-    for module in (compare, library):
-        monkeypatch.setattr(module, "make_controller", lambda name, **kw: name)
-        monkeypatch.setattr(module, "simulate", lambda controller, *a, **k: f"run of {controller}")
+    monkeypatch.setattr(library, "make_controller", lambda name, **kw: name)
+    monkeypatch.setattr(library, "simulate", lambda controller, *a, **k: f"run of {controller}")
     full, _, _ = library.run_comparison(1.0, 1e-3, 5e-3, 20.0)
-    runs, walls, controllers = compare.run_available(1.0, 1e-3, 5e-3, 20.0, skip=compare.OPTIMAL_CONTROLLERS)
+    runs, walls, controllers = library.run_comparison(1.0, 1e-3, 5e-3, 20.0, skip=compare.OPTIMAL_CONTROLLERS)
     expected = {k: v for k, v in full.items() if k[0] not in ("time_optimal", "nmpc")}
     assert list(runs.items()) == list(expected.items()) and len(runs) == 9
     assert list(walls) == list(runs) and set(controllers) == {"fl", "composite", "pd", "zv", "zvd"}
+    with pytest.raises(ValueError, match="skip names unknown controllers"):
+        library.run_comparison(1.0, 1e-3, 5e-3, 20.0, skip=("nmcp",))
 
 
 def test_compare_two_link_says_it_skips_the_figure(tmp_path, capsys, monkeypatch):
