@@ -26,7 +26,7 @@ import signal
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from flexarm_env.envs.task import DEFAULT_MAX_TORQUE
+from flexarm_env.tasks.slew import DEFAULT_MAX_TORQUE
 
 from .model_files import write_metadata
 from .run_folder import RunFolder

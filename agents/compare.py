@@ -32,10 +32,10 @@ import numpy as np
 
 from controllers import TimeOptimalTracking, time_optimal_slew
 from controllers.compare import metrics_rows, run_comparison
-from flexarm_env.envs.config import TORQUE_RANGE
-from flexarm_env.envs.task import DEFAULT_CONTROL_DT, DEFAULT_MAX_TORQUE
 from flexarm_env.model import ArmParameters
 from flexarm_env.simulation.run import MAX_SAMPLES
+from flexarm_env.tasks.limits import TORQUE_RANGE
+from flexarm_env.tasks.slew import DEFAULT_CONTROL_DT, DEFAULT_MAX_TORQUE
 from flexarm_env.validation import MAX_SUBSTEPS, duration, real, steps_in, time_step
 
 from .cli import available, missing_extra, plain_text, plural

@@ -60,7 +60,7 @@ import time
 
 import numpy as np
 
-from flexarm_env.envs.task import DEFAULT_MAX_TORQUE
+from flexarm_env.tasks.slew import DEFAULT_MAX_TORQUE
 
 from .cli import available, missing_extra, missing_module, plain_text, plural
 from .config import ConfigError

@@ -19,7 +19,7 @@ import math
 import pathlib
 import sys
 
-from flexarm_env.envs.task import DEFAULT_MAX_TORQUE
+from flexarm_env.tasks.slew import DEFAULT_MAX_TORQUE
 
 from .config import ALGOS, ConfigError
 from .evaluate import make_env, rollout

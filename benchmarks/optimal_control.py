@@ -37,7 +37,7 @@ import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from flexarm_env.envs.task import DEFAULT_CONTROL_DT, DEFAULT_MAX_TORQUE  # noqa: E402
+from flexarm_env.tasks.slew import DEFAULT_CONTROL_DT, DEFAULT_MAX_TORQUE  # noqa: E402
 
 STEP = math.pi / 2
 MAX_TORQUE = DEFAULT_MAX_TORQUE  # [N m], FlexArm-v0's

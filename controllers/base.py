@@ -7,7 +7,7 @@ Every controller has two forms:
   formulation;
 * ``predict(obs, state=None, episode_start=None, deterministic=True) -> (action, state)``,
   Stable-Baselines3's policy interface, acting on FlexArm-v0 observations (full state,
-  decoded with the env's :class:`~flexarm_env.envs.task.ObservationSpec`), so that
+  decoded with the env's :class:`~flexarm_env.tasks.observation.ObservationSpec`), so that
   ``stable_baselines3.common.evaluation.evaluate_policy`` evaluates it like an agent.
 
 The output is saturated at ``max_torque``, as the environment clips its action.
@@ -44,8 +44,8 @@ import math
 
 import numpy as np
 
-from flexarm_env.envs.task import DEFAULT_CONTROL_DT, DEFAULT_MAX_TORQUE
 from flexarm_env.model import ArmParameters
+from flexarm_env.tasks.slew import DEFAULT_CONTROL_DT, DEFAULT_MAX_TORQUE
 from flexarm_env.validation import time_step
 
 from .arm_model import ArmModel

@@ -16,9 +16,9 @@ import time
 
 import numpy as np
 
-from flexarm_env.envs.task import DEFAULT_CONTROL_DT, DEFAULT_HORIZON, DEFAULT_MAX_TORQUE
 from flexarm_env.model import ArmParameters
 from flexarm_env.simulation import simulate
+from flexarm_env.tasks.slew import DEFAULT_CONTROL_DT, DEFAULT_HORIZON, DEFAULT_MAX_TORQUE
 
 from . import CONTROLLERS, make_controller
 from .metrics import step_metrics

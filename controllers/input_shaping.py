@@ -20,9 +20,9 @@ import numpy as np
 import scipy.linalg
 from scipy import optimize
 
-from flexarm_env.envs.task import DEFAULT_MAX_TORQUE
 from flexarm_env.model import ArmParameters
 from flexarm_env.model.lagrange import LagrangeModel
+from flexarm_env.tasks.slew import DEFAULT_MAX_TORQUE
 
 from .base import Controller
 

@@ -34,8 +34,8 @@ import math
 import numpy as np
 
 # The settling band is the task's, defined once: the env's reward charges the time outside it.
-from flexarm_env.envs.task import ANGLE_BAND_FRACTION as ANGLE_BAND  # fraction of the step
-from flexarm_env.envs.task import TIP_BAND, angle_band  # [m]; band [rad] of a step
+from flexarm_env.tasks.slew import ANGLE_BAND_FRACTION as ANGLE_BAND  # fraction of the step
+from flexarm_env.tasks.slew import TIP_BAND, angle_band  # [m]; band [rad] of a step
 
 __all__ = ["ANGLE_BAND", "METRIC_UNITS", "TIP_BAND", "joint_step_metrics", "step_metrics", "torque_variation_floor"]
 

@@ -38,9 +38,9 @@ import math
 
 import numpy as np
 
-from flexarm_env.envs.two_link_config import DEFAULT_CONTROL_DT, DEFAULT_MAX_TORQUES, DEFAULT_PARAMETERS
 from flexarm_env.model.two_link import TwoLinkParameters, two_link_arm
 from flexarm_env.model.two_link_lagrange import TwoLinkLagrangeModel
+from flexarm_env.tasks.reach import DEFAULT_CONTROL_DT, DEFAULT_MAX_TORQUES, DEFAULT_PARAMETERS
 from flexarm_env.validation import real, time_step
 
 from .lqr import sampled_lqr

@@ -40,9 +40,9 @@ import warnings
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from flexarm_env.envs.task import DEFAULT_MAX_TORQUE
 from flexarm_env.model import ArmParameters
 from flexarm_env.model.lagrange import LagrangeModel
+from flexarm_env.tasks.slew import DEFAULT_MAX_TORQUE
 from flexarm_env.validation import real, time_step
 
 from . import cache as solution_cache

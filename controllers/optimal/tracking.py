@@ -37,7 +37,8 @@ import math
 import numpy as np
 import scipy.linalg
 
-from flexarm_env.envs.task import DEFAULT_MAX_TORQUE, ObservationSpec
+from flexarm_env.tasks.observation import ObservationSpec
+from flexarm_env.tasks.slew import DEFAULT_MAX_TORQUE
 from flexarm_env.validation import duration, steps_in
 
 from ..base import Controller

@@ -17,14 +17,13 @@ import numpy as np
 
 from ..model.parameters import PARAMETER_RANGES, ArmParameters
 from ..simulation import ODE_METHODS, make_integrator
+from ..tasks.limits import TORQUE_RANGE
+from ..tasks.slew import ANGLE_ERROR_BOUND, DEFAULT_CONTROL_DT, DEFAULT_HORIZON, DEFAULT_MAX_TORQUE
 from ..validation import MAX_DURATION, MAX_STEP, MAX_SUBSTEPS, MIN_STEP, integer, real
 from .env_arguments import MAX_NOISE, EpisodeTiming, check_observation
-from .task import ANGLE_ERROR_BOUND, DEFAULT_CONTROL_DT, DEFAULT_HORIZON, DEFAULT_MAX_TORQUE
 
 __all__ = ["FlexArmConfig", "RESET_OPTIONS", "TORQUE_RANGE", "MAX_WEIGHT", "MAX_NOISE", "MAX_EXAGGERATION"]
 
-#: max_torque [N m]: a micro-actuator to beyond the largest electric joint drives (1e5 N m).
-TORQUE_RANGE = (1e-6, 1e6)
 #: Reward weights: at most 1e6, so that a week at the state bounds costs below 1e16.
 MAX_WEIGHT = 1e6
 #: render_exaggeration: 1e4 draws a 10 um vibration 10 cm tall.

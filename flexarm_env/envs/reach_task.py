@@ -11,13 +11,25 @@ the terminal step pays and what ``info`` holds. The tables are in
 from __future__ import annotations
 
 import collections.abc
-import dataclasses
 from typing import NamedTuple
 
 import numpy as np
 
 from .._jit import cached_njit
 from ..model.two_link import LINKS
+from ..tasks.observation import ObservationSpec2, check_bounds
+from ..tasks.reach import (
+    ANGLE_BAND_FRACTION,
+    ANGLE_SCALE,
+    JOINT_ANGLE_BOUND,
+    MIN_ANGLE_BAND,
+    MODAL_RATE_FACTOR,
+    RATE_BOUND,
+    RATE_SCALE,
+    TIP_BAND,
+    TIP_BOUND,
+    TIP_SCALE,
+)
 from .sensors import (
     ACCEL_BOUND,
     ACCEL_NOISE,
@@ -28,20 +40,15 @@ from .sensors import (
     STRAIN_NOISE,
     STRAIN_SCALE,
 )
-from .task import ANGLE_BAND_FRACTION, ANGLE_SCALE, MIN_ANGLE_BAND, TIP_BAND, TIP_SCALE, check_bounds
-from .two_link_config import JOINT_ANGLE_BOUND, RESET_OPTIONS, FlexArm2Config, check_joint_steps, joint_pair
+from .two_link_config import RESET_OPTIONS, FlexArm2Config, check_joint_steps, joint_pair
 
 __all__ = ["ReachTask", "ObservationSpec2", "ReachArrays", "evaluate_reach", "REWARD_TERMS", "BOUND_NAMES",
            "INFO_KEYS", "SENSOR_NAMES", "READOUT"]
 
 REWARD_TERMS = ("angle", "tip", "rate", "torque", "settle")
 BOUND_NAMES = ("", "angle error", "joint rate", "modal coordinate", "modal rate", "tip deflection")
-RATE_SCALE = 1.0  # [rad/s]
-RATE_BOUND = 10.0  # [rad/s]
-#: Either tip beyond 0.15 m (30 % of a link) ends the episode: far past the deflections where the
-#: second-order foreshortening is accurate (test_two_link_geometry: 1e-3 at 5 %).
-TIP_BOUND = 0.15  # [m]
-MODAL_RATE_FACTOR = 10.0
+# The scales, bounds and bands of the reach (RATE_SCALE, RATE_BOUND, TIP_BOUND, MODAL_RATE_FACTOR, ...) are
+# defined in flexarm_env.tasks.reach; the observation's layout (ObservationSpec2) in flexarm_env.tasks.observation.
 SENSOR_NAMES = ("shoulder_error", "elbow_error", "shoulder_rate", "elbow_rate", "link1_root_strain",
                 "link2_root_strain", "link1_tip_accel", "link2_tip_accel", "shoulder_target", "elbow_target")
 #: The entries of the read-out row :func:`evaluate_reach` writes.
@@ -50,24 +57,6 @@ READOUT = ("shoulder_angle", "elbow_angle", "shoulder_rate", "elbow_rate", "link
 INFO_KEYS = ("time", "joint_angles", "joint_rates", "tip_deflections", "tip_position", "torques", "target",
              "multipliers", "constraint_residual", "settled", *(f"reward_{n}" for n in REWARD_TERMS),
              "reward_termination", "out_of_bounds", "simulation_error")
-
-
-@dataclasses.dataclass(frozen=True)
-class ObservationSpec2:
-    """Scales and bounds of FlexArm2-v0's observation (state or sensors); :meth:`decode` inverts it."""
-
-    names: tuple
-    scales: np.ndarray
-    bounds: np.ndarray  # [observation units]: the space is [-bounds, bounds]
-
-    @property
-    def dim(self) -> int:
-        return len(self.scales)
-
-    def decode(self, obs) -> dict:
-        """Physical values (SI) by name from an observation (or a batch of them, last axis)."""
-        v = np.asarray(obs, dtype=float) * self.scales
-        return {name: v[..., i] for i, name in enumerate(self.names)}
 
 
 class ReachArrays(NamedTuple):

@@ -1,133 +1,51 @@
-"""The slew task's numbers: observation scales and bounds, reward terms, state bounds.
+"""The slew task's per-step numbers: observation, reward terms, state bounds, compiled.
 
 What they are is written once, in :class:`~flexarm_env.envs.flexarm.FlexArmEnv`'s docstring
-(sections Observation Space, Rewards, Episode End); here are their constants and the
-compiled functions that compute them per step from the physical state, on arrays, so that
-the single environment and the batched one share the same numbers. The task object that
-uses them is :class:`~flexarm_env.envs.slew_task.SlewTask`.
+(sections Observation Space, Rewards, Episode End); their constants (scales, bounds, bands,
+defaults) and the observation's layout (:class:`~flexarm_env.tasks.observation.ObservationSpec`)
+are defined in the tasks layer (:mod:`flexarm_env.tasks.slew`, :mod:`flexarm_env.tasks.observation`)
+and re-exported here. Here are the reward weights and the compiled functions that compute
+the per-step values from the physical state, on arrays, so that the single environment and
+the batched one share the same numbers. The task object that uses them is
+:class:`~flexarm_env.envs.slew_task.SlewTask`.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 
 from .._jit import cached_njit
-from ..model.lagrange import LagrangeModel
-from ..model.parameters import ArmParameters
 from ..simulation.arm import ArmCoordinates
+from ..tasks.observation import ObservationSpec, check_bounds
+from ..tasks.slew import (
+    ANGLE_BAND_FRACTION,
+    ANGLE_ERROR_BOUND,
+    ANGLE_SCALE,
+    DEFAULT_CONTROL_DT,
+    DEFAULT_HORIZON,
+    DEFAULT_MAX_TORQUE,
+    MAX_EPISODE_STEPS,
+    MIN_ANGLE_BAND,
+    RATE_BOUND,
+    RATE_SCALE,
+    TIP_BAND,
+    TIP_BOUND,
+    TIP_SCALE,
+    angle_band,
+)
 
 __all__ = [
     "ObservationSpec", "RewardWeights", "evaluate_task", "scale_and_clip", "check_bounds", "DEFAULT_MAX_TORQUE",
-    "DEFAULT_HORIZON", "DEFAULT_CONTROL_DT", "MAX_EPISODE_STEPS", "REWARD_TERMS", "BOUND_NAMES",
+    "DEFAULT_HORIZON", "DEFAULT_CONTROL_DT", "MAX_EPISODE_STEPS", "REWARD_TERMS", "BOUND_NAMES", "ANGLE_SCALE",
+    "RATE_SCALE", "TIP_SCALE", "ANGLE_ERROR_BOUND", "RATE_BOUND", "TIP_BOUND", "TIP_BAND", "ANGLE_BAND_FRACTION",
+    "MIN_ANGLE_BAND", "angle_band",
 ]
 
 REWARD_TERMS = ("angle", "tip", "rate", "torque", "settle")
 #: Reason codes returned by :func:`evaluate_task` (0: inside all bounds).
 BOUND_NAMES = ("", "angle error", "joint rate", "modal coordinate", "modal rate", "tip deflection")
-
-#: Episode length [s] and control period [s] of FlexArm-v0, and the steps they make (its registration's
-#: max_episode_steps).
-DEFAULT_HORIZON = 3.0
-DEFAULT_CONTROL_DT = 5e-3
-MAX_EPISODE_STEPS = round(DEFAULT_HORIZON / DEFAULT_CONTROL_DT)
-#: Torque at action 1 [N m]: the time-optimal 90 degree slew takes 0.49 s, 2.5 periods of mode 1.
-DEFAULT_MAX_TORQUE = 20.0
-ANGLE_SCALE = math.pi / 2  # [rad]
-RATE_SCALE = 10.0  # [rad/s]
-TIP_SCALE = 0.01  # [m]
-ANGLE_ERROR_BOUND = 2 * math.pi  # [rad]
-RATE_BOUND = 20.0  # [rad/s]
-TIP_BOUND = 0.25  # [m]
-TIP_BAND = 1e-3  # [m]
-ANGLE_BAND_FRACTION = 0.02
-MIN_ANGLE_BAND = 1e-3  # [rad]
-
-
-def check_bounds(bounds: np.ndarray, names, inputs: str) -> None:
-    """ValueError unless every observation bound is a positive, finite float32 number.
-
-    ``inputs`` names the arguments the bounds came from, for the message.
-    """
-    f32 = np.finfo(np.float32)
-    bad = ~((bounds >= f32.tiny) & (bounds <= f32.max))  # NaN fails both
-    if bad.any():
-        which = {names[i]: float(bounds[i]) for i in np.flatnonzero(bad)}
-        raise ValueError(
-            f"the observation bounds {which} (in observation units) are not positive finite float32 numbers "
-            f"for {inputs}: the observation scales of this arm are out of range"
-        )
-
-
-@dataclasses.dataclass(frozen=True)
-class ObservationSpec:
-    """Scales and bounds of the full-state observation; :meth:`decode` inverts it."""
-
-    n_modes: int
-    scales: np.ndarray  # (dim,)
-    bounds: np.ndarray  # (dim,) symmetric: the space is [-bounds, bounds]
-    q_bound: np.ndarray  # (n,) [m]
-    qd_bound: np.ndarray  # (n,) [m/s]
-    names: tuple
-
-    @staticmethod
-    def for_arm(params: ArmParameters, max_torque: float) -> ObservationSpec:
-        lag = LagrangeModel(params)
-        n = params.n_modes
-        omega = np.sqrt(np.diag(lag.K) / np.diag(lag.M_ff))
-        q_s = np.abs(np.linalg.solve(lag.K, lag.s)) * max_torque / params.rigid_inertia
-        q_bound = TIP_BOUND * np.sqrt(lag.K[0, 0] / np.diag(lag.K))
-        qd_bound = omega * q_bound
-        scales = np.concatenate([[ANGLE_SCALE, RATE_SCALE], q_s, omega * q_s, [TIP_SCALE, ANGLE_SCALE]])
-        with np.errstate(all="ignore"):  # a zero or infinite scale is reported below
-            bounds = np.concatenate(
-                [[ANGLE_ERROR_BOUND, RATE_BOUND], q_bound, qd_bound, [TIP_BOUND, ANGLE_ERROR_BOUND]]
-            ) / scales
-        names = (
-            ("angle_error", "joint_rate")
-            + tuple(f"q{i + 1}" for i in range(n))
-            + tuple(f"q{i + 1}_rate" for i in range(n))
-            + ("tip_deflection", "target")
-        )
-        check_bounds(bounds, names, f"max_torque = {max_torque!r} and {params!r}")
-        return ObservationSpec(n, scales, bounds, q_bound, qd_bound, names)
-
-    @property
-    def dim(self) -> int:
-        return len(self.scales)
-
-    def observed(self, n_observed: int) -> tuple[ObservationSpec, np.ndarray | None]:
-        """The spec of the observation that keeps the first ``n_observed`` modes, and the
-        indices of its entries in this one's (None: all kept).
-
-        Clamped-mass modes do not depend on how many are kept, so the kept entries mean
-        and scale exactly what they do in an arm simulated with ``n_observed`` modes.
-        """
-        n, m = self.n_modes, int(n_observed)
-        if not 1 <= m <= n:
-            raise ValueError(f"n_observed must be in [1, {n}], got {n_observed!r}")
-        if m == n:
-            return self, None
-        index = np.r_[0, 1, 2 : 2 + m, 2 + n : 2 + n + m, 2 + 2 * n, 3 + 2 * n]
-        spec = ObservationSpec(m, self.scales[index].copy(), self.bounds[index].copy(), self.q_bound[:m].copy(),
-                               self.qd_bound[:m].copy(), tuple(self.names[i] for i in index))
-        return spec, index
-
-    def decode(self, obs) -> dict:
-        """Physical values (SI) from an observation (or a batch of them, last axis)."""
-        v = np.asarray(obs, dtype=float) * self.scales
-        n = self.n_modes
-        target = v[..., 3 + 2 * n]
-        return {
-            "theta": v[..., 0] + target,
-            "theta_dot": v[..., 1],
-            "q": v[..., 2 : 2 + n],
-            "q_dot": v[..., 2 + n : 2 + 2 * n],
-            "tip_deflection": v[..., 2 + 2 * n],
-            "target": target,
-        }
 
 
 @dataclasses.dataclass(frozen=True)
@@ -155,11 +73,6 @@ class RewardWeights:
         head = [self.angle_weight, self.tip_weight, self.rate_weight, self.torque_weight, self.settle_weight,
                 max_torque, control_dt]
         return np.concatenate([head, spec.scales, spec.bounds, spec.q_bound, spec.qd_bound])
-
-
-def angle_band(target: float, initial_angle: float) -> float:
-    """The settling band of the angle: 2 % of the commanded step, at least 1e-3 rad."""
-    return max(ANGLE_BAND_FRACTION * abs(target - initial_angle), MIN_ANGLE_BAND)
 
 
 @cached_njit

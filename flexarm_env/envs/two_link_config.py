@@ -33,22 +33,26 @@ import numpy as np
 
 from ..model.two_link import TwoLinkParameters
 from ..simulation import make_integrator
+from ..tasks.limits import TORQUE_RANGE
+from ..tasks.reach import (
+    DEFAULT_CONTROL_DT,
+    DEFAULT_HORIZON,
+    DEFAULT_MAX_TORQUES,
+    DEFAULT_PARAMETERS,
+    JOINT_ANGLE_BOUND,
+    JOINTS,
+    MAX_EPISODE_STEPS,
+)
 from ..validation import MAX_DURATION, MAX_STEP, MAX_SUBSTEPS, MIN_STEP, real
-from .config import MAX_WEIGHT, TORQUE_RANGE
+from .config import MAX_WEIGHT
 from .env_arguments import MAX_NOISE, EpisodeTiming, check_observation
 
 __all__ = ["FlexArm2Config", "DEFAULT_PARAMETERS", "DEFAULT_MAX_TORQUES", "DEFAULT_HORIZON", "DEFAULT_CONTROL_DT",
            "MAX_EPISODE_STEPS", "RESET_OPTIONS", "WEIGHTS", "JOINT_ANGLE_BOUND", "JOINTS", "check_joint_steps"]
 
-DEFAULT_PARAMETERS = TwoLinkParameters(stator_inertia=1e-2, n_modes=(2, 2))
-DEFAULT_MAX_TORQUES = (0.3, 0.1)  # [N m] shoulder, elbow
-DEFAULT_HORIZON = 8.0  # [s]
-DEFAULT_CONTROL_DT = 0.01  # [s]
-MAX_EPISODE_STEPS = round(DEFAULT_HORIZON / DEFAULT_CONTROL_DT)
-#: Joint angles, targets and their errors stay within +-2 pi [rad].
-JOINT_ANGLE_BOUND = 2 * math.pi
+# DEFAULT_PARAMETERS, DEFAULT_MAX_TORQUES, DEFAULT_HORIZON, DEFAULT_CONTROL_DT, MAX_EPISODE_STEPS, JOINTS and
+# JOINT_ANGLE_BOUND are the reach task's, defined in flexarm_env.tasks.reach (re-exported here).
 RESET_OPTIONS = ("target", "initial")
-JOINTS = ("shoulder", "elbow")
 WEIGHTS = ("angle_weight", "tip_weight", "rate_weight", "torque_weight", "settle_weight")
 
 
