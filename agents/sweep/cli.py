@@ -21,7 +21,8 @@ files:
   rliable, rliable.png / rliable.csv. A sweep folder is never overwritten.
 
 interruption:
-  Ctrl-C stops the sweep (Ray Tune saves its state; a training run keeps its resume points).
+  Ctrl-C (SIGINT) or SIGTERM stops the sweep: every running trial saves a resume point, as
+  flexarm train does, and Ray Tune saves its state (a second Ctrl-C stops at once).
   'flexarm sweep CONFIG.yml --resume' continues it: finished runs are not trained again,
   unfinished ones continue from their newest resume point, failed ones are retried.
 

@@ -29,6 +29,12 @@ configuration is trained on every seed (inside one trial) and scored by the medi
 proposals depend on the order in which results arrive)::
 
     search: {algorithm: optuna, num_samples: 16, metric: return, mode: max, seed: 0}
+
+Every number has a range (:data:`LIMITS` and the constants below it), checked here: a sweep
+that could not run (a network that does not fit in memory, 10**10 runs, a fraction of a CPU
+Ray cannot schedule) is refused with the field, the value and the range. The file itself is
+read with limits (:func:`read_config_yaml`): its size, its nesting, and what its YAML aliases
+expand to (a few hundred bytes of anchors can expand to 10**9 values).
 """
 
 from __future__ import annotations
@@ -44,10 +50,11 @@ import math
 import numbers
 import pathlib
 
-from ..config import ALGOS, TRAINER_KEYS, ConfigError, positive_int, read_yaml
+from ..config import ALGOS, TRAINER_KEYS, ConfigError, load_yaml
 from ..model_files import ENV_IDS, TWO_LINK_ENV_IDS
 
-__all__ = ["SweepConfig", "RunSpec", "SearchSpec", "load_sweep_config", "parse_sweep_config", "SEARCH_METRICS"]
+__all__ = ["SweepConfig", "RunSpec", "SearchSpec", "load_sweep_config", "parse_sweep_config", "SEARCH_METRICS",
+           "read_config_yaml", "load_plain_yaml", "LIMITS", "HYPER_LIMITS"]
 
 ENV_SHORT = {"FlexArm-v0": "scratch", "FlexArmResidual-v0": "residual", "FlexArm2-v0": "two_link_scratch",
              "FlexArm2Residual-v0": "two_link_residual"}
@@ -59,6 +66,36 @@ DISTRIBUTIONS = ("loguniform", "uniform", "randint", "choice")
 SEARCH_KEYS = ("algorithm", "num_samples", "metric", "mode", "seed")
 #: Metrics a search may optimise (finite by construction: an unsettled step scores 2 x the episode).
 SEARCH_METRICS = ("return", "settling_score", "peak_tip_deflection", "worst_settling_score")
+
+#: Reading a config file: its size [bytes] (the shipped ones are 1-3 kB), how deep its mappings
+#: and lists nest, and how many values it holds once its YAML aliases are expanded.
+MAX_CONFIG_BYTES = 64 * 1024
+MAX_DEPTH = 32
+MAX_NODES = 100_000
+MAX_NAME = 100  # characters of the sweep's name (its folder)
+MAX_SEEDS = 1000  # seeds of a sweep
+MAX_VALUES = 1000  # values of one grid axis or choice
+MAX_RUNS = 10_000  # runs of a sweep: configurations x seeds (a search: samples x seeds)
+MAX_TIMESTEPS = 10**9  # env steps of a run: about 12 days at 1000 steps/s
+SEED_MAX = 2**32 - 1  # numpy's and torch's seeds
+#: cpus_per_trial: Ray's resources have a resolution of 1e-4; a trial runs on one node.
+MIN_CPUS, MAX_CPUS = 1e-4, 256
+#: policy_kwargs.net_arch: layers and width of a network, and its parameters (a trial holds
+#: several networks, their targets and their optimizer state in memory; the project's are 256 x 256,
+#: about 80 000 parameters). The parameters are counted for an observation of NET_INPUTS entries.
+MAX_LAYERS = 64
+MAX_WIDTH = 100_000
+MAX_NET_PARAMETERS = 10_000_000
+NET_INPUTS = 64
+#: The integer fields of a sweep and their range [low, high].
+LIMITS = {"timesteps": (1, MAX_TIMESTEPS), "eval_freq": (1, MAX_TIMESTEPS), "max_concurrent": (1, MAX_RUNS),
+          "max_failures": (0, 100), "keep_buffers": (0, 1000), "bootstrap_samples": (1, 100_000),
+          "search.num_samples": (1, MAX_RUNS), "search.seed": (0, SEED_MAX)}
+#: Hyperparameters (of the sweep's tables) that size a run's memory or time, and their range.
+HYPER_LIMITS = {"n_timesteps": (1, MAX_TIMESTEPS), "learning_starts": (0, MAX_TIMESTEPS),
+                "train_freq": (1, MAX_TIMESTEPS), "target_update_interval": (1, MAX_TIMESTEPS),
+                "buffer_size": (1, 10_000_000), "batch_size": (1, 1_000_000), "n_steps": (1, 1_000_000),
+                "n_envs": (1, 1024), "n_epochs": (1, 1000), "gradient_steps": (1, 10_000), "policy_delay": (1, 10_000)}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -172,13 +209,109 @@ def _grid(table: dict) -> list[dict]:
     return combos
 
 
+# -- reading a config file, with limits -------------------------------------------------------------
+def _yaml_problem(e) -> str:
+    """A YAML error in one line: the problem and where."""
+    mark = getattr(e, "problem_mark", None)
+    problem = getattr(e, "problem", None) or (str(e).splitlines() or [type(e).__name__])[0]
+    return problem + (f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else "")
+
+
+def check_yaml_shape(text: str, where: str, max_depth: int = MAX_DEPTH, max_nodes: int = MAX_NODES) -> None:
+    """Refuse, from YAML's event stream (before anything is built), a document nested more than
+    ``max_depth`` deep, holding more than ``max_nodes`` values once its aliases are expanded, or
+    with an alias inside its own anchor (a recursive structure)."""
+    import yaml
+
+    from ..config import YamlLoader
+
+    stack = []  # [values so far, anchor] of each open mapping or list
+    sizes: dict = {}  # anchor -> the values an alias to it stands for
+    total = 0
+
+    def add(n: int) -> None:
+        nonlocal total
+        if stack:
+            stack[-1][0] += n
+            count = stack[-1][0]
+        else:
+            total += n
+            count = total
+        if count > max_nodes:
+            raise ConfigError(f"{where}: its YAML aliases expand to more than {max_nodes} values (an alias bomb?); "
+                              "write the values out")
+
+    try:
+        for event in yaml.parse(text, Loader=YamlLoader):
+            if isinstance(event, (yaml.SequenceStartEvent, yaml.MappingStartEvent)):
+                if len(stack) >= max_depth:
+                    raise ConfigError(f"{where}: mappings and lists nested more than {max_depth} deep")
+                stack.append([1, event.anchor])
+            elif isinstance(event, yaml.CollectionEndEvent):
+                n, anchor = stack.pop()
+                if anchor is not None:
+                    sizes[anchor] = n
+                add(n)
+            elif isinstance(event, yaml.ScalarEvent):
+                if event.anchor is not None:
+                    sizes[event.anchor] = 1
+                add(1)
+            elif isinstance(event, yaml.AliasEvent):
+                if any(anchor == event.anchor for _, anchor in stack):
+                    raise ConfigError(f"{where}: the YAML alias *{event.anchor} is inside its own anchor (a recursive "
+                                      "structure)")
+                add(sizes.get(event.anchor, 1))
+    except yaml.YAMLError as e:
+        raise ConfigError(f"malformed YAML in {where}: {_yaml_problem(e)}") from None
+
+
+def load_plain_yaml(text: str, where: str, max_depth: int = MAX_DEPTH, max_nodes: int = MAX_NODES):
+    """The YAML document ``text`` (:func:`agents.config.load_yaml`: safe, YAML 1.2 floats) once
+    :func:`check_yaml_shape` passed; any problem is a one-line :class:`ConfigError` naming ``where``."""
+    import yaml
+
+    check_yaml_shape(text, where, max_depth, max_nodes)
+    try:
+        return load_yaml(text)
+    except yaml.YAMLError as e:
+        raise ConfigError(f"malformed YAML in {where}: {_yaml_problem(e)}") from None
+    except RecursionError:  # not reached after check_yaml_shape; kept as the last guard
+        raise ConfigError(f"{where}: mappings and lists nested too deep") from None
+
+
+def read_config_yaml(path, kind: str = "sweep config", max_bytes: int = MAX_CONFIG_BYTES, **limits):
+    """The YAML document in ``path``, read with limits (its size, then :func:`load_plain_yaml`);
+    a missing, unreadable, oversize, binary or malformed file is a one-line :class:`ConfigError`."""
+    path = pathlib.Path(path)
+    where = f"{kind} {str(path)!r}"
+    try:
+        if not path.is_file():
+            raise ConfigError(f"{where} not found")
+        size = path.stat().st_size
+        if size > max_bytes:
+            raise ConfigError(f"{where} is {size} bytes: more than the {max_bytes} bytes a {kind} may have")
+        with open(path, "rb") as fh:
+            data = fh.read(max_bytes + 1)
+        if len(data) > max_bytes:
+            raise ConfigError(f"{where} is more than the {max_bytes} bytes a {kind} may have")
+        text = data.decode("utf-8")
+    except UnicodeDecodeError:
+        raise ConfigError(f"{where} is not UTF-8 text (a binary file?)") from None
+    except OSError as e:
+        raise ConfigError(f"{where} cannot be read: {e.strerror or e}") from None
+    return load_plain_yaml(text, where, **limits)
+
+
+# -- checks ---------------------------------------------------------------------------------------
 def _unknown(kind: str, key, known) -> ConfigError:
     close = difflib.get_close_matches(str(key), [str(k) for k in known], n=1)
     hint = f" (did you mean {close[0]!r}?)" if close else ""
     return ConfigError(f"unknown {kind} {key!r}{hint}; known: {', '.join(map(str, known))}")
 
 
-def _list(raw: dict, key: str, default=None) -> list:
+def _list(raw: dict, key: str, default=None, names: bool = False) -> list:
+    """The list ``raw[key]`` (a single value is a list of one): not empty, no repeats, at most
+    :data:`MAX_VALUES` long (:data:`MAX_SEEDS` seeds); ``names``: each a string."""
     value = raw.get(key, default)
     if value is None:
         raise ConfigError(f"{key!r} is required")
@@ -186,20 +319,91 @@ def _list(raw: dict, key: str, default=None) -> list:
         value = [value]
     if not value:
         raise ConfigError(f"{key!r} is empty: a sweep needs at least one value")
+    most = MAX_SEEDS if key == "seeds" else MAX_VALUES
+    if len(value) > most:
+        raise ConfigError(f"{key} has {len(value)} {key if key == 'seeds' else 'values'}: a sweep takes [1, {most}]")
+    if names:
+        for v in value:
+            if not isinstance(v, str):
+                raise ConfigError(f"{key} must be a list of names, got {v!r} in it")
     if len(set(map(repr, value))) != len(value):
         raise ConfigError(f"{key!r} repeats a value: {value}")
     return value
 
 
-def _check_finite(where: str, value) -> None:
+def _check_finite(where: str, value, depth: int = 0) -> None:
+    """No NaN or infinity anywhere in ``value``, and no deeper nesting than :data:`MAX_DEPTH`
+    (a mapping given in Python, maybe circular, is not checked by the YAML reader)."""
     if isinstance(value, float) and not math.isfinite(value):
         raise ConfigError(f"{where} is {value!r}: not a finite number")
+    if isinstance(value, (dict, list)) and depth >= MAX_DEPTH:
+        raise ConfigError(f"{where.split('.')[0]}: mappings and lists nested more than {MAX_DEPTH} deep")
     if isinstance(value, dict):
         for k, v in value.items():
-            _check_finite(f"{where}.{k}", v)
+            _check_finite(f"{where}.{k}", v, depth + 1)
     if isinstance(value, list):
         for i, v in enumerate(value):
-            _check_finite(f"{where}[{i}]", v)
+            _check_finite(f"{where}[{i}]", v, depth + 1)
+
+
+def _int_in(name: str, value, allow_none: bool = False) -> int | None:
+    """``value`` as an integer in :data:`LIMITS`'s range of ``name``; anything else names the
+    field, the value and the range."""
+    if value is None and allow_none:
+        return None
+    low, high = LIMITS[name]
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or not low <= value <= high:
+        raise ConfigError(f"{name} must be an integer in [{low}, {high}], got {value!r}")
+    return int(value)
+
+
+def _candidates(value) -> list:
+    """The values a table entry takes: a grid's or a choice's values, a distribution's bounds."""
+    if _is_spec(value):
+        arg = next(iter(value.values()))
+        return list(arg) if isinstance(arg, list) else [arg]
+    return [value]
+
+
+def _check_net_arch(where: str, arch) -> None:
+    """``policy_kwargs.net_arch``: layer widths (or ``{pi: [...], qf/vf: [...]}``) of networks
+    that fit in memory (:data:`MAX_LAYERS`, :data:`MAX_WIDTH`, :data:`MAX_NET_PARAMETERS`)."""
+    nets = list(arch.items()) if isinstance(arch, dict) else [(None, arch)]
+    for key, layers in nets:
+        name = where if key is None else f"{where}.{key}"
+        if not isinstance(layers, list):
+            raise ConfigError(f"{name} must be a list of layer widths (or {{pi: [...], qf: [...]}}), got {layers!r}")
+        if len(layers) > MAX_LAYERS:
+            raise ConfigError(f"{name} has {len(layers)} layers: a network may have [0, {MAX_LAYERS}] layers")
+        for width in layers:
+            if isinstance(width, bool) or not isinstance(width, numbers.Integral) or not 1 <= width <= MAX_WIDTH:
+                raise ConfigError(f"{name}: a layer width must be an integer in [1, {MAX_WIDTH}], got {width!r} "
+                                  f"(in {layers!r})")
+        sizes = [NET_INPUTS, *layers, 1]
+        parameters = sum((a + 1) * b for a, b in zip(sizes[:-1], sizes[1:]))
+        if parameters > MAX_NET_PARAMETERS:
+            raise ConfigError(f"{name} {layers!r} has about {parameters:.2g} parameters: a sweep's network may have "
+                              f"at most {MAX_NET_PARAMETERS} parameters, in [1, {MAX_NET_PARAMETERS}] (a trial holds "
+                              "several networks and their optimizer state in memory)")
+
+
+def _check_hyper_limits(where: str, name: str, value) -> None:
+    """Every value ``name`` may take within its range (:data:`HYPER_LIMITS`); the networks of
+    ``policy_kwargs`` within :func:`_check_net_arch`'s. Other values are SB3's to check."""
+    for v in _candidates(value):
+        if name in HYPER_LIMITS:
+            n = v[0] if name == "train_freq" and isinstance(v, list) and v else v
+            if isinstance(n, numbers.Real) and not isinstance(n, bool) and not (name == "gradient_steps" and n == -1):
+                low, high = HYPER_LIMITS[name]
+                if not low <= n <= high:
+                    extra = " (or -1: one per env step)" if name == "gradient_steps" else ""
+                    raise ConfigError(f"{where} must be in [{low}, {high}]{extra}, got {n!r}")
+        if name == "policy_kwargs" and isinstance(v, dict) and "net_arch" in v:
+            _check_net_arch(f"{where}.net_arch", v["net_arch"])
+
+
+def _grid_size(table: dict) -> int:
+    return math.prod(len(v[GRID]) for v in table.values() if _is_spec(v) and GRID in v)
 
 
 def _check_spec(where: str, value, search: bool) -> None:
@@ -212,6 +416,8 @@ def _check_spec(where: str, value, search: bool) -> None:
                               f"({', '.join(DISTRIBUTIONS)}), not a grid")
         if not isinstance(arg, list) or not arg:
             raise ConfigError(f"{where}: the grid is empty (give a non-empty list)")
+        if len(arg) > MAX_VALUES:
+            raise ConfigError(f"{where}: the grid has {len(arg)} values: a grid axis takes [1, {MAX_VALUES}]")
         if len(set(map(repr, arg))) != len(arg):
             raise ConfigError(f"{where}: the grid repeats a value: {arg}")
         return
@@ -221,6 +427,8 @@ def _check_spec(where: str, value, search: bool) -> None:
     if kind == "choice":
         if not isinstance(arg, list) or not arg:
             raise ConfigError(f"{where}: choice needs a non-empty list")
+        if len(arg) > MAX_VALUES:
+            raise ConfigError(f"{where}: the choice has {len(arg)} values: a choice takes [1, {MAX_VALUES}]")
         return
     if (not isinstance(arg, list) or len(arg) != 2
             or not all(isinstance(a, numbers.Real) and not isinstance(a, bool) for a in arg) or not arg[0] < arg[1]):
@@ -252,22 +460,19 @@ def _parse_search(raw, algos, env_ids) -> SearchSpec | None:
         if k not in SEARCH_KEYS:
             raise _unknown("search key", k, SEARCH_KEYS)
     algorithm = search.get("algorithm", "optuna")
-    if algorithm != "optuna":
+    if not isinstance(algorithm, str) or algorithm != "optuna":
         raise ConfigError(f"search.algorithm must be 'optuna' (Ray Tune's OptunaSearch), got {algorithm!r}")
     metric = search.get("metric", "return")
-    if metric not in SEARCH_METRICS:
+    if not isinstance(metric, str) or metric not in SEARCH_METRICS:
         raise _unknown("search metric", metric, SEARCH_METRICS)
     mode = search.get("mode", "max" if metric == "return" else "min")
-    if mode not in ("min", "max"):
+    if not isinstance(mode, str) or mode not in ("min", "max"):
         raise ConfigError(f"search.mode must be 'min' or 'max', got {mode!r}")
     if len(algos) != 1 or len(env_ids) != 1:
         raise ConfigError("a search explores one algorithm on one env id (its space is that algorithm's): "
                           f"got algos {algos} and env_ids {env_ids}")
-    seed = search.get("seed", 0)
-    if isinstance(seed, bool) or not isinstance(seed, numbers.Integral):
-        raise ConfigError(f"search.seed must be an integer, got {seed!r}")
-    return SearchSpec(algorithm, positive_int("search.num_samples", search.get("num_samples")), metric, mode,
-                      int(seed))
+    seed = _int_in("search.seed", search.get("seed", 0))
+    return SearchSpec(algorithm, _int_in("search.num_samples", search.get("num_samples")), metric, mode, seed)
 
 
 def parse_sweep_config(raw, source: str = "<config>") -> SweepConfig:
@@ -288,9 +493,13 @@ def parse_sweep_config(raw, source: str = "<config>") -> SweepConfig:
 
     try:
         validate_run_name(name)
+        plain = name.isprintable() and len(name) <= MAX_NAME
     except ConfigError:
-        raise ConfigError(f"name must be a plain folder name, got {name!r}") from None
-    algos = _list(raw, "algos")
+        plain = False
+    if not plain:
+        raise ConfigError(f"name must be a plain folder name (no '/' or '..', printable, at most {MAX_NAME} "
+                          f"characters), got {name!r}")
+    algos = _list(raw, "algos", names=True)
     for a in algos:
         if a not in ALGOS:
             raise _unknown("algorithm", a, ALGOS)
@@ -298,7 +507,7 @@ def parse_sweep_config(raw, source: str = "<config>") -> SweepConfig:
     for s in seeds:
         if isinstance(s, bool) or not isinstance(s, numbers.Integral) or not 0 <= s < 2**32:
             raise ConfigError(f"seeds must be integers in [0, 2**32), got {s!r}")
-    env_ids = _list(raw, "env_ids", ["FlexArm-v0"])
+    env_ids = _list(raw, "env_ids", ["FlexArm-v0"], names=True)
     for e in env_ids:
         if e not in ENV_IDS:
             raise _unknown("env id", e, ENV_IDS)
@@ -316,12 +525,13 @@ def parse_sweep_config(raw, source: str = "<config>") -> SweepConfig:
             if k not in known:
                 raise _unknown(f"{algo.upper()} hyperparameter", k, sorted(known))
             _check_spec(f"hyperparams.{algo}.{k}", v, search is not None)
+            _check_hyper_limits(f"hyperparams.{algo}.{k}", k, v)
     env_kwargs = raw.get("env_kwargs") or {}
     if not isinstance(env_kwargs, dict):
         raise ConfigError(f"env_kwargs must be a mapping, got {env_kwargs!r}")
     for k, v in env_kwargs.items():
         _check_spec(f"env_kwargs.{k}", v, search is not None)
-    cases = _list(raw, "cases", ["nominal"])
+    cases = _list(raw, "cases", ["nominal"], names=True)
     for c in cases:
         if c not in CASES:
             raise _unknown("case", c, list(CASES))
@@ -337,26 +547,34 @@ def parse_sweep_config(raw, source: str = "<config>") -> SweepConfig:
     controllers = raw.get("controllers", ["composite"])
     controllers = [] if controllers is None else (controllers if isinstance(controllers, list) else [controllers])
     for c in controllers:
-        if c not in CONTROLLER_NAMES:
+        if not isinstance(c, str) or c not in CONTROLLER_NAMES:
             raise _unknown("controller", c, CONTROLLER_NAMES)
         if (c in TWO_LINK_CONTROLLER_NAMES) != (nominal == "two_link"):
             raise ConfigError(f"controller {c!r} is not of the arm of env_ids {env_ids}")
     evaluate_model = raw.get("evaluate_model", "final")
-    if evaluate_model not in ("final", "best"):
+    if not isinstance(evaluate_model, str) or evaluate_model not in ("final", "best"):
         raise ConfigError(f"evaluate_model must be 'final' or 'best', got {evaluate_model!r}")
     cpus = raw.get("cpus_per_trial", 1)
-    if isinstance(cpus, bool) or not isinstance(cpus, numbers.Real) or not 0 < cpus <= 256:
-        raise ConfigError(f"cpus_per_trial must be a number in (0, 256], got {cpus!r}")
+    if isinstance(cpus, bool) or not isinstance(cpus, numbers.Real) or not MIN_CPUS <= cpus <= MAX_CPUS:
+        raise ConfigError(f"cpus_per_trial must be a number in [{MIN_CPUS:g}, {MAX_CPUS}] (Ray's resolution is "
+                          f"{MIN_CPUS:g} CPU; a trial runs on one node), got {cpus!r}")
+    if search is None:
+        runs = len(env_ids) * len(seeds) * _grid_size(env_kwargs) * sum(_grid_size(hyper.get(a, {})) for a in algos)
+        what = "configurations x seeds"
+    else:
+        runs, what = search.num_samples * len(seeds), "search.num_samples x seeds"
+    if runs > MAX_RUNS:
+        raise ConfigError(f"the sweep has {runs} runs ({what}): a sweep may have [1, {MAX_RUNS}] runs")
     config = SweepConfig(
         name=name, algos=tuple(algos), seeds=tuple(int(s) for s in seeds), env_ids=tuple(env_ids),
-        timesteps=positive_int("timesteps", raw.get("timesteps"), allow_none=True),
-        eval_freq=positive_int("eval_freq", raw.get("eval_freq", 10000)),
+        timesteps=_int_in("timesteps", raw.get("timesteps"), allow_none=True),
+        eval_freq=_int_in("eval_freq", raw.get("eval_freq", 10000)),
         hyperparams=copy.deepcopy(hyper), env_kwargs=copy.deepcopy(env_kwargs), cases=tuple(cases),
         controllers=tuple(controllers), evaluate_model=evaluate_model, search=search,
-        max_concurrent=positive_int("max_concurrent", raw.get("max_concurrent"), allow_none=True),
-        cpus_per_trial=float(cpus), max_failures=positive_int("max_failures", raw.get("max_failures", 1), minimum=0),
-        keep_buffers=positive_int("keep_buffers", raw.get("keep_buffers", 1), minimum=0),
-        bootstrap_samples=positive_int("bootstrap_samples", raw.get("bootstrap_samples", 2000)),
+        max_concurrent=_int_in("max_concurrent", raw.get("max_concurrent"), allow_none=True),
+        cpus_per_trial=float(cpus), max_failures=_int_in("max_failures", raw.get("max_failures", 1)),
+        keep_buffers=_int_in("keep_buffers", raw.get("keep_buffers", 1)),
+        bootstrap_samples=_int_in("bootstrap_samples", raw.get("bootstrap_samples", 2000)),
         raw=copy.deepcopy(raw))
     if config.timesteps is not None and config.eval_freq > config.timesteps:
         raise ConfigError(f"eval_freq {config.eval_freq} is more than timesteps {config.timesteps}: the runs would "
@@ -367,5 +585,5 @@ def parse_sweep_config(raw, source: str = "<config>") -> SweepConfig:
 
 
 def load_sweep_config(path) -> SweepConfig:
-    """Read and validate a sweep's YAML file (see :func:`parse_sweep_config`)."""
-    return parse_sweep_config(read_yaml(path, "sweep config"), str(path))
+    """Read (:func:`read_config_yaml`) and validate a sweep's YAML file (see :func:`parse_sweep_config`)."""
+    return parse_sweep_config(read_config_yaml(path, "sweep config"), str(path))

@@ -14,6 +14,13 @@ are idempotent (:mod:`agents.sweep.trial`), so a restored experiment, a retried 
 (``max_failures``, for a worker that died) or a re-launched sweep never trains a finished run
 again and continues an unfinished one from its resume point.
 
+Interrupted (SIGINT or SIGTERM), the driver asks every running trial to save a resume point and
+stop (:class:`StopTrials`), waits for them, then ends Tune's run as its own Ctrl-C does (its
+experiment state saved): ``--resume`` skips the finished runs and continues the interrupted
+ones from those points. Each trial runs in the main thread of its Ray worker (a class
+trainable; a function trainable runs in a thread, where ``flexarm train`` cannot take the
+signal). Ray is joined before the sweep folder is created: a failed join leaves no folder.
+
 On a cluster, the sweep folder must be on storage every node sees (NFS, like Ray Tune's own
 ``storage_path`` on multi-node clusters); the tables are built from what the trials report to
 Tune, so they need only the driver's disk.
@@ -25,7 +32,10 @@ import json
 import os
 import pathlib
 import re
+import shutil
+import signal
 import socket
+import threading
 import time
 
 import yaml
@@ -33,9 +43,19 @@ import yaml
 from ..cli import plural
 from ..config import ConfigError
 from ..run_folder import atomic_write
-from .config import SEARCH_METRICS, SweepConfig, _is_spec, load_sweep_config, parse_sweep_config
+from .config import (
+    MAX_DEPTH,
+    SEARCH_METRICS,
+    SweepConfig,
+    _is_spec,
+    load_sweep_config,
+    parse_sweep_config,
+    read_config_yaml,
+)
+from .trial import STOP_FILE
 
-__all__ = ["run_sweep", "check_address", "connect", "default_runtime_env", "evaluate_controllers", "SWEEP_FILE"]
+__all__ = ["run_sweep", "check_address", "connect", "default_runtime_env", "evaluate_controllers", "SWEEP_FILE",
+           "StopTrials", "STOP_TIMEOUT"]
 
 SWEEP_FILE = "sweep.yml"
 PROJECT_ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -123,7 +143,7 @@ def _check_folder(config: SweepConfig, out, resume: bool) -> dict | None:
     if not stored.is_file():
         raise ConfigError(f"--resume: {str(sweep_dir)!r} holds no sweep ({SWEEP_FILE} missing); start it "
                           "without --resume")
-    saved = yaml.safe_load(stored.read_text())
+    saved = read_config_yaml(stored, "sweep record", max_bytes=16 * 2**20, max_depth=MAX_DEPTH + 2)
     if not isinstance(saved, dict) or saved.get("config") != config.raw:
         raise ConfigError(f"--resume: the sweep in {str(sweep_dir)!r} was started with another config "
                           f"(see its {SWEEP_FILE}); resume it with that config, or give the new one another name")
@@ -137,15 +157,30 @@ def _open_folder(config: SweepConfig, out, saved: dict | None) -> pathlib.Path:
     resume = saved is not None
     sweep_dir = pathlib.Path(out) / config.name
     stored = sweep_dir / SWEEP_FILE
-    if resume:
-        saved.setdefault("sessions", []).append({"started": _now(), "kind": "resume"})
-    else:
-        sweep_dir.mkdir()
-        saved = {"config": config.raw, "flexarm": flexarm_env.__version__,
-                 "sessions": [{"started": _now(), "kind": "start"}]}
-    atomic_write(stored, yaml.safe_dump(saved, sort_keys=False))
-    (sweep_dir / "runs").mkdir(exist_ok=True)
+    try:
+        if resume:
+            if not isinstance(saved.get("sessions", []), list):
+                saved["sessions"] = []
+            saved.setdefault("sessions", []).append({"started": _now(), "kind": "resume"})
+            (sweep_dir / STOP_FILE).unlink(missing_ok=True)  # the stop request of the interrupted session
+        else:
+            sweep_dir.mkdir()
+            saved = {"config": config.raw, "flexarm": flexarm_env.__version__,
+                     "sessions": [{"started": _now(), "kind": "start"}]}
+        atomic_write(stored, yaml.safe_dump(saved, sort_keys=False))
+        (sweep_dir / "runs").mkdir(exist_ok=True)
+    except FileExistsError:
+        raise ConfigError(f"sweep folder {str(sweep_dir)!r} was just created by another process") from None
+    except OSError as e:
+        raise ConfigError(f"cannot write the sweep folder {str(sweep_dir)!r}: {e.strerror or e}") from None
     return sweep_dir
+
+
+def _remove_new_folder(sweep_dir: pathlib.Path) -> None:
+    """Remove the folder a new sweep just created, while no trial has written into it."""
+    runs = sweep_dir / "runs"
+    if not runs.is_dir() or not any(runs.iterdir()):
+        shutil.rmtree(sweep_dir, ignore_errors=True)
 
 
 def _now() -> str:
@@ -173,26 +208,42 @@ def _search_runs(config: SweepConfig, sampled: dict):
 
 
 def _make_trainable(trial_fn, raw: dict, sweep_dir: str, payloads: dict):
-    """The Tune function trainable (a closure: Ray ships it, with the grid's ``payloads`` keyed by
-    run name, to the workers by value; Tune's own config holds only the run name)."""
+    """The Tune trainable (a class made here: Ray ships it, with the grid's ``payloads`` keyed by
+    run name, to the workers by value; Tune's own config holds only the run name). Its one step
+    runs the whole trial, in the worker's main thread: there a stop request reaches ``flexarm
+    train`` as a SIGINT (:func:`agents.sweep.trial.interruptible`)."""
+    from ray import tune
 
-    def trainable(tune_config: dict):
-        from ray import tune
+    class SweepTrial(tune.Trainable):
+        def setup(self, config: dict):
+            self._tune_config = dict(config)
 
-        from agents.sweep.config import parse_sweep_config as parse
+        def reset_config(self, new_config: dict) -> bool:
+            self._tune_config = dict(new_config)
+            return True
 
-        if "run" in tune_config:
-            payload = payloads[tune_config["run"]]
-        else:
-            cfg = parse(raw)
-            payload = _trial_payload(cfg, pathlib.Path(sweep_dir), _search_runs(cfg, tune_config))
-        out = trial_fn(payload)
-        # Tune sees the finite metrics (a search's objective; its loggers warn on inf), the table
-        # is built from the runs' own results
-        finite = {k: float(out["metrics"][k]) for k in (*SEARCH_METRICS, "settled_fraction")}
-        tune.report({**finite, "runs_json": json.dumps(out["runs"])})
+        def step(self) -> dict:
+            from agents.sweep.config import parse_sweep_config as parse
 
-    return trainable
+            tune_config = self._tune_config
+            if "run" in tune_config:
+                payload = payloads[tune_config["run"]]
+            else:
+                cfg = parse(raw)
+                payload = _trial_payload(cfg, pathlib.Path(sweep_dir), _search_runs(cfg, tune_config))
+            out = trial_fn(payload)
+            # Tune sees the finite metrics (a search's objective; its loggers warn on inf), the table
+            # is built from the runs' own results
+            finite = {k: float(out["metrics"][k]) for k in (*SEARCH_METRICS, "settled_fraction")}
+            return {**finite, "runs_json": json.dumps(out["runs"]), "done": True}
+
+        def save_checkpoint(self, checkpoint_dir: str):
+            return None  # the runs' folders are the state (a trial is idempotent)
+
+        def load_checkpoint(self, checkpoint) -> None:
+            pass
+
+    return SweepTrial
 
 
 def _payloads(config: SweepConfig, sweep_dir: pathlib.Path) -> dict:
@@ -249,6 +300,101 @@ def _tuner(config: SweepConfig, sweep_dir: pathlib.Path, trainable, resume: bool
                       run_config=run_config)
 
 
+#: Seconds the driver waits, once interrupted, for the running trials to save their resume points.
+STOP_TIMEOUT = 300.0
+
+
+class StopTrials:
+    """While Tune runs (in the driver's main thread): SIGINT or SIGTERM asks every running trial to
+    save a resume point and stop (:data:`agents.sweep.trial.STOP_FILE` in the sweep folder), waits
+    until they have let go of their runs (the runs' locks, :func:`agents.sweep.trial.run_lock`; at
+    most :data:`STOP_TIMEOUT` s), then ends Tune's run the way its own Ctrl-C does (Tune's handler,
+    which saves its experiment state; the trials left are unfinished). Tune's SIGINT handler,
+    which would end the trials without a resume point, is kept out. A second signal stops at once
+    (KeyboardInterrupt)."""
+
+    SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+    def __init__(self, sweep_dir, printer=print, timeout: float = STOP_TIMEOUT, poll: float = 0.1):
+        self.sweep_dir, self.printer, self.timeout, self.poll = pathlib.Path(sweep_dir), printer, timeout, poll
+        self.requested = None
+        self._previous: dict = {}
+        self._tune_env = None
+
+    def __enter__(self) -> StopTrials:
+        self.requested = None
+        self._tune_env = os.environ.get("TUNE_DISABLE_SIGINT_HANDLER")
+        os.environ["TUNE_DISABLE_SIGINT_HANDLER"] = "1"
+        if threading.current_thread() is threading.main_thread():
+            for s in self.SIGNALS:
+                self._previous[s] = signal.signal(s, self._handler)
+        return self
+
+    def __exit__(self, *exc) -> bool:
+        for s, handler in self._previous.items():
+            signal.signal(s, handler)
+        self._previous = {}
+        if self._tune_env is None:
+            os.environ.pop("TUNE_DISABLE_SIGINT_HANDLER", None)
+        else:
+            os.environ["TUNE_DISABLE_SIGINT_HANDLER"] = self._tune_env
+        return False
+
+    def _handler(self, signum, frame) -> None:
+        if self.requested is not None:  # a second signal: no more waiting
+            self.__exit__()
+            raise KeyboardInterrupt
+        self.requested = signum
+        name = signal.Signals(signum).name
+        self._say(f"flexarm sweep: {name}: asking every running trial to save a resume point and stop (send it "
+                  "again to stop at once)")
+        try:
+            (self.sweep_dir / STOP_FILE).write_text(f"{name} {_now()}\n")
+        except OSError as e:
+            self._say(f"flexarm sweep: cannot write the stop request {str(self.sweep_dir / STOP_FILE)!r}: "
+                      f"{e.strerror or e}; the running trials are ended without a resume point")
+        else:
+            self._wait()
+        tune_handler = signal.getsignal(signal.SIGUSR1) if hasattr(signal, "SIGUSR1") else None
+        if not callable(tune_handler):
+            raise KeyboardInterrupt
+        tune_handler(signal.SIGUSR1, frame)  # Tune's own stop: its loop ends, its state is saved
+
+    def _say(self, line: str) -> None:
+        try:
+            self.printer(line)
+        except RuntimeError:  # the signal came while the main thread was writing to the same stream
+            os.write(2, (line + "\n").encode())
+
+    def running(self) -> list[str]:
+        """The runs a process works on (their lock is held)."""
+        import fcntl
+
+        held = []
+        for lock in sorted((self.sweep_dir / "runs").glob(".*.lock")):
+            try:
+                with open(lock, "rb") as fh:
+                    try:
+                        fcntl.flock(fh.fileno(), fcntl.LOCK_SH | fcntl.LOCK_NB)
+                    except BlockingIOError:
+                        held.append(lock.name[1:-len(".lock")])
+            except OSError:
+                continue
+        return held
+
+    def _wait(self) -> None:
+        deadline = time.monotonic() + self.timeout
+        held = self.running()
+        while held and time.monotonic() < deadline:
+            time.sleep(self.poll)
+            held = self.running()
+        if held:
+            self._say(f"flexarm sweep: {plural(len(held), 'run')} did not stop within {self.timeout:.0f} s "
+                      f"({', '.join(held)}): they keep their newest resume points")
+        else:
+            self._say("flexarm sweep: the running trials saved their resume points")
+
+
 def _error_line(error) -> str:
     text = str(error).strip().splitlines()
     lines = [ln for ln in text if ln.strip() and not ln.startswith(" ")]
@@ -267,6 +413,8 @@ def _collect(grid, config: SweepConfig, payloads: dict):
             results += json.loads(metrics["runs_json"])
             done += 1
             continue
+        if res.error is not None and "SweepInterrupted" in str(res.error):
+            continue  # stopped by the sweep's interruption, resume point saved: unfinished
         if res.error is not None:
             cfg = res.config or {}
             specs = payloads[cfg["run"]]["runs"] if "run" in cfg else [r.to_dict() for r in _search_runs(config, cfg)]
@@ -324,16 +472,22 @@ def run_sweep(config, out="runs/sweeps", resume: bool = False, address: str | No
     from .preflight import preflight
 
     preflight(config)
-    sweep_dir = _open_folder(config, out, saved).resolve()
     if trial_fn is None:
         from .trial import run_trial as trial_fn
-    resources = connect(address, num_cpus, runtime_env)
-    printer(f"flexarm sweep: {plural(config.n_trials(), 'trial')} in {sweep_dir} on Ray "
-            f"({resources.get('CPU', 0):g} CPUs, {'local' if address is None else address})")
-    payloads = _payloads(config, sweep_dir)
-    tuner = _tuner(config, sweep_dir, _make_trainable(trial_fn, config.raw, str(sweep_dir), payloads), resume,
-                   verbose)
-    grid = tuner.fit()
+    resources = connect(address, num_cpus, runtime_env)  # before the folder: a failed join leaves none
+    sweep_dir = _open_folder(config, out, saved).resolve()
+    try:
+        printer(f"flexarm sweep: {plural(config.n_trials(), 'trial')} in {sweep_dir} on Ray "
+                f"({resources.get('CPU', 0):g} CPUs, {'local' if address is None else address})")
+        payloads = _payloads(config, sweep_dir)
+        tuner = _tuner(config, sweep_dir, _make_trainable(trial_fn, config.raw, str(sweep_dir), payloads), resume,
+                       verbose)
+    except BaseException:
+        if saved is None:
+            _remove_new_folder(sweep_dir)
+        raise
+    with StopTrials(sweep_dir, printer):
+        grid = tuner.fit()
     results, failed, unfinished = _collect(grid, config, payloads)
     files = []
     if results or failed:

@@ -15,6 +15,13 @@ died) it
 One process at a time works on a run (:func:`run_lock`): the worker of an interrupted sweep
 may outlive its driver by a few seconds, and a resumed sweep waits for it.
 
+An interrupted sweep (SIGINT or SIGTERM to ``flexarm sweep``) asks its running trials to stop
+by a file in the sweep folder (:data:`STOP_FILE`, on storage every node sees). A trial runs in
+the main thread of its Ray worker; :func:`interruptible` watches for the file and hands the
+request to ``flexarm train`` as the SIGINT of a Ctrl-C, so the run saves a resume point and
+ends its session "interrupted"; the trial then raises :class:`SweepInterrupted` and
+``--resume`` continues the run from that point.
+
 Everything a worker needs is set up here, not inherited from the driver: the envs are
 registered by importing :mod:`flexarm_env` and :mod:`agents`, torch uses one thread, and the
 numba kernels are compiled once per node under the cache's compile lock
@@ -23,10 +30,13 @@ numba kernels are compiled once per node under the cache's compile lock
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import os
 import pathlib
+import signal
+import threading
 import time
 
 import numpy as np
@@ -39,10 +49,12 @@ from ..run_folder import atomic_write
 from .config import RunSpec
 
 __all__ = ["prepare_worker", "run_one", "run_trial", "run_lock", "RESULT_FILE", "UNSETTLED_SCORE", "unsettled_score",
-           "summarize_runs",
-           "score", "plain_rows"]
+           "summarize_runs", "score", "plain_rows", "STOP_FILE", "SweepInterrupted", "interruptible"]
 
 RESULT_FILE = "sweep_result.json"
+#: In the sweep folder: the sweep was interrupted, its running trials save a resume point and stop
+#: (written by the driver, removed when the sweep resumes).
+STOP_FILE = ".stop"
 UNSETTLED_SCORE = 2 * DEFAULT_HORIZON  # the settling "time" of a step that never settles, where it must be finite
 #: The same for the two-link arm (twice FlexArm2-v0's 8 s horizon).
 TWO_LINK_UNSETTLED_SCORE = 2 * TWO_LINK_HORIZON
@@ -79,6 +91,58 @@ def run_lock(runs_dir: pathlib.Path, name: str, log=print, timeout: float = 900.
         log(f"{name}: waiting for the process working on it ({holder}) to end")
 
     return exclusive_lock(runs_dir / f".{name}.lock", timeout, on_wait=waiting, poll=0.2)
+
+
+class SweepInterrupted(RuntimeError):
+    """A trial stopped by its sweep's interruption; its runs kept their resume points (the driver
+    counts the trial unfinished, and --resume continues it)."""
+
+
+@contextlib.contextmanager
+def interruptible(sweep_dir, poll: float = 0.25):
+    """While the block runs, a stop request (:data:`STOP_FILE` in ``sweep_dir``) reaches
+    ``flexarm train``'s own interrupt handling: a SIGINT to this (the main) thread, sent once,
+    while training has its handler installed. A SIGINT outside training (setting up, evaluating)
+    only sets the yielded event: the trial stops before its next run instead of dying halfway.
+
+    Yields a :class:`threading.Event`, set once a stop is requested. Ray starts its workers with
+    SIGINT blocked: it is unblocked in this thread for the block. In another thread than the main
+    one, no signal can be handled: the event is set, and the trial stops between runs."""
+    path = pathlib.Path(sweep_dir) / STOP_FILE
+    stop, done = threading.Event(), threading.Event()
+    if path.exists():
+        stop.set()
+    main = threading.current_thread() is threading.main_thread()
+
+    def deferred(signum, frame):  # a SIGINT outside training: the trial stops before its next run
+        stop.set()
+
+    if main:
+        previous = signal.signal(signal.SIGINT, deferred)
+        mask = signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        ident = threading.main_thread().ident
+
+    def watch():
+        delivered = False
+        while not done.wait(poll):
+            if not stop.is_set() and path.exists():
+                stop.set()
+            if stop.is_set() and main and not delivered:
+                handler = signal.getsignal(signal.SIGINT)
+                if callable(handler) and handler is not deferred:  # flexarm train's, while it trains
+                    delivered = True  # once: a second SIGINT would give up train's clean stop
+                    signal.pthread_kill(ident, signal.SIGINT)
+
+    watcher = threading.Thread(target=watch, name="flexarm-sweep-stop", daemon=True)
+    watcher.start()
+    try:
+        yield stop
+    finally:
+        done.set()
+        watcher.join()
+        if main:
+            signal.signal(signal.SIGINT, previous)  # (a SIGINT still pending is handled by `deferred` first)
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)
 
 
 def _read_result(path: pathlib.Path, spec: RunSpec) -> dict | None:
@@ -229,11 +293,26 @@ def run_trial(trial: dict) -> dict:
     """The trial body: ``trial`` holds ``runs`` (RunSpec dicts), ``sweep_dir``, ``cases``,
     ``evaluate_model``, ``keep_buffers``. Returns ``{"metrics", "runs"}``."""
     specs = [RunSpec.from_dict(r) for r in trial["runs"]]
-    prepare_worker(tuple({s.env_id for s in specs}))
 
     def log(line):
         print(line, flush=True)
 
-    results = [run_one(s, trial["sweep_dir"], trial["cases"], trial["evaluate_model"], trial["keep_buffers"], log)
-               for s in specs]
+    results = []
+    with interruptible(trial["sweep_dir"]) as stop:
+        if threading.current_thread() is not threading.main_thread():
+            log("flexarm sweep: this trial runs outside the main thread: an interruption stops it between runs, "
+                "without a fresh resume point")
+        prepare_worker(tuple({s.env_id for s in specs}))
+        for s in specs:
+            if stop.is_set():
+                raise SweepInterrupted(f"{s.name}: the sweep was interrupted before the run started")
+            try:
+                results.append(run_one(s, trial["sweep_dir"], trial["cases"], trial["evaluate_model"],
+                                       trial["keep_buffers"], log))
+            except KeyboardInterrupt as e:  # flexarm train's TrainingInterrupted: its resume point is saved
+                if not stop.is_set():
+                    raise  # a Ctrl-C of whoever called this (not a sweep's stop request)
+                steps = getattr(e, "steps", None)
+                saved = f"stopped at {steps} steps, resume point saved" if steps is not None else "stopped"
+                raise SweepInterrupted(f"{s.name}: the sweep was interrupted; {saved}") from None
     return {"metrics": summarize_runs(results), "runs": results}
