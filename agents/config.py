@@ -8,9 +8,8 @@ become linear schedules from x to 0, ``activation_fn`` names become torch module
 FlexArm-v0, an extension rl_zoo3 does not know) are taken out for the trainer. The numeric
 hyperparameters are checked (:func:`check_hyperparams`) before anything is built.
 
-YAML is read with :class:`YamlLoader`, PyYAML's safe loader with YAML 1.2's floats: ``3e-4``
-and ``1E5`` are numbers (YAML 1.1, PyYAML's default, wants ``3.0e-4`` and reads ``3e-4`` as a
-string).
+YAML is read by :mod:`agents.yaml_files` (safe, YAML 1.2 floats, limits on size, nesting and
+aliases).
 """
 
 from __future__ import annotations
@@ -19,9 +18,10 @@ import copy
 import math
 import numbers
 import pathlib
-import re
 
 import yaml
+
+from .yaml_files import ConfigError, YamlLoader, load_yaml, read_yaml_file
 
 __all__ = ["ALGOS", "HYPERPARAMS_DIR", "ConfigError", "YamlLoader", "algo_class", "check_hyperparams",
            "load_hyperparams", "load_yaml", "parse_env_kwargs", "positive_int", "read_yaml", "sb3_arguments"]
@@ -29,6 +29,8 @@ __all__ = ["ALGOS", "HYPERPARAMS_DIR", "ConfigError", "YamlLoader", "algo_class"
 HYPERPARAMS_DIR = pathlib.Path(__file__).parent / "hyperparams"
 ALGOS = ("sac", "td3", "ppo")
 TRAINER_KEYS = ("n_timesteps", "n_envs", "policy", "noise_type", "noise_std", "vec_env")
+#: Largest hyperparameter file [bytes] (the shipped ones are 1-3 kB).
+MAX_HYPERPARAMS_BYTES = 1024 * 1024
 
 
 def algo_class(algo: str):
@@ -38,10 +40,6 @@ def algo_class(algo: str):
     import stable_baselines3
 
     return getattr(stable_baselines3, algo.upper())
-
-
-class ConfigError(ValueError):
-    """A hyperparameter file or command-line setting that cannot be used."""
 
 
 def positive_int(name: str, value, allow_none: bool = False, upper=None, minimum: int = 1):
@@ -59,42 +57,11 @@ def positive_int(name: str, value, allow_none: bool = False, upper=None, minimum
     return int(value)
 
 
-class YamlLoader(yaml.SafeLoader):
-    """PyYAML's :class:`yaml.SafeLoader` (plain data only, no object is constructed from a tag)
-    whose floats are YAML 1.2's: ``1e-3``, ``3e-4``, ``1E5``, ``-2.5e-3``, ``1.0e5``, ``.5``,
-    ``.inf``, ``-.inf``, ``.nan`` (YAML 1.1 reads the first four as strings)."""
-
-
-YamlLoader.add_implicit_resolver(  # the float regex of YAML 1.2's core schema, plus 1.1's 1_000.5 and base 60
-    "tag:yaml.org,2002:float",
-    re.compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
-                   |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
-                   |[-+]?\.[0-9_]+(?:[eE][-+]?[0-9]+)?
-                   |[-+]?[0-9][0-9_]*(?::[0-5]?[0-9])+\.[0-9_]*
-                   |[-+]?\.(?:inf|Inf|INF)
-                   |\.(?:nan|NaN|NAN))$""", re.X),
-    list("-+0123456789."))
-
-
-def load_yaml(text: str):
-    """The YAML document ``text``, read by :class:`YamlLoader` (safe, YAML 1.2 floats)."""
-    return yaml.load(text, Loader=YamlLoader)  # a SafeLoader: plain data only
-
-
 def read_yaml(path, kind: str):
-    """The YAML document in ``path`` (:func:`load_yaml`); a missing, unreadable, binary or malformed
-    file is a :class:`ConfigError` naming ``kind`` and the path."""
-    path = pathlib.Path(path)
-    if not path.is_file():
-        raise ConfigError(f"{kind} {str(path)!r} not found")
-    try:
-        return load_yaml(path.read_text(encoding="utf-8"))
-    except UnicodeDecodeError:
-        raise ConfigError(f"{kind} {str(path)!r} is not UTF-8 text (a binary file?)") from None
-    except OSError as e:
-        raise ConfigError(f"{kind} {str(path)!r} cannot be read: {e.strerror or e}") from None
-    except yaml.YAMLError as e:
-        raise ConfigError(f"malformed YAML in {str(path)!r}: {e}") from None
+    """The YAML document in ``path`` (:func:`~agents.yaml_files.read_yaml_file`: at most
+    :data:`MAX_HYPERPARAMS_BYTES`, nesting and aliases limited); a missing, unreadable, binary,
+    oversize or malformed file is a :class:`ConfigError` naming ``kind`` and the path."""
+    return read_yaml_file(path, kind, max_bytes=MAX_HYPERPARAMS_BYTES)
 
 
 def load_hyperparams(algo: str, env_id: str, path: str | pathlib.Path | None = None) -> dict:

@@ -11,12 +11,11 @@ from __future__ import annotations
 import dataclasses
 import pathlib
 
-import yaml
-
 from controllers import CONTROLLERS
 
 from .config import ALGOS, ConfigError
 from .model_files import ENV_IDS
+from .yaml_files import read_yaml_file
 
 __all__ = ["PolicySpec", "controller_spec", "TWO_LINK_CONTROLLER_NAMES", "INTERFACE_KWARGS", "interface_kwargs",
            "case_env_kwargs",
@@ -24,6 +23,8 @@ __all__ = ["PolicySpec", "controller_spec", "TWO_LINK_CONTROLLER_NAMES", "INTERF
            "CONTROLLER_NAMES", "export_for_shipping"]
 
 PRETRAINED_DIR = pathlib.Path(__file__).parent / "pretrained"
+#: Largest agent manifest [bytes] (the shipped one is about 5 kB).
+MAX_MANIFEST_BYTES = 1024 * 1024
 #: The two-link arm's controllers (:mod:`controllers.two_link`) by policy name, on FlexArm2-v0.
 TWO_LINK_CONTROLLER_NAMES = {"two_link_pd": "pd", "two_link_fl": "fl", "two_link_composite": "composite"}
 #: Every classical controller's policy name: FlexArm-v0's (controllers.CONTROLLERS), then the two-link arm's.
@@ -130,10 +131,7 @@ def load_manifest(directory: pathlib.Path = PRETRAINED_DIR) -> list[dict]:
     path = directory / "manifest.yml"
     if not path.is_file():
         return []
-    try:
-        entries = yaml.safe_load(path.read_text()) or []
-    except yaml.YAMLError as e:
-        raise ConfigError(f"malformed YAML in {str(path)!r}: {e}") from None
+    entries = read_yaml_file(path, "agent manifest", max_bytes=MAX_MANIFEST_BYTES) or []
     if not isinstance(entries, list) or not all(isinstance(e, dict) and "file" in e for e in entries):
         raise ConfigError(f"{str(path)!r} must be a list of entries, each with a 'file'")
     for e in entries:

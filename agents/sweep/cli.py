@@ -37,24 +37,13 @@ security:
 
 
 def load_runtime_env(path: str) -> dict:
-    """``--runtime-env FILE``: a Ray runtime_env mapping, in YAML or JSON; ConfigError in one
-    line naming the file (not readable, not text, not YAML or JSON, not a mapping of names)."""
-    import yaml
-
+    """``--runtime-env FILE``: a Ray runtime_env mapping, in YAML or JSON (read with the limits of
+    :func:`~agents.yaml_files.read_yaml_file`); ConfigError in one line naming the file (not
+    readable, not text, not YAML or JSON, not a mapping of names)."""
     from ..config import ConfigError
+    from ..yaml_files import read_yaml_file
 
-    try:
-        with open(path, encoding="utf-8") as fh:
-            value = yaml.safe_load(fh)
-    except OSError as e:
-        raise ConfigError(f"--runtime-env {path!r}: {e.strerror or e}") from None
-    except UnicodeDecodeError:
-        raise ConfigError(f"--runtime-env {path!r} is not a text file: give a YAML or JSON mapping") from None
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else ""
-        problem = getattr(e, "problem", None) or (str(e).splitlines() or [type(e).__name__])[0]
-        raise ConfigError(f"--runtime-env {path!r} is not YAML or JSON{where}: {problem}") from None
+    value = read_yaml_file(path, "--runtime-env")
     if not isinstance(value, dict):
         got = "an empty file" if value is None else f"a {type(value).__name__}"
         raise ConfigError(f"--runtime-env {path!r} must hold a mapping (a Ray runtime_env), got {got}")

@@ -33,7 +33,7 @@ proposals depend on the order in which results arrive)::
 Every number has a range (:data:`LIMITS` and the constants below it), checked here: a sweep
 that could not run (a network that does not fit in memory, 10**10 runs, a fraction of a CPU
 Ray cannot schedule) is refused with the field, the value and the range. The file itself is
-read with limits (:func:`read_config_yaml`): its size, its nesting, and what its YAML aliases
+read with limits (:func:`agents.yaml_files.read_yaml_file`): its size, its nesting, and what its YAML aliases
 expand to (a few hundred bytes of anchors can expand to 10**9 values).
 """
 
@@ -50,11 +50,12 @@ import math
 import numbers
 import pathlib
 
-from ..config import ALGOS, TRAINER_KEYS, ConfigError, load_yaml
+from ..config import ALGOS, TRAINER_KEYS, ConfigError
 from ..model_files import ENV_IDS, TWO_LINK_ENV_IDS
+from ..yaml_files import MAX_DEPTH, read_yaml_file
 
 __all__ = ["SweepConfig", "RunSpec", "SearchSpec", "load_sweep_config", "parse_sweep_config", "SEARCH_METRICS",
-           "read_config_yaml", "load_plain_yaml", "LIMITS", "HYPER_LIMITS"]
+           "LIMITS", "HYPER_LIMITS"]
 
 ENV_SHORT = {"FlexArm-v0": "scratch", "FlexArmResidual-v0": "residual", "FlexArm2-v0": "two_link_scratch",
              "FlexArm2Residual-v0": "two_link_residual"}
@@ -67,11 +68,6 @@ SEARCH_KEYS = ("algorithm", "num_samples", "metric", "mode", "seed")
 #: Metrics a search may optimise (finite by construction: an unsettled step scores 2 x the episode).
 SEARCH_METRICS = ("return", "settling_score", "peak_tip_deflection", "worst_settling_score")
 
-#: Reading a config file: its size [bytes] (the shipped ones are 1-3 kB), how deep its mappings
-#: and lists nest, and how many values it holds once its YAML aliases are expanded.
-MAX_CONFIG_BYTES = 64 * 1024
-MAX_DEPTH = 32
-MAX_NODES = 100_000
 MAX_NAME = 100  # characters of the sweep's name (its folder)
 MAX_SEEDS = 1000  # seeds of a sweep
 MAX_VALUES = 1000  # values of one grid axis or choice
@@ -207,99 +203,6 @@ def _grid(table: dict) -> list[dict]:
     for values in itertools.product(*(vals for _, vals in axes)):
         combos.append({**fixed, **dict(zip((k for k, _ in axes), values))})
     return combos
-
-
-# -- reading a config file, with limits -------------------------------------------------------------
-def _yaml_problem(e) -> str:
-    """A YAML error in one line: the problem and where."""
-    mark = getattr(e, "problem_mark", None)
-    problem = getattr(e, "problem", None) or (str(e).splitlines() or [type(e).__name__])[0]
-    return problem + (f" (line {mark.line + 1}, column {mark.column + 1})" if mark is not None else "")
-
-
-def check_yaml_shape(text: str, where: str, max_depth: int = MAX_DEPTH, max_nodes: int = MAX_NODES) -> None:
-    """Refuse, from YAML's event stream (before anything is built), a document nested more than
-    ``max_depth`` deep, holding more than ``max_nodes`` values once its aliases are expanded, or
-    with an alias inside its own anchor (a recursive structure)."""
-    import yaml
-
-    from ..config import YamlLoader
-
-    stack = []  # [values so far, anchor] of each open mapping or list
-    sizes: dict = {}  # anchor -> the values an alias to it stands for
-    total = 0
-
-    def add(n: int) -> None:
-        nonlocal total
-        if stack:
-            stack[-1][0] += n
-            count = stack[-1][0]
-        else:
-            total += n
-            count = total
-        if count > max_nodes:
-            raise ConfigError(f"{where}: its YAML aliases expand to more than {max_nodes} values (an alias bomb?); "
-                              "write the values out")
-
-    try:
-        for event in yaml.parse(text, Loader=YamlLoader):
-            if isinstance(event, (yaml.SequenceStartEvent, yaml.MappingStartEvent)):
-                if len(stack) >= max_depth:
-                    raise ConfigError(f"{where}: mappings and lists nested more than {max_depth} deep")
-                stack.append([1, event.anchor])
-            elif isinstance(event, yaml.CollectionEndEvent):
-                n, anchor = stack.pop()
-                if anchor is not None:
-                    sizes[anchor] = n
-                add(n)
-            elif isinstance(event, yaml.ScalarEvent):
-                if event.anchor is not None:
-                    sizes[event.anchor] = 1
-                add(1)
-            elif isinstance(event, yaml.AliasEvent):
-                if any(anchor == event.anchor for _, anchor in stack):
-                    raise ConfigError(f"{where}: the YAML alias *{event.anchor} is inside its own anchor (a recursive "
-                                      "structure)")
-                add(sizes.get(event.anchor, 1))
-    except yaml.YAMLError as e:
-        raise ConfigError(f"malformed YAML in {where}: {_yaml_problem(e)}") from None
-
-
-def load_plain_yaml(text: str, where: str, max_depth: int = MAX_DEPTH, max_nodes: int = MAX_NODES):
-    """The YAML document ``text`` (:func:`agents.config.load_yaml`: safe, YAML 1.2 floats) once
-    :func:`check_yaml_shape` passed; any problem is a one-line :class:`ConfigError` naming ``where``."""
-    import yaml
-
-    check_yaml_shape(text, where, max_depth, max_nodes)
-    try:
-        return load_yaml(text)
-    except yaml.YAMLError as e:
-        raise ConfigError(f"malformed YAML in {where}: {_yaml_problem(e)}") from None
-    except RecursionError:  # not reached after check_yaml_shape; kept as the last guard
-        raise ConfigError(f"{where}: mappings and lists nested too deep") from None
-
-
-def read_config_yaml(path, kind: str = "sweep config", max_bytes: int = MAX_CONFIG_BYTES, **limits):
-    """The YAML document in ``path``, read with limits (its size, then :func:`load_plain_yaml`);
-    a missing, unreadable, oversize, binary or malformed file is a one-line :class:`ConfigError`."""
-    path = pathlib.Path(path)
-    where = f"{kind} {str(path)!r}"
-    try:
-        if not path.is_file():
-            raise ConfigError(f"{where} not found")
-        size = path.stat().st_size
-        if size > max_bytes:
-            raise ConfigError(f"{where} is {size} bytes: more than the {max_bytes} bytes a {kind} may have")
-        with open(path, "rb") as fh:
-            data = fh.read(max_bytes + 1)
-        if len(data) > max_bytes:
-            raise ConfigError(f"{where} is more than the {max_bytes} bytes a {kind} may have")
-        text = data.decode("utf-8")
-    except UnicodeDecodeError:
-        raise ConfigError(f"{where} is not UTF-8 text (a binary file?)") from None
-    except OSError as e:
-        raise ConfigError(f"{where} cannot be read: {e.strerror or e}") from None
-    return load_plain_yaml(text, where, **limits)
 
 
 # -- checks ---------------------------------------------------------------------------------------
@@ -585,5 +488,6 @@ def parse_sweep_config(raw, source: str = "<config>") -> SweepConfig:
 
 
 def load_sweep_config(path) -> SweepConfig:
-    """Read (:func:`read_config_yaml`) and validate a sweep's YAML file (see :func:`parse_sweep_config`)."""
-    return parse_sweep_config(read_config_yaml(path, "sweep config"), str(path))
+    """Read (:func:`~agents.yaml_files.read_yaml_file`) and validate a sweep's YAML file
+    (see :func:`parse_sweep_config`)."""
+    return parse_sweep_config(read_yaml_file(path, "sweep config"), str(path))

@@ -43,14 +43,13 @@ import yaml
 from ..cli import plural
 from ..config import ConfigError
 from ..run_folder import atomic_write
+from ..yaml_files import MAX_DEPTH, read_yaml_file
 from .config import (
-    MAX_DEPTH,
     SEARCH_METRICS,
     SweepConfig,
     _is_spec,
     load_sweep_config,
     parse_sweep_config,
-    read_config_yaml,
 )
 from .trial import STOP_FILE
 
@@ -143,7 +142,7 @@ def _check_folder(config: SweepConfig, out, resume: bool) -> dict | None:
     if not stored.is_file():
         raise ConfigError(f"--resume: {str(sweep_dir)!r} holds no sweep ({SWEEP_FILE} missing); start it "
                           "without --resume")
-    saved = read_config_yaml(stored, "sweep record", max_bytes=16 * 2**20, max_depth=MAX_DEPTH + 2)
+    saved = read_yaml_file(stored, "sweep record", max_bytes=16 * 2**20, max_depth=MAX_DEPTH + 2)
     if not isinstance(saved, dict) or saved.get("config") != config.raw:
         raise ConfigError(f"--resume: the sweep in {str(sweep_dir)!r} was started with another config "
                           f"(see its {SWEEP_FILE}); resume it with that config, or give the new one another name")

@@ -44,7 +44,7 @@ from ..config import ALGOS, ConfigError
 from ..model_files import ENV_IDS
 from ..policies import PRETRAINED_DIR, export_for_shipping, load_manifest
 from ..run_folder import atomic_write
-from .config import read_config_yaml
+from ..yaml_files import read_yaml_file
 from .report import format_number
 
 __all__ = ["RULES", "MAX_SIZE", "MAX_FAMILIES", "MAX_MEMBERS", "PLAIN", "choose", "ship", "main"]
@@ -190,7 +190,7 @@ def _results(sweep_dir: pathlib.Path, root: pathlib.Path | None = None) -> list[
 
 def _run_config(run: dict, root: pathlib.Path) -> dict:
     path = _inside(run["path"] / "config.yml", root)
-    config = read_config_yaml(path, "run config", max_bytes=MAX_RECORD_BYTES)
+    config = read_yaml_file(path, "run config", max_bytes=MAX_RECORD_BYTES)
     if not isinstance(config, dict) or "algo" not in config or "env_id" not in config:
         raise ConfigError(f"{str(path)!r} is not a run config")
     if not isinstance(config["algo"], str) or config["algo"] not in ALGOS:
@@ -205,7 +205,7 @@ def _run_config(run: dict, root: pathlib.Path) -> dict:
 
 def _sweep_record(sweep_dir: pathlib.Path, root: pathlib.Path) -> dict:
     try:
-        record = read_config_yaml(_inside(sweep_dir / "sweep.yml", root), "sweep record", max_bytes=MAX_RECORD_BYTES)
+        record = read_yaml_file(_inside(sweep_dir / "sweep.yml", root), "sweep record", max_bytes=MAX_RECORD_BYTES)
     except ConfigError as e:
         raise ConfigError(f"{str(sweep_dir)!r} is not a sweep folder (sweep.yml: {e})") from None
     if not isinstance(record, dict) or not isinstance(record.get("config"), dict):

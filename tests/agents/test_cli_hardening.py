@@ -247,19 +247,22 @@ def sweep_config(tmp_path):
 
 
 @pytest.mark.parametrize("content, says", [
-    (bytes(range(256)) * 4, "is not a text file"),
-    (b"\x00\x01\x02binary", "is not YAML or JSON"),
-    (b"pip: [a, b\nenv_vars: {", "is not YAML or JSON (line"),
-    (b'{"pip": ["x"], ', "is not YAML or JSON"),
+    (bytes(range(256)) * 4, "is not UTF-8 text"),
+    (b"\x00\x01\x02binary", "malformed YAML in --runtime-env"),
+    (b"pip: [a, b\nenv_vars: {", "(line"),
+    (b'{"pip": ["x"], ', "malformed YAML in --runtime-env"),
     (b"- pip\n- conda\n", "must hold a mapping (a Ray runtime_env), got a list"),
     (b"just some words", "must hold a mapping (a Ray runtime_env), got a str"),
     (b"", "got an empty file"),
     (b"env_vars: {A: 1}", "env_vars must map names to strings"),
     (b"env_vars: [A]", "env_vars must map names to strings"),
     (b"1: x", "its keys must be names"),
-    (b"!!python/object:os.system {}", "is not YAML or JSON"),
+    (b"!!python/object:os.system {}", "malformed YAML in --runtime-env"),
+    (b"a: &a [x, x]\nb: &b [*a, *a]\nc: &c [*b, *b]\nd: &d [*c, *c]\ne: &e [*d, *d]\nf: &f [*e, *e]\ng: &g [*f, *f]\n"
+     b"h: &h [*g, *g]\ni: &i [*h, *h]\nj: &j [*i, *i]\nk: &k [*j, *j]\nl: &l [*k, *k]\nm: &m [*l, *l]\n"
+     b"n: &n [*m, *m]\no: &o [*n, *n]\np: &p [*o, *o]\nq: [*p, *p]\n", "an alias bomb"),
 ], ids=["binary", "control-characters", "bad-yaml", "bad-json", "list", "string", "empty", "env-var-int",
-        "env-vars-list", "int-key", "python-tag"])
+        "env-vars-list", "int-key", "python-tag", "alias-bomb"])
 def test_sweep_refuses_a_bad_runtime_env_in_one_line(tmp_path, sweep_config, capsys, content, says):
     bad = tmp_path / "runtime_env.yml"
     bad.write_bytes(content)

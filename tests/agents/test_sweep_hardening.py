@@ -91,7 +91,8 @@ def test_hostile_yaml_is_refused_in_one_line_at_once(tmp_path, capsys, text, pro
 
 
 def test_an_oversize_config_file_is_refused(tmp_path):
-    from agents.sweep.config import MAX_CONFIG_BYTES, load_sweep_config
+    from agents.sweep.config import load_sweep_config
+    from agents.yaml_files import MAX_CONFIG_BYTES
 
     path = tmp_path / "big.yml"
     path.write_text(yaml.safe_dump({**BASE, "env_kwargs": {"step_values": [0.5] * (MAX_CONFIG_BYTES // 4)}}))
