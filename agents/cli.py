@@ -8,20 +8,11 @@ in one line, which extra installs it (``pip install 'flexarm[optimal]'``), and e
 from __future__ import annotations
 
 import importlib
-import re
 import sys
 
-__all__ = ["USAGE", "EXTRAS", "main", "plain_text", "plural", "available", "missing_module", "missing_extra"]
+from .extras import missing_extra, missing_module
 
-#: The optional dependencies by top-level module: (the package's name, the extra that installs it).
-EXTRAS = {
-    "yaml": ("PyYAML", "rl"), "torch": ("PyTorch", "rl"), "stable_baselines3": ("Stable-Baselines3", "rl"),
-    "tqdm": ("tqdm", "rl"), "rich": ("rich", "rl"), "matplotlib": ("matplotlib", "plot"),
-    "casadi": ("CasADi", "optimal"), "ray": ("Ray", "sweep"), "optuna": ("Optuna", "sweep"),
-    "rliable": ("rliable", "sweep"), "pandas": ("pandas", "sweep"), "rl_zoo3": ("rl-baselines3-zoo", "zoo"),
-    "tensorboard": ("TensorBoard", "tensorboard"), "pygame": ("pygame", "render"), "moviepy": ("moviepy", "render"),
-    "mujoco": ("MuJoCo", "bench"),
-}
+__all__ = ["USAGE", "main"]
 
 USAGE = """usage: flexarm {compare,train,evaluate,select,sweep,ship,warmup} [options]
 
@@ -36,50 +27,6 @@ USAGE = """usage: flexarm {compare,train,evaluate,select,sweep,ship,warmup} [opt
 'flexarm <command> --help' for the options of a command.
 Model (.zip) and replay-buffer (.pkl) files can hold code: flexarm loads them without
 running it, and --trust-model-file, where offered, lifts that guard for files you trust."""
-
-
-def plural(n: int, word: str, words: str | None = None) -> str:
-    """``1 figure``, ``2 figures``; ``words`` for irregular plurals (``policies``)."""
-    return f"{n} {word if n == 1 else (words or word + 's')}"
-
-
-_RST_ROLE = re.compile(r":(?:mod|func|class|data|meth|attr|obj|exc):`~?([^`]+)`")
-_RST_LITERAL = re.compile(r"``([^`]+)``")
-
-
-def plain_text(text: str) -> str:
-    """A reStructuredText docstring as plain text for ``--help``: ``x`` and :mod:`x` become x."""
-    return _RST_LITERAL.sub(r"\1", _RST_ROLE.sub(r"\1", text))
-
-
-def available(module: str) -> bool:
-    """True if the (optional) ``module`` imports."""
-    try:
-        importlib.import_module(module)
-    except ImportError:
-        return False
-    return True
-
-
-def missing_module(exc: BaseException) -> str | None:
-    """The optional module of :data:`EXTRAS` whose failed import raised ``exc`` (or, through its
-    ``__cause__`` / ``__context__`` chain, caused it) and that does not import, or None (another
-    error, such as a name missing from an installed package)."""
-    seen = set()
-    while exc is not None and id(exc) not in seen:
-        seen.add(id(exc))
-        if isinstance(exc, ImportError) and exc.name:
-            top = exc.name.split(".")[0]
-            if top in EXTRAS and not available(top):
-                return top
-        exc = exc.__cause__ or exc.__context__
-    return None
-
-
-def missing_extra(module: str) -> str:
-    """One line: ``module``'s package is not installed, and the extra that installs it."""
-    package, extra = EXTRAS[module]
-    return f"{package} is not installed: pip install 'flexarm[{extra}]'"
 
 
 def main(argv=None) -> int:

@@ -38,7 +38,8 @@ from flexarm_env.tasks.limits import TORQUE_RANGE
 from flexarm_env.tasks.slew import DEFAULT_CONTROL_DT, DEFAULT_MAX_TORQUE
 from flexarm_env.validation import MAX_SUBSTEPS, duration, real, steps_in, time_step
 
-from .cli import available, missing_extra, plain_text, plural
+from .extras import available, missing_extra
+from .text import plain_text, plural
 
 __all__ = ["check_arguments", "write_outputs", "format_rows", "main"]
 

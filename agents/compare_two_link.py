@@ -20,7 +20,8 @@ import numpy as np
 from controllers.metrics import joint_step_metrics
 from controllers.two_link import TWO_LINK_CONTROLLERS
 
-from .cli import missing_extra, plural
+from .extras import missing_extra
+from .text import plural
 
 __all__ = ["run_two_link", "main_two_link", "JOINTS"]
 

@@ -62,10 +62,12 @@ import numpy as np
 
 from flexarm_env.tasks.slew import DEFAULT_MAX_TORQUE
 
-from .cli import available, missing_extra, missing_module, plain_text, plural
 from .config import ConfigError
-from .policies import CONTROLLER_NAMES, PolicySpec, controller_spec, parse_agent, pretrained_specs
+from .env_ids import TWO_LINK_ENV_IDS
+from .extras import available, missing_extra, missing_module
+from .policies import CONTROLLER_NAMES, PolicySpec, controller_spec, make_env, parse_agent, pretrained_specs
 from .run_folder import check_writable
+from .text import plain_text, plural
 
 __all__ = ["CASES", "TWO_LINK_CASES", "rollout", "run_metrics", "evaluate", "main"]
 
@@ -109,18 +111,6 @@ def variant_label(case, env_kwargs, options):
     if case == "unmodelled":
         return f"{env_kwargs['n_modes']} modes, {env_kwargs['observed_modes']} observed"
     return "90 deg, 0.1 kg"
-
-
-def make_env(spec: PolicySpec, env_kwargs: dict):
-    """The env of ``spec``'s policy for a case of ``env_kwargs``, with the policy's interface."""
-    import gymnasium as gym
-
-    import agents  # noqa: F401  (registers FlexArmResidual-v0)
-    import flexarm_env  # noqa: F401
-
-    from .policies import case_env_kwargs
-
-    return gym.make(spec.env_id, **case_env_kwargs(spec.env_kwargs, env_kwargs))
 
 
 def rollout(policy, env, seed=0, options=None) -> dict:
@@ -290,7 +280,6 @@ def _remote_group(spec: PolicySpec, model_bytes, case, env_kwargs, episodes, max
 
 def _of_arm(spec: PolicySpec, case: str) -> bool:
     """True if ``case`` is a case of the arm ``spec``'s policy acts on (one link or two)."""
-    from .model_files import TWO_LINK_ENV_IDS
 
     return (spec.env_id in TWO_LINK_ENV_IDS) == (case in TWO_LINK_CASES)
 
@@ -300,7 +289,6 @@ OPTIMAL_CONTROLLERS = ("time_optimal", "nmpc")
 
 
 def _arm(spec: PolicySpec) -> str:
-    from .model_files import TWO_LINK_ENV_IDS
 
     return "two-link" if spec.env_id in TWO_LINK_ENV_IDS else "one-link"
 
@@ -382,7 +370,7 @@ def evaluate(specs, cases, max_torque=DEFAULT_MAX_TORQUE, batched=True, address=
 def _run_on_ray(jobs, address, max_torque, batched):
     import ray
 
-    from .sweep.engine import check_address, connect
+    from .ray_cluster import check_address, connect
 
     connect(check_address(address))
     task = ray.remote(num_cpus=1)(_remote_group)

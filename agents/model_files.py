@@ -29,14 +29,13 @@ import zipfile
 import yaml
 
 from .config import ALGOS, ConfigError, algo_class
+from .env_ids import ENV_IDS
+from .manifest import PRETRAINED_DIR, load_manifest
 
 __all__ = ["ModelFileError", "LoadedAgent", "load_agent", "read_metadata", "write_metadata", "model_summary",
-           "METADATA_MEMBER", "ENV_IDS", "TWO_LINK_ENV_IDS"]
+           "METADATA_MEMBER"]
 
 METADATA_MEMBER = "flexarm.json"
-#: The two-link arm's env ids (their evaluation cases and controllers are its own).
-TWO_LINK_ENV_IDS = ("FlexArm2-v0", "FlexArm2Residual-v0")
-ENV_IDS = ("FlexArm-v0", "FlexArmResidual-v0", *TWO_LINK_ENV_IDS)
 MAX_DATA_BYTES = 50_000_000      # the `data` JSON of a 256x256 SAC agent is 15 kB
 MAX_ARCHIVE_BYTES = 2_000_000_000  # uncompressed; guards against zip bombs
 
@@ -160,7 +159,6 @@ def _algo_in_file(path: pathlib.Path, data: dict) -> str:
 
 def _side_metadata(path: pathlib.Path) -> tuple[dict | None, str]:
     """(algo/env metadata, where from) for a file without ``flexarm.json``."""
-    from .policies import PRETRAINED_DIR, load_manifest
 
     for folder in (path.parent, path.parent.parent):
         config = folder / "config.yml"

@@ -14,17 +14,13 @@ import pathlib
 from controllers import CONTROLLERS
 
 from .config import ALGOS, ConfigError
-from .model_files import ENV_IDS
-from .yaml_files import read_yaml_file
+from .env_ids import ENV_IDS
+from .manifest import PRETRAINED_DIR, load_manifest
 
 __all__ = ["PolicySpec", "controller_spec", "TWO_LINK_CONTROLLER_NAMES", "INTERFACE_KWARGS", "interface_kwargs",
            "case_env_kwargs",
-           "PRETRAINED_DIR", "load_manifest", "parse_agent", "agent_spec", "pretrained_specs",
-           "CONTROLLER_NAMES", "export_for_shipping"]
+           "parse_agent", "agent_spec", "pretrained_specs", "make_env", "CONTROLLER_NAMES", "export_for_shipping"]
 
-PRETRAINED_DIR = pathlib.Path(__file__).parent / "pretrained"
-#: Largest agent manifest [bytes] (the shipped one is about 5 kB).
-MAX_MANIFEST_BYTES = 1024 * 1024
 #: The two-link arm's controllers (:mod:`controllers.two_link`) by policy name, on FlexArm2-v0.
 TWO_LINK_CONTROLLER_NAMES = {"two_link_pd": "pd", "two_link_fl": "fl", "two_link_composite": "composite"}
 #: Every classical controller's policy name: FlexArm-v0's (controllers.CONTROLLERS), then the two-link arm's.
@@ -127,18 +123,6 @@ def parse_agent(text: str, trust_model_file: bool = False) -> PolicySpec:
     return agent_spec(rest, algo, env_id, trust_model_file=trust_model_file)
 
 
-def load_manifest(directory: pathlib.Path = PRETRAINED_DIR) -> list[dict]:
-    path = directory / "manifest.yml"
-    if not path.is_file():
-        return []
-    entries = read_yaml_file(path, "agent manifest", max_bytes=MAX_MANIFEST_BYTES) or []
-    if not isinstance(entries, list) or not all(isinstance(e, dict) and "file" in e for e in entries):
-        raise ConfigError(f"{str(path)!r} must be a list of entries, each with a 'file'")
-    for e in entries:
-        e["path"] = str(directory / e["file"])
-    return entries
-
-
 def pretrained_specs(directory: pathlib.Path = PRETRAINED_DIR) -> list[PolicySpec]:
     specs = []
     for e in load_manifest(directory):
@@ -155,7 +139,6 @@ def export_for_shipping(algo: str, source, destination) -> int:
     still loads with ``<Algo>.load`` (fresh optimizers), but resume training from the run
     folder's checkpoints, not from it.
     """
-    from .evaluate import make_env
     from .model_files import load_agent, read_metadata, write_metadata
 
     spec = agent_spec(source, algo)
@@ -173,3 +156,13 @@ def export_for_shipping(algo: str, source, destination) -> int:
     model.save(destination)
     write_metadata(destination, algo, spec.env_id, meta.get("env_kwargs", {}), exported_from=str(source))
     return pathlib.Path(destination).stat().st_size
+
+
+def make_env(spec: PolicySpec, env_kwargs: dict):
+    """The env of ``spec``'s policy for a case of ``env_kwargs``, with the policy's interface."""
+    import gymnasium as gym
+
+    import agents  # noqa: F401  (registers FlexArmResidual-v0)
+    import flexarm_env  # noqa: F401
+
+    return gym.make(spec.env_id, **case_env_kwargs(spec.env_kwargs, env_kwargs))

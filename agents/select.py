@@ -22,9 +22,9 @@ import sys
 from flexarm_env.tasks.slew import DEFAULT_MAX_TORQUE
 
 from .config import ALGOS, ConfigError
-from .evaluate import make_env, rollout
-from .model_files import ENV_IDS
-from .policies import PolicySpec
+from .env_ids import ENV_IDS
+from .evaluate import rollout
+from .policies import PolicySpec, make_env
 from .run_folder import RunFolder
 
 __all__ = ["rank_checkpoints", "main", "MAX_CHATTER"]

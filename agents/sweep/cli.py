@@ -75,8 +75,8 @@ def main(argv=None) -> int:
                         help="validate the config, list the runs, start nothing (default: run the sweep)")
     args = parser.parse_args(argv)
 
-    from ..cli import plural
     from ..config import ConfigError
+    from ..text import plural
 
     def fail(message) -> int:
         print(f"flexarm sweep: error: {message}", file=sys.stderr)
@@ -90,7 +90,7 @@ def main(argv=None) -> int:
             raise ConfigError(f"--num-cpus must be a positive integer, got {args.num_cpus}")
         runtime_env = None if args.runtime_env is None else load_runtime_env(args.runtime_env)
         if args.dry_run:
-            from .engine import check_address
+            from ..ray_cluster import check_address
             from .preflight import preflight
 
             check_address(args.address)

@@ -51,7 +51,7 @@ import numbers
 import pathlib
 
 from ..config import ALGOS, TRAINER_KEYS, ConfigError
-from ..model_files import ENV_IDS, TWO_LINK_ENV_IDS
+from ..env_ids import ENV_IDS, TWO_LINK_ENV_IDS
 from ..yaml_files import MAX_DEPTH, read_yaml_file
 
 __all__ = ["SweepConfig", "RunSpec", "SearchSpec", "load_sweep_config", "parse_sweep_config", "SEARCH_METRICS",

@@ -33,8 +33,9 @@ import pathlib
 
 import numpy as np
 
-from ..cli import plural
+from ..env_ids import TWO_LINK_ENV_IDS
 from ..run_folder import atomic_write
+from ..text import plural
 from .stats import N_BOOTSTRAP, aggregate, bootstrap_ci
 
 __all__ = ["write_report", "table_rows", "format_markdown", "format_number"]
@@ -203,7 +204,6 @@ def plot_learning_curves(path: pathlib.Path, results: list[dict], controllers: d
     from .stats import iqm
 
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4), dpi=100)
-    from ..model_files import TWO_LINK_ENV_IDS
     from .trial import unsettled_score
 
     cap = unsettled_score(any(r["spec"]["env_id"] in TWO_LINK_ENV_IDS for r in results))

@@ -39,11 +39,12 @@ import tempfile
 
 import yaml
 
-from ..cli import plural
 from ..config import ALGOS, ConfigError
-from ..model_files import ENV_IDS
-from ..policies import PRETRAINED_DIR, export_for_shipping, load_manifest
+from ..env_ids import ENV_IDS
+from ..manifest import PRETRAINED_DIR, load_manifest
+from ..policies import export_for_shipping
 from ..run_folder import atomic_write
+from ..text import plural
 from ..yaml_files import read_yaml_file
 from .report import format_number
 

@@ -170,7 +170,8 @@ def test_ship_takes_the_median_seed_of_each_family_with_a_card(tmp_path):
     import json
 
     from agents.config import ConfigError
-    from agents.policies import load_manifest, pretrained_specs
+    from agents.manifest import load_manifest
+    from agents.policies import pretrained_specs
     from agents.sweep.ship import choose, ship
 
     hyper = tmp_path / "sac.yml"

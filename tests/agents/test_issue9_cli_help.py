@@ -81,7 +81,7 @@ def test_ship_prefix_and_rule_are_described(monkeypatch):
 
 
 def test_rst_is_taken_out_of_help_text():
-    from agents.cli import plain_text
+    from agents.text import plain_text
 
     assert plain_text("the ``nominal`` case, :mod:`controllers.metrics`, :func:`~a.b`") == \
         "the nominal case, controllers.metrics, a.b"

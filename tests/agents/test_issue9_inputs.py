@@ -31,9 +31,9 @@ def write_hyperparams(path: pathlib.Path, hyper: dict) -> pathlib.Path:
 # -- plurals: one helper -------------------------------------------------------------------------
 def test_plural_is_one_helper_used_by_every_command():
     from agents import evaluate
-    from agents.cli import plural
     from agents.sweep import cli as sweep_cli
     from agents.sweep import ship
+    from agents.text import plural
 
     assert plural(1, "trial") == "1 trial" and plural(2, "trial") == "2 trials" and plural(0, "run") == "0 runs"
     assert plural(1, "policy", "policies") == "1 policy" and plural(3, "policy", "policies") == "3 policies"

@@ -11,8 +11,9 @@ import numpy as np
 import pytest
 
 import agents  # noqa: F401
+from agents.manifest import PRETRAINED_DIR, load_manifest
 from agents.model_files import ModelFileError, describe, load_agent, read_metadata
-from agents.policies import PRETRAINED_DIR, load_manifest, parse_agent
+from agents.policies import parse_agent
 
 SAC_ZIP = PRETRAINED_DIR / "sac.zip"
 RESIDUAL_ZIP = PRETRAINED_DIR / "sac_residual.zip"

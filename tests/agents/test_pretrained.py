@@ -4,8 +4,9 @@ import math
 
 import pytest
 
-from agents.evaluate import NOMINAL, make_env, rollout
-from agents.policies import PRETRAINED_DIR, load_manifest, pretrained_specs
+from agents.evaluate import NOMINAL, rollout
+from agents.manifest import PRETRAINED_DIR, load_manifest
+from agents.policies import make_env, pretrained_specs
 from controllers.metrics import step_metrics
 
 SPECS = pretrained_specs()

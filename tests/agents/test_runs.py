@@ -227,7 +227,7 @@ def test_a_signal_saves_a_resumable_checkpoint(tmp_path, hyper, signum):
 def test_cli_errors_name_the_problem(tmp_path, args, message):
     import zipfile
 
-    from agents.policies import PRETRAINED_DIR
+    from agents.manifest import PRETRAINED_DIR
 
     run = tmp_path / "run"
     (run / "checkpoints").mkdir(parents=True)

@@ -7,7 +7,7 @@ import time
 import pytest
 
 from agents.config import MAX_HYPERPARAMS_BYTES, ConfigError, load_hyperparams
-from agents.policies import load_manifest
+from agents.manifest import load_manifest
 from agents.sweep.cli import load_runtime_env
 from agents.yaml_files import MAX_DEPTH, MAX_NODES, read_yaml_file
 
