@@ -172,3 +172,73 @@ def test_the_env_modules_still_export_the_task_constants(old, new, names):
     old_module, new_module = importlib.import_module(old), importlib.import_module(new)
     for name in names:
         assert getattr(old_module, name) is getattr(new_module, name), name
+
+
+# -- no import circle --------------------------------------------------------------------------------------------
+def _import_graph() -> dict[str, set[str]]:
+    """Module -> the package modules it imports, at any depth (imports inside functions count: a
+    circle held together by them is still a circle)."""
+    modules = {}
+    for package in ("flexarm_env", "controllers", "agents"):
+        for path in (ROOT / package).rglob("*.py"):
+            parts = list(path.relative_to(ROOT).with_suffix("").parts)
+            modules[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = path
+
+    def resolve(name: str):
+        while name and name not in modules:
+            name = name.rpartition(".")[0]
+        return name or None
+
+    graph = {}
+    for module, path in modules.items():
+        base = module.split(".") if path.name == "__init__.py" else module.split(".")[:-1]
+        edges = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                edges |= {resolve(a.name) for a in node.names}
+            elif isinstance(node, ast.ImportFrom):
+                parent = node.module
+                if node.level:
+                    parent = ".".join(base[: len(base) - node.level + 1] + [node.module or ""]).rstrip(".")
+                edges |= {resolve(f"{parent}.{a.name}") if f"{parent}.{a.name}" in modules else resolve(parent)
+                          for a in node.names}
+        graph[module] = {e for e in edges if e and e != module}
+    return graph
+
+
+def _circles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components of more than one module (Tarjan)."""
+    index, low, stack, on_stack, found = {}, {}, [], set(), []
+
+    def visit(v):
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while not component or component[-1] != v:
+                component.append(stack.pop())
+                on_stack.discard(component[-1])
+            if len(component) > 1:
+                found.append(sorted(component))
+
+    for v in graph:
+        if v not in index:
+            visit(v)
+    return found
+
+
+def test_no_import_circle_in_the_packages():
+    graph = _import_graph()
+    assert "agents.evaluate" in graph["agents.select"]  # the scan sees imports
+    assert not _circles(graph), _circles(graph)
+    # the scan finds a circle where there is one
+    assert "agents.extras" in graph["agents.cli"]
+    graph["agents.extras"] = graph["agents.extras"] | {"agents.cli"}
+    assert ["agents.cli", "agents.extras"] in _circles(graph)
