@@ -1,9 +1,12 @@
 """Time to the first FlexArm-v0 step from an empty numba cache (cold) and from a full one (warm).
 
-    python benchmarks/bench_cold_start.py [--runs 5] [--vector] [--target 5.0]
+    python benchmarks/bench_cold_start.py [--runs 5] [--vector] [--flexarm-folder] [--target 5.0]
 
 Every run is a fresh interpreter with its own ``NUMBA_CACHE_DIR``: an empty temporary folder
-for a cold run, the folder a cold run filled for a warm run. A run times ``import
+for a cold run, the folder a cold run filled for a warm run; with ``--flexarm-folder``, its own
+``XDG_CACHE_HOME`` instead (``NUMBA_CACHE_DIR`` unset): flexarm's kernels then cache in flexarm's
+folder there, ``flexarm/numba-<source hash>``, located (the sources hashed, stale folders pruned)
+on the first compile or cache load, as for a user who sets nothing. A run times ``import
 flexarm_env``, ``gym.make("FlexArm-v0")``, ``reset`` and the first ``step`` (wall clock, and the
 process's CPU time, which a busy machine inflates less), and with ``--vector`` then the
 batched env's make, reset and first step. The table gives medians over the runs; the
@@ -54,8 +57,9 @@ print(json.dumps(out))
 PHASES = ("import", "make", "reset", "step", "first step")
 
 
-def run(cache_dir: str, vector: bool) -> dict:
-    env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
+def run(cache_dir: str, vector: bool, flexarm_folder: bool = False) -> dict:
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    env["XDG_CACHE_HOME" if flexarm_folder else "NUMBA_CACHE_DIR"] = cache_dir
     args = [sys.executable, "-c", CHILD] + (["--vector"] if vector else [])
     out = subprocess.run(args, capture_output=True, text=True, env=env, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
@@ -69,16 +73,18 @@ def main(argv=None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=5, help="cold runs, and as many warm runs")
     parser.add_argument("--vector", action="store_true", help="also time the batched env (a parallel kernel)")
+    parser.add_argument("--flexarm-folder", action="store_true",
+                        help="cache in flexarm's own folder under a private XDG_CACHE_HOME, not in NUMBA_CACHE_DIR")
     parser.add_argument("--target", type=float, default=5.0, help="cold time to the first step [s]")
     args = parser.parse_args(argv)
     root = tempfile.mkdtemp(prefix="flexarm-cold-")
     try:
         cold, warm = [], []
         for i in range(args.runs):
-            cold.append(run(os.path.join(root, f"cache{i}"), args.vector))
+            cold.append(run(os.path.join(root, f"cache{i}"), args.vector, args.flexarm_folder))
             print(f"cold run {i + 1}/{args.runs}: first step {cold[-1]['first step']:.2f} s", file=sys.stderr)
         for _ in range(args.runs):
-            warm.append(run(os.path.join(root, "cache0"), args.vector))
+            warm.append(run(os.path.join(root, "cache0"), args.vector, args.flexarm_folder))
     finally:
         shutil.rmtree(root, ignore_errors=True)
     phases = PHASES + (("vector",) if args.vector else ())

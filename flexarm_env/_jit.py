@@ -1,7 +1,13 @@
 """``cached_njit``: numba's ``njit(cache=True)`` with an on-disk cache that cannot crash a run.
 
-Every flexarm kernel is compiled through :func:`cached_njit`. Its dispatcher keeps numba's
-cache (same folder, same files) behind :class:`GuardedCache`, which
+Every flexarm kernel is compiled through :func:`cached_njit`. Its dispatcher gets a
+:class:`GuardedCache`: numba's per-function cache (numba's index and data files, in numba's
+layout: a subfolder per source folder), located by :class:`FlexarmCacheLocator` in flexarm's
+folder (:func:`flexarm_env._numba_cache.cache_folder`: ``<cache>/flexarm/numba-<source hash>``, or
+``NUMBA_CACHE_DIR``), for flexarm's kernels only: numba's configuration and the environment are
+never changed, so a user's own ``njit(cache=True)`` functions cache where numba puts them.
+Nothing is decided, hashed or made on import: the cache of a kernel is set up on its first load
+or compile (the folder once per process, on the first of all). The cache
 
 - treats an entry that does not load (random bytes over an ``.nbi`` index or an ``.nbc``
   data file, a zero-byte file, a payload numba cannot rebuild) as a cache miss: it deletes
@@ -15,8 +21,17 @@ cache (same folder, same files) behind :class:`GuardedCache`, which
 
 Errors of the file system (``OSError``: a folder that turns read-only or disappears during the
 run) are numba's as before; a folder that cannot be written at the start is replaced by
-:func:`flexarm_env._numba_cache.configure` (a temporary folder, or no cache: :func:`cached_njit`
-then compiles without one).
+:func:`flexarm_env._numba_cache.locate` (a temporary folder, or no cache: the kernels then
+compile without one).
+
+numba internals relied on (``numba.core.caching``; the same in numba 0.59 to 0.68, where
+numba's own locators lost their leading underscore): ``FunctionCache`` and its
+``_impl_class`` (``CompileResultCacheImpl``), whose ``_locator_classes`` list is searched with
+``from_function``; the locator bases ``_CacheLocator`` and ``_SourceFileBackedLocatorMixin``
+(numba's source stamp and disambiguator, so the entries are exactly numba's); ``Cache.__init__``
+run late (it only sets attributes); the dispatcher's ``_cache`` attribute. Numba's
+``NUMBA_CACHE_LOCATOR_CLASSES`` (in recent versions), which replaces the locators of every cached
+function, replaces flexarm's too.
 
 Compile time (an empty cache: about 26 s to the first env step before these choices, 14 s
 after, 17 s since the kernel's evaluate is a sequence of named inlined parts; on two cores;
@@ -32,19 +47,21 @@ a literal, which numba would compile a separate copy for.
 
 from __future__ import annotations
 
+import os
 import pathlib
 import re
 import sys
+import threading
 import warnings
 
 from numba import njit
-from numba.core import config
-from numba.core.caching import FunctionCache
+from numba.core.caching import CompileResultCacheImpl, FunctionCache, _CacheLocator, _SourceFileBackedLocatorMixin
 
-from ._numba_cache import in_memory
+from . import _numba_cache
 from .errors import CorruptCacheWarning
 
-__all__ = ["cached_njit", "GuardedCache", "KERNELS", "compile_counts", "silence_compile_notice"]
+__all__ = ["cached_njit", "GuardedCache", "FlexarmCacheLocator", "KERNELS", "compile_counts",
+           "silence_compile_notice"]
 
 #: Every dispatcher made by :func:`cached_njit`, in definition order.
 KERNELS: list = []
@@ -73,10 +90,80 @@ def _announce_compile(folder: str) -> None:
         print(COMPILE_NOTICE.format(folder=folder), file=sys.stderr, flush=True)
 
 
+class FlexarmCacheLocator(_SourceFileBackedLocatorMixin, _CacheLocator):
+    """numba's cache locator for flexarm's kernels: the subfolder numba would use for the kernel's
+    source folder (as under ``NUMBA_CACHE_DIR``), in :func:`flexarm_env._numba_cache.cache_folder`.
+    None (no locator) if there is no folder (in memory), no source file or no writable subfolder."""
+
+    def __init__(self, py_func, py_file, folder):
+        self._py_file = py_file
+        self._lineno = py_func.__code__.co_firstlineno
+        self._cache_path = os.path.join(folder, self.get_suitable_cache_subpath(py_file))
+
+    def get_cache_path(self):
+        return self._cache_path
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        folder = _numba_cache.cache_folder()
+        if folder is None or not os.path.exists(py_file):
+            return None
+        self = cls(py_func, py_file, str(folder))
+        try:
+            self.ensure_cache_path()
+        except OSError:  # numba's locators too: no cache for this function
+            return None
+        return self
+
+
+class _FlexarmCacheImpl(CompileResultCacheImpl):
+    _locator_classes = [FlexarmCacheLocator]
+
+
+_SETUP = threading.Lock()
+
+
 class GuardedCache(FunctionCache):
-    """numba's per-function cache; an entry that fails to load or save is discarded, not raised."""
+    """numba's per-function cache in flexarm's folder, set up on first use; an entry that fails to
+    load or save is discarded, not raised."""
+
+    _impl_class = _FlexarmCacheImpl
+
+    def __init__(self, py_func):
+        # numba's Cache.__init__ locates the folder, makes it and stamps the source file: deferred
+        # to the first load, save or question about the folder (see _ready)
+        self._name = repr(py_func)
+        self._py_func = py_func
+        self._impl = self._cache_file = self._cache_path = None
+        self._set_up = False
+        self.enable()
+
+    def _ready(self) -> bool:
+        """Set the cache up (once); False if this kernel has no cache (no folder: in memory)."""
+        if not self._set_up:
+            with _SETUP:
+                if not self._set_up:
+                    enabled = self._enabled
+                    try:
+                        super().__init__(self._py_func)
+                    except (RuntimeError, OSError):  # no locator (no folder), a source file gone
+                        self._impl = self._cache_file = self._cache_path = None
+                    self._enabled = enabled  # as enable() / disable() left it
+                    self._set_up = True
+        return self._cache_file is not None
+
+    @property
+    def cache_path(self):
+        self._ready()
+        return self._cache_path
+
+    def flush(self):
+        if self._ready():
+            super().flush()
 
     def load_overload(self, sig, target_context):
+        if not self._ready():
+            return None  # compiled in memory (flexarm_env._numba_cache.locate warned)
         try:
             cres = super().load_overload(sig, target_context)
         except OSError:
@@ -85,10 +172,12 @@ class GuardedCache(FunctionCache):
             self._discard(exc, "loading")
             cres = None
         if cres is None:
-            _announce_compile(config.CACHE_DIR or self.cache_path)
+            _announce_compile(str(_numba_cache.cache_folder() or self.cache_path))
         return cres
 
     def save_overload(self, sig, data):
+        if not self._ready():
+            return
         try:
             super().save_overload(sig, data)
         except OSError:
@@ -98,6 +187,8 @@ class GuardedCache(FunctionCache):
 
     def entry_files(self) -> list[pathlib.Path]:
         """This function's index and data files in the cache folder."""
+        if not self._ready():
+            return []
         base = self._impl.filename_base
         pattern = re.compile(re.escape(base) + r"(\.\d+\.nbc|\.nbi)")
         folder = pathlib.Path(self.cache_path)
@@ -136,14 +227,11 @@ def cached_njit(func=None, **options):
     """
 
     def decorate(f):
-        if in_memory():  # no writable cache folder (flexarm_env._numba_cache.configure warned): no cache
-            dispatcher = njit(**options)(f)
-            if hasattr(dispatcher, "_cache"):
-                KERNELS.append(dispatcher)
-            return dispatcher
-        dispatcher = njit(cache=True, **options)(f)
+        # not njit(cache=True): numba's own cache would locate (and make) its folder right away
+        dispatcher = njit(**options)(f)
         if hasattr(dispatcher, "_cache"):  # not a plain function (NUMBA_DISABLE_JIT=1)
-            dispatcher._cache = GuardedCache(dispatcher.py_func)
+            if not _numba_cache.in_memory():  # in memory (no writable folder, warned): numba's NullCache
+                dispatcher._cache = GuardedCache(dispatcher.py_func)
             KERNELS.append(dispatcher)
         return dispatcher
 

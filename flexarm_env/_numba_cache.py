@@ -1,12 +1,20 @@
-"""Keep numba's on-disk cache consistent with the package's sources.
+"""Where numba caches flexarm's kernels, decided on the first compile, for flexarm's kernels only.
 
 Numba invalidates a cached function only when its own file changes, not when a function it
 calls in another module does: after editing (or upgrading) one module, a cached caller can
 go on running the old callee, silently (we caught a step computed by an out-of-date Newton
 iteration this way). So every flexarm kernel caches into a directory named after a hash of
-all the package's sources: any change to any of them recompiles everything, once. A cache
-directory set by the user (``NUMBA_CACHE_DIR``) is left alone if it can be written. Entries that do not load
-(a corrupt or empty file) are discarded and recompiled by :mod:`flexarm_env._jit`.
+all the package's sources (``<cache>/flexarm/numba-<source hash>``): any change to any of them
+recompiles everything, once. A cache directory set by the user (``NUMBA_CACHE_DIR``) is used
+instead if it can be written. Entries that do not load (a corrupt or empty file) are discarded
+and recompiled by :mod:`flexarm_env._jit`.
+
+Nothing here runs on ``import flexarm_env``, and nothing here changes the process: numba's
+configuration (``numba.core.config.CACHE_DIR``) and the environment (``NUMBA_CACHE_DIR``) are
+only read. :func:`cache_folder` decides the folder the first time a flexarm kernel loads from or
+saves to the cache (:class:`flexarm_env._jit.GuardedCache`, whose cache locator puts the entries
+there) and remembers it for the process; a user's own ``numba.njit(cache=True)`` functions cache
+wherever numba puts them by default.
 
 Concurrent processes (the workers of a sweep on one node) share the folder. Numba writes each
 entry through a temporary file and a rename, so a reader never sees half an entry, but two
@@ -15,19 +23,19 @@ training). :func:`compile_lock` serialises the warm-up (``flexarm_env.warmup.war
 first process compiles and saves, the others wait on the lock and then load.
 
 Every source change keys a new folder, so old ones pile up (tens of them, hundreds of MB).
-When :func:`configure` creates a new folder it removes stale siblings (:func:`prune_stale`):
+When :func:`locate` creates a new folder it removes stale siblings (:func:`prune_stale`):
 only folders named ``numba-<16 hex digits>``, never the current one, never one of the
 :data:`KEEP_FOLDERS` most recently used (other checkouts or versions), never one used within
-:data:`MIN_AGE` (``configure`` marks a folder used by touching it: a process may still be
+:data:`MIN_AGE` (``locate`` marks a folder used by touching it: a process may still be
 running on it), never one whose compile lock is held; errors are ignored.
 
 A folder that cannot be written (a read-only home or cache, ``HOME`` under a file, an
-unwritable ``NUMBA_CACHE_DIR``) never stops the import: :func:`configure` caches into a
-private temporary folder instead (``<tmp>/flexarm-<uid>/numba-<hash>``, mode 0700 and owned
-by the user, so that no other user can plant an entry; else a fresh ``mkdtemp`` folder,
-removed at exit), or, with no writable temporary folder either, compiles in memory (no
-cache: every process compiles again). One :class:`~flexarm_env.errors.CacheNotWritableWarning`
-per process says which folder is not writable and where the kernels go instead.
+unwritable ``NUMBA_CACHE_DIR``) never stops a run: :func:`locate` caches into a private
+temporary folder instead (``<tmp>/flexarm-<uid>/numba-<hash>``, mode 0700 and owned by the
+user, so that no other user can plant an entry; else a fresh ``mkdtemp`` folder, removed at
+exit), or, with no writable temporary folder either, the kernels compile in memory (no cache:
+every process compiles again). One :class:`~flexarm_env.errors.CacheNotWritableWarning` per
+process says which folder is not writable and where the kernels go instead.
 """
 
 from __future__ import annotations
@@ -41,9 +49,10 @@ import re
 import shutil
 import stat
 import tempfile
+import threading
 import time
 import warnings
-from collections.abc import MutableMapping
+from collections.abc import Mapping
 
 from .errors import CacheNotWritableWarning
 
@@ -64,15 +73,21 @@ def source_hash(package_dir: pathlib.Path) -> str:
 
 
 class _State:
-    """What :func:`configure` decided for this process."""
+    """What :func:`cache_folder` decided for this process (on the first compile or cache load)."""
 
+    #: :func:`locate` ran (once per process; its result is :attr:`folder`).
+    resolved = False
+    #: The folder flexarm's kernels cache in (None: in memory).
+    folder: pathlib.Path | None = None
     #: No folder could be written: the kernels compile without a cache (see :func:`in_memory`).
     in_memory = False
+    lock = threading.Lock()
 
 
 def in_memory() -> bool:
-    """True if no cache folder could be written in this process: :func:`flexarm_env._jit.cached_njit`
-    then compiles without numba's on-disk cache (every process compiles again)."""
+    """True if no cache folder could be written in this process (known once :func:`cache_folder`
+    has decided): flexarm's kernels then compile without numba's on-disk cache (every process
+    compiles again). False before any kernel was loaded or compiled."""
     return _State.in_memory
 
 
@@ -133,18 +148,17 @@ def _default_base(environ) -> pathlib.Path | None:
         return None
 
 
-def configure(environ: MutableMapping[str, str] | None = None) -> pathlib.Path | None:
-    """Point numba's cache at flexarm's folder (``<cache>/flexarm/numba-<source hash>``, or
-    ``NUMBA_CACHE_DIR`` if set and writable) and return it; a folder that cannot be written is
-    replaced (one :class:`~flexarm_env.errors.CacheNotWritableWarning`) by a private temporary
-    one, or None: no folder at all, the kernels compile in memory.
+def locate(environ: Mapping[str, str] | None = None) -> pathlib.Path | None:
+    """Decide the folder for flexarm's kernels and return it: ``NUMBA_CACHE_DIR`` if set and
+    writable, else ``<cache>/flexarm/numba-<source hash>`` (``<cache>``: ``XDG_CACHE_HOME`` or
+    ``~/.cache``; made if need be, marked used, and its stale siblings pruned when new); a folder
+    that cannot be written is replaced (one :class:`~flexarm_env.errors.CacheNotWritableWarning`)
+    by a private temporary one, or None: no folder at all, the kernels compile in memory.
 
-    ``environ`` is the environment read and set (``NUMBA_CACHE_DIR``); by default the process's,
-    whose numba configuration is then set too (and :func:`in_memory`). Another mapping is only
-    read and written: what this process runs on does not change.
+    ``environ`` (by default the process's environment) is only read; nothing in the process
+    changes. :func:`cache_folder` calls this once per process.
     """
-    live = environ is None
-    env = os.environ if live else environ
+    env = os.environ if environ is None else environ
     name = f"numba-{source_hash(pathlib.Path(__file__).parent)}"
     given = env.get("NUMBA_CACHE_DIR")
     if given:
@@ -164,35 +178,21 @@ def configure(environ: MutableMapping[str, str] | None = None) -> pathlib.Path |
             if created:
                 with contextlib.suppress(OSError):  # cleaning up never stands in the way of a run
                     prune_stale(wanted.parent, wanted)
-            return _use(wanted, env, live)
+            return wanted
         what = f"the cache folder {str(wanted)!r}" if wanted is not None else "the cache folder"
     folder = _private_temporary_folder(name)
     if folder is None:
         instead = ("no temporary folder can be written either: compiling in memory, without a cache (every "
                    "process compiles again; set NUMBA_CACHE_DIR to a writable folder)")
-        if live:
-            _State.in_memory = True
     else:
         instead = f"caching the compiled kernels in {str(folder)!r} instead"
     warnings.warn(f"flexarm: {what} is not writable ({why}); {instead}", CacheNotWritableWarning, stacklevel=2)
-    return None if folder is None else _use(folder, env, live)
-
-
-def _use(folder: pathlib.Path, env, live: bool) -> pathlib.Path:
-    env["NUMBA_CACHE_DIR"] = str(folder)
-    if live:
-        try:  # numba already imported by the user: set its config before our kernels compile
-            from numba.core import config
-
-            config.CACHE_DIR = str(folder)
-        except ImportError:  # pragma: no cover
-            pass
     return folder
 
 
 def _last_use(folder: pathlib.Path) -> float:
     """The newest modification time of ``folder``, of the folders in it (numba writes its
-    entries into a subfolder per source folder; ``configure`` touches the folder itself) and of
+    entries into a subfolder per source folder; ``locate`` touches the folder itself) and of
     its compile lock (written by every holder)."""
     newest = folder.stat().st_mtime
     with contextlib.suppress(OSError):
@@ -252,15 +252,22 @@ def prune_stale(base: pathlib.Path, current: pathlib.Path, keep: int = KEEP_FOLD
 
 
 def cache_folder() -> pathlib.Path | None:
-    """The folder numba caches flexarm's kernels in (``NUMBA_CACHE_DIR``), or None (numba's default,
-    or no cache: :func:`in_memory`)."""
-    folder = None if _State.in_memory else os.environ.get("NUMBA_CACHE_DIR")
-    return pathlib.Path(folder) if folder else None
+    """The folder flexarm's kernels cache in (:func:`locate`, decided on the first call in the
+    process and remembered), or None: no writable folder, the kernels compile in memory."""
+    if _State.in_memory:
+        return None
+    if not _State.resolved:
+        with _State.lock:
+            if not _State.resolved:
+                _State.folder = locate()
+                _State.in_memory = _State.folder is None
+                _State.resolved = True
+    return _State.folder
 
 
 @contextlib.contextmanager
 def compile_lock(timeout: float = 600.0):
-    """Hold an exclusive lock on the cache folder (``.compile.lock``, see
+    """Hold an exclusive lock on the cache folder (:func:`cache_folder`; ``.compile.lock``, see
     :func:`flexarm_env.file_lock.exclusive_lock`); yields the seconds spent waiting.
 
     A killed holder never leaves it held (the kernel drops it). Raises ``TimeoutError``

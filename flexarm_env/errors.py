@@ -38,7 +38,7 @@ class CacheNotWritableWarning(RuntimeWarning):
     ``NUMBA_CACHE_DIR``): flexarm caches its kernels in a private temporary folder instead, or
     compiles them in memory.
 
-    Emitted at most once per process by :func:`flexarm_env._numba_cache.configure`; the
+    Emitted at most once per process by :func:`flexarm_env._numba_cache.locate` (on the first compile); the
     message names the folder refused and what is used instead.
     """
 

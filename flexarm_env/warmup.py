@@ -3,8 +3,8 @@
     flexarm warmup [--all] [--list] [TARGET ...]
 
 Each target runs the real code path for a few steps, so that exactly the signatures a
-run needs are compiled into numba's on-disk cache (the folder of
-:mod:`flexarm_env._numba_cache`, or ``NUMBA_CACHE_DIR``); a later process loads them in a
+run needs are compiled into numba's on-disk cache (flexarm's folder,
+:func:`flexarm_env._numba_cache.cache_folder`, or ``NUMBA_CACHE_DIR``); a later process loads them in a
 fraction of a second instead of compiling for 10-30 s on its first step. Without targets
 the default set runs; ``--all`` adds the rest. Run it after installing or editing the
 package (any source change keys a new cache folder).
@@ -183,12 +183,12 @@ def main(argv=None) -> int:
         return 0
     names = list(TARGETS) if args.all else (list(dict.fromkeys(args.targets)) or list(DEFAULT_TARGETS))
 
-    from numba.core import config
-
     from ._jit import silence_compile_notice
+    from ._numba_cache import cache_folder
 
     silence_compile_notice()  # the lines below say what compiles
-    print(f"flexarm warmup: numba cache {config.CACHE_DIR or '(numba default: __pycache__ folders)'}")
+    folder = cache_folder()
+    print(f"flexarm warmup: numba cache {folder or '(none: no writable folder, compiling in memory)'}")
     start = time.perf_counter()
 
     def report(name, description, seconds, compiled, loaded, note):

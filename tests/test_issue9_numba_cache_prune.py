@@ -95,24 +95,25 @@ def test_a_new_cache_folder_prunes_its_stale_siblings(tmp_path, monkeypatch):
 
     monkeypatch.delenv("NUMBA_CACHE_DIR", raising=False)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
-    monkeypatch.setattr(config, "CACHE_DIR", config.CACHE_DIR)  # restored after the test
+    for name, value in (("resolved", False), ("folder", None), ("in_memory", False)):  # restored after the test
+        monkeypatch.setattr(_numba_cache._State, name, value)
+    numba_cache_dir = config.CACHE_DIR
     base = tmp_path / "xdg" / "flexarm"
     base.mkdir(parents=True)
     stale = [make_folder(base, i, age_days=2 + i) for i in range(_numba_cache.KEEP_FOLDERS + 3)]
     (base / "notes.txt").write_text("not a cache folder")
 
-    _numba_cache.configure()
     package = pathlib.Path(flexarm_env.__file__).parent
     current = base / f"numba-{_numba_cache.source_hash(package)}"
-    assert os.environ["NUMBA_CACHE_DIR"] == str(current) and current.is_dir()
+    assert _numba_cache.cache_folder() == current and current.is_dir()  # the process's folder, decided now
+    assert "NUMBA_CACHE_DIR" not in os.environ and config.CACHE_DIR == numba_cache_dir  # and nothing set
     kept = sorted(p.name for p in base.iterdir())
     assert kept == sorted([current.name, "notes.txt", *(p.name for p in stale[:_numba_cache.KEEP_FOLDERS])])
 
-    # the folder exists now: configuring again (the next process) removes nothing more, and marks it used
+    # the folder exists now: locating it again (the next process) removes nothing more, and marks it used
     make_folder(base, 50, age_days=40)
-    monkeypatch.delenv("NUMBA_CACHE_DIR")
     os.utime(current, (0, 0))
-    _numba_cache.configure()
+    assert _numba_cache.locate() == current
     assert (base / f"numba-{50:016x}").is_dir()
     assert time.time() - current.stat().st_mtime < 60
 

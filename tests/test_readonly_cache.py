@@ -1,9 +1,10 @@
-"""A cache folder or home that cannot be written never stops ``import flexarm_env``: the kernels
-cache into a private temporary folder (or compile in memory), with one warning saying so.
+"""A cache folder or home that cannot be written never stops a run: the kernels cache into a
+private temporary folder (or compile in memory), with one warning saying so.
 
-The fast tests call :func:`flexarm_env._numba_cache.configure` on a mapping of their own (this
-process's ``NUMBA_CACHE_DIR`` and numba config are never touched, so the session's warm cache
-stays in use); the slow one imports and steps FlexArm-v0 in a fresh interpreter.
+The fast tests call :func:`flexarm_env._numba_cache.locate` on a mapping of their own, which it
+only reads (this process's ``NUMBA_CACHE_DIR``, numba config and cache folder are never touched,
+so the session's warm cache stays in use); the slow one imports and steps FlexArm-v0 in a fresh
+interpreter.
 """
 
 from __future__ import annotations
@@ -49,11 +50,13 @@ def temporary(tmp_path, monkeypatch) -> pathlib.Path:
 
 
 def configure(env: dict):
-    """(folder, [warning messages]) of configure on ``env``, every warning recorded."""
+    """(folder, [warning messages]) of locate on ``env``, every warning recorded; ``env`` is only read."""
+    given = dict(env)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        folder = _numba_cache.configure(env)
+        folder = _numba_cache.locate(env)
     assert all(w.category is CacheNotWritableWarning for w in caught), [str(w.message) for w in caught]
+    assert env == given  # nothing set (NUMBA_CACHE_DIR above all)
     return folder, [str(w.message) for w in caught]
 
 
@@ -62,23 +65,26 @@ def untouched():
     """The process's cache settings: the same after the test as before it."""
     from numba.core import config
 
-    before = (os.environ.get("NUMBA_CACHE_DIR"), config.CACHE_DIR, _numba_cache.in_memory())
+    def settings():
+        state = _numba_cache._State
+        return os.environ.get("NUMBA_CACHE_DIR"), config.CACHE_DIR, state.resolved, state.folder, state.in_memory
+
+    before = settings()
     yield
-    assert (os.environ.get("NUMBA_CACHE_DIR"), config.CACHE_DIR, _numba_cache.in_memory()) == before
+    assert settings() == before
 
 
 def test_an_unwritable_home_falls_back_to_a_private_temporary_folder(tmp_path, temporary, untouched):
     env = {"HOME": str(unwritable(tmp_path, "home")), "XDG_CACHE_HOME": str(unwritable(tmp_path, "xdg"))}
     folder, said = configure(env)
     assert folder == temporary / f"flexarm-{os.getuid()}" / FOLDER_NAME and folder.is_dir()
-    assert env["NUMBA_CACHE_DIR"] == str(folder)
     assert len(said) == 1
     assert "not writable" in said[0] and env["XDG_CACHE_HOME"] in said[0] and str(folder) in said[0]
     assert "\n" not in said[0]
     mode = stat.S_IMODE(folder.parent.stat().st_mode)
     assert mode == 0o700, oct(mode)  # no other user can plant an entry
     (folder / "entry.nbi").write_bytes(b"kept")
-    again, said_again = configure({k: v for k, v in env.items() if k != "NUMBA_CACHE_DIR"})  # the next process
+    again, said_again = configure(env)  # the next process
     assert again == folder and (folder / "entry.nbi").read_bytes() == b"kept" and len(said_again) == 1
 
 
@@ -120,7 +126,7 @@ def test_an_unwritable_numba_cache_dir_is_replaced_too(tmp_path, temporary, unto
     given = str(unwritable(tmp_path, "numba"))
     env = {"NUMBA_CACHE_DIR": given}
     folder, said = configure(env)
-    assert folder.parent.parent == temporary and env["NUMBA_CACHE_DIR"] == str(folder)
+    assert folder.parent.parent == temporary and env == {"NUMBA_CACHE_DIR": given}
     assert len(said) == 1 and f"NUMBA_CACHE_DIR {given!r} is not writable" in said[0]
 
 
@@ -138,7 +144,7 @@ def test_writable_folders_are_used_silently(tmp_path, temporary, untouched):
     assert folder == tmp_path / "xdg" / "flexarm" / FOLDER_NAME and said == []
     mine = {"NUMBA_CACHE_DIR": str(tmp_path / "mine")}
     folder, said = configure(mine)
-    assert folder == tmp_path / "mine" and mine == {"NUMBA_CACHE_DIR": str(tmp_path / "mine")} and said == []
+    assert folder == tmp_path / "mine" and said == []
     assert list(temporary.iterdir()) == []
 
 
@@ -154,6 +160,25 @@ def test_in_memory_kernels_compile_without_a_cache(monkeypatch):
 
     assert twice(3) == 6 and isinstance(twice._cache, NullCache) and _jit.KERNELS == [twice]
     assert _numba_cache.cache_folder() is None
+
+
+def test_a_kernel_defined_before_nothing_turns_out_writable_compiles_without_a_cache(tmp_path, monkeypatch):
+    """The folder is decided on the first compile: a kernel defined earlier has flexarm's cache,
+    which then stores nothing (and says nothing: the warning said it)."""
+    for name, value in (("resolved", False), ("folder", None), ("in_memory", False)):
+        monkeypatch.setattr(_numba_cache._State, name, value)
+    monkeypatch.setattr(_jit, "KERNELS", [])
+    monkeypatch.setattr(_numba_cache, "locate", lambda environ=None: None)  # nothing writable
+    monkeypatch.setattr(_jit._Notices, "compiling", False)
+
+    @_jit.cached_njit
+    def thrice(x):
+        return 3 * x
+
+    assert isinstance(thrice._cache, _jit.GuardedCache) and not _numba_cache.in_memory()
+    assert thrice(3) == 9 and _numba_cache.in_memory() and _numba_cache.cache_folder() is None
+    assert thrice.stats.cache_path is None and thrice._cache.entry_files() == []
+    assert sum(thrice.stats.cache_misses.values()) == 1 and not _jit._Notices.compiling
 
 
 CHILD = """
