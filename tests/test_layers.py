@@ -242,3 +242,11 @@ def test_no_import_circle_in_the_packages():
     assert "agents.extras" in graph["agents.cli"]
     graph["agents.extras"] = graph["agents.extras"] | {"agents.cli"}
     assert ["agents.cli", "agents.extras"] in _circles(graph)
+
+
+def test_every_package_says_it_is_typed():
+    """PEP 561: py.typed in each package, and shipped with it (pyproject's package data)."""
+    text = (ROOT / "pyproject.toml").read_text()
+    for package in ("flexarm_env", "controllers", "agents"):
+        assert (ROOT / package / "py.typed").is_file()
+        assert any(line.startswith(f"{package} = [") and '"py.typed"' in line for line in text.splitlines())
