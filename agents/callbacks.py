@@ -22,12 +22,14 @@ import math
 import os
 import pathlib
 import signal
+import threading
 
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from flexarm_env.tasks.slew import DEFAULT_MAX_TORQUE
 
+from .evaluate import rollout, run_metrics
 from .model_files import write_metadata
 from .run_folder import RunFolder
 
@@ -89,8 +91,6 @@ class RunEvaluation(BaseCallback):
         return True
 
     def evaluate(self) -> dict:
-        from .evaluate import rollout, run_metrics
-
         steps = int(self.num_timesteps)
         run = rollout(self.model, self.eval_env, seed=0)
         max_torque = getattr(self.eval_env.unwrapped, "max_torque", DEFAULT_MAX_TORQUE)
@@ -139,8 +139,6 @@ class Interrupts:
         self.requested = signum
 
     def __enter__(self):
-        import threading
-
         if threading.current_thread() is threading.main_thread():
             for s in self.SIGNALS:
                 self._previous[s] = signal.signal(s, self._handler)

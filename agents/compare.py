@@ -38,6 +38,7 @@ from flexarm_env.tasks.limits import TORQUE_RANGE
 from flexarm_env.tasks.slew import DEFAULT_CONTROL_DT, DEFAULT_MAX_TORQUE
 from flexarm_env.validation import MAX_SUBSTEPS, duration, real, steps_in, time_step
 
+from .compare_two_link import main_two_link
 from .extras import available, missing_extra
 from .text import plain_text, plural
 
@@ -197,8 +198,6 @@ def main(argv=None) -> int:
     except OSError as e:
         parser.exit(2, f"flexarm compare: error: --out {str(out)!r} is not a writable folder: {e.strerror or e}\n")
     if args.arm == "two-link":
-        from .compare_two_link import main_two_link
-
         return main_two_link(out)
     skip = () if available("casadi") else OPTIMAL_CONTROLLERS
     figures = available("matplotlib")

@@ -19,6 +19,7 @@ import math
 import numbers
 import pathlib
 
+import numpy as np
 import yaml
 
 from .yaml_files import ConfigError, YamlLoader, load_yaml, read_yaml_file
@@ -45,8 +46,6 @@ def algo_class(algo: str):
 def positive_int(name: str, value, allow_none: bool = False, upper=None, minimum: int = 1):
     """``value`` as an int >= ``minimum`` (1, or 0) and <= ``upper``; a bool, a float or a
     smaller number is a :class:`ConfigError` naming ``name``."""
-    import numbers
-
     if value is None and allow_none:
         return None
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
@@ -153,7 +152,6 @@ def check_hyperparams(hyper: dict) -> dict:
 
 def sb3_arguments(algo: str, hyper: dict) -> tuple[dict, dict]:
     """(trainer settings, keyword arguments of the SB3 algorithm)."""
-    import numpy as np
     import torch
 
     hyper = check_hyperparams(copy.deepcopy(hyper))

@@ -53,19 +53,34 @@ from __future__ import annotations
 
 import argparse
 import csv
+import dataclasses
 import math
 import pathlib
 import sys
+import tempfile
 import time
 
 import numpy as np
 
+import agents  # noqa: F401  (registers the envs, also in a fresh Ray worker that runs _remote_group)
+import flexarm_env  # noqa: F401
+from controllers.metrics import joint_step_metrics, step_metrics
+from flexarm_env.envs.vector import FlexArmVectorEnv
 from flexarm_env.tasks.slew import DEFAULT_MAX_TORQUE
 
 from .config import ConfigError
 from .env_ids import TWO_LINK_ENV_IDS
 from .extras import available, missing_extra, missing_module
-from .policies import CONTROLLER_NAMES, PolicySpec, controller_spec, make_env, parse_agent, pretrained_specs
+from .policies import (
+    CONTROLLER_NAMES,
+    PolicySpec,
+    case_env_kwargs,
+    controller_spec,
+    make_env,
+    parse_agent,
+    pretrained_specs,
+)
+from .ray_cluster import check_address, connect
 from .run_folder import check_writable
 from .text import plain_text, plural
 
@@ -156,8 +171,6 @@ def run_metrics(run: dict, max_torque=DEFAULT_MAX_TORQUE) -> dict:
     the two-link arm (``angles`` in ``run``) the same names over the whole arm (the arm's settling
     time, the largest peak tip, overshoot, chatter ... of the two joints, torques relative to each
     joint's limit), and per joint ``shoulder_*`` / ``elbow_*`` settling times and peak tips."""
-    from controllers.metrics import joint_step_metrics, step_metrics
-
     if "angles" not in run:
         return step_metrics(run["t"], run["theta"], run["tip_deflection"], run["torque"], run["target"], 0.0,
                             max_torque, run["rewards"])
@@ -180,8 +193,6 @@ def run_metrics(run: dict, max_torque=DEFAULT_MAX_TORQUE) -> dict:
 def rollout_batch(policy, env_kwargs: dict, options: list[dict], seeds: list[int]) -> list[dict]:
     """The episodes ``(options[i], seeds[i])`` at once on the batched env (same numbers as
     :func:`rollout` on single envs); each sub-environment's first episode is recorded."""
-    from flexarm_env.envs.vector import FlexArmVectorEnv
-
     n = len(options)
     venv = FlexArmVectorEnv(n, **env_kwargs)
     keys = sorted({k for o in options for k in o})
@@ -242,8 +253,6 @@ def _groups(cases) -> tuple[dict, list]:
 def evaluate_group(spec: PolicySpec, case: str, env_kwargs: dict, episodes, max_torque=DEFAULT_MAX_TORQUE,
                    batched=True) -> tuple[list[dict], list[dict]]:
     """One policy on the episodes of one case that share env kwargs: (metric rows, runs)."""
-    from .policies import case_env_kwargs
-
     env = make_env(spec, env_kwargs)
     policy = spec.build(env)
     if batched and spec.env_id == "FlexArm-v0" and getattr(policy, "batched", True):
@@ -263,12 +272,6 @@ def evaluate_group(spec: PolicySpec, case: str, env_kwargs: dict, episodes, max_
 def _remote_group(spec: PolicySpec, model_bytes, case, env_kwargs, episodes, max_torque, batched):
     """:func:`evaluate_group` on a Ray worker: an agent's file travels with the task (its path
     need not exist on the worker's node)."""
-    import dataclasses
-    import tempfile
-
-    import agents  # noqa: F401  (registers the envs in this worker)
-    import flexarm_env  # noqa: F401
-
     if model_bytes is None:
         return evaluate_group(spec, case, env_kwargs, episodes, max_torque, batched)
     with tempfile.TemporaryDirectory() as tmp:
@@ -369,8 +372,6 @@ def evaluate(specs, cases, max_torque=DEFAULT_MAX_TORQUE, batched=True, address=
 
 def _run_on_ray(jobs, address, max_torque, batched):
     import ray
-
-    from .ray_cluster import check_address, connect
 
     connect(check_address(address))
     task = ray.remote(num_cpus=1)(_remote_group)

@@ -20,15 +20,19 @@ evaluated on the plain env. Files without it (older runs, other tools) are descr
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import json
 import pathlib
 import re
 import warnings
 import zipfile
 
+import numpy as np
 import yaml
 
-from .config import ALGOS, ConfigError, algo_class
+import flexarm_env
+
+from .config import ALGOS, ConfigError, algo_class, sb3_arguments
 from .env_ids import ENV_IDS
 from .manifest import PRETRAINED_DIR, load_manifest
 
@@ -123,10 +127,9 @@ def read_metadata(path) -> dict | None:
 
 def write_metadata(path, algo: str, env_id: str, env_kwargs: dict, **extra) -> None:
     """Add (or replace) ``flexarm.json`` in a model file SB3 has written."""
-    from flexarm_env import __version__
-
     path = pathlib.Path(path)
-    meta = {"algo": algo, "env_id": env_id, "env_kwargs": env_kwargs, "flexarm_version": __version__, **extra}
+    meta = {"algo": algo, "env_id": env_id, "env_kwargs": env_kwargs, "flexarm_version": flexarm_env.__version__,
+            **extra}
     text = json.dumps(meta, indent=2, sort_keys=True, default=str)
     with zipfile.ZipFile(path) as archive:
         if METADATA_MEMBER not in archive.namelist():
@@ -177,8 +180,6 @@ def _side_metadata(path: pathlib.Path) -> tuple[dict | None, str]:
 
 
 def _known_class(key: str, value: str):
-    import importlib
-
     match = re.fullmatch(r"<class '([\w.]+)'>", value)
     if not match or match.group(1) not in KNOWN_CLASSES:
         raise ModelFileError(f"policy_kwargs[{key!r}] names {value}, which a safe load does not know")
@@ -209,8 +210,6 @@ def _constant_schedule(entry) -> float:
 
 
 def _check_space(path, name, entry, space):
-    import numpy as np
-
     shape = tuple(entry.get("_shape") or ()) if isinstance(entry, dict) else ()
     if shape != tuple(space.shape) or str(entry.get("dtype")) != str(space.dtype):
         raise ModelFileError(f"{str(path)!r} was trained with {name} {entry.get('dtype')}{list(shape)}, but the env "
@@ -285,8 +284,6 @@ def describe(path, algo: str | None = None, env_id: str | None = None, trust_mod
 def _custom_objects(path, data, algo, env, hyperparams):
     """Everything serialized in ``data``, supplied, so that SB3 unpickles nothing."""
     from stable_baselines3.common.buffers import ReplayBuffer, RolloutBuffer
-
-    from .config import sb3_arguments
 
     serialized = _refuse_unknown_serialized(path, data)
     cls = algo_class(algo)

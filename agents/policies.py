@@ -11,11 +11,17 @@ from __future__ import annotations
 import dataclasses
 import pathlib
 
-from controllers import CONTROLLERS
+import gymnasium as gym
+
+import agents  # noqa: F401  (registers FlexArmResidual-v0, which make_env makes)
+import flexarm_env  # noqa: F401
+from controllers import CONTROLLERS, make_controller
+from controllers.two_link import TWO_LINK_CONTROLLERS
 
 from .config import ALGOS, ConfigError
 from .env_ids import ENV_IDS
 from .manifest import PRETRAINED_DIR, load_manifest
+from .model_files import describe, load_agent, read_metadata, write_metadata
 
 __all__ = ["PolicySpec", "controller_spec", "TWO_LINK_CONTROLLER_NAMES", "INTERFACE_KWARGS", "interface_kwargs",
            "case_env_kwargs",
@@ -74,14 +80,8 @@ class PolicySpec:
         """
         if self.kind == "controller":
             if self.name in TWO_LINK_CONTROLLER_NAMES:
-                from controllers.two_link import TWO_LINK_CONTROLLERS
-
                 return TWO_LINK_CONTROLLERS[TWO_LINK_CONTROLLER_NAMES[self.name]].for_env(env)
-            from controllers import make_controller
-
             return make_controller(self.name, env)
-        from .model_files import load_agent
-
         return load_agent(self.path, env, self.algo, self.env_id, self.trust_model_file).model
 
 
@@ -96,8 +96,6 @@ def agent_spec(path, algo: str | None = None, env_id: str | None = None, name: s
                trust_model_file: bool = False) -> PolicySpec:
     """The spec of a model file, its algorithm and env id read from the file (or its run's
     config / the manifest) and checked against ``algo`` and ``env_id`` when given."""
-    from .model_files import describe
-
     path = pathlib.Path(path)
     algo, env_id, meta, _ = describe(path, algo, env_id, trust_model_file)
     if name is None:
@@ -139,8 +137,6 @@ def export_for_shipping(algo: str, source, destination) -> int:
     still loads with ``<Algo>.load`` (fresh optimizers), but resume training from the run
     folder's checkpoints, not from it.
     """
-    from .model_files import load_agent, read_metadata, write_metadata
-
     spec = agent_spec(source, algo)
     env = make_env(spec, {})  # the env of its interface (observation, base)
     model = load_agent(source, env, algo, spec.env_id).model
@@ -160,9 +156,4 @@ def export_for_shipping(algo: str, source, destination) -> int:
 
 def make_env(spec: PolicySpec, env_kwargs: dict):
     """The env of ``spec``'s policy for a case of ``env_kwargs``, with the policy's interface."""
-    import gymnasium as gym
-
-    import agents  # noqa: F401  (registers FlexArmResidual-v0)
-    import flexarm_env  # noqa: F401
-
     return gym.make(spec.env_id, **case_env_kwargs(spec.env_kwargs, env_kwargs))

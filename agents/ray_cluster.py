@@ -6,6 +6,7 @@ Used by ``flexarm sweep`` (its trials on Ray Tune) and ``flexarm evaluate --addr
 
 from __future__ import annotations
 
+import logging
 import os
 import pathlib
 import re
@@ -16,7 +17,7 @@ from .config import ConfigError
 __all__ = ["check_address", "connect", "default_runtime_env", "PROJECT_ROOT", "EXCLUDES"]
 
 #: The checkout a cluster's workers run (their working directory), and what they need not get of it.
-PROJECT_ROOT = pathlib.Path(__file__).resolve().parents[2]
+PROJECT_ROOT = pathlib.Path(__file__).resolve().parents[1]
 EXCLUDES = [".venv", ".git", "runs", "out", "*.egg-info", "__pycache__", ".pytest_cache", ".ruff_cache"]
 
 
@@ -62,8 +63,6 @@ def default_runtime_env(extra: dict | None = None) -> dict:
 
 def connect(address: str | None, num_cpus: int | None = None, runtime_env: dict | None = None) -> dict:
     """Start (or join) Ray; returns its resources. ``address`` as :func:`check_address` returns it."""
-    import logging
-
     try:
         import ray
     except ImportError:

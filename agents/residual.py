@@ -18,6 +18,7 @@ import math
 import gymnasium as gym
 import numpy as np
 
+import flexarm_env  # noqa: F401  (registers FlexArm-v0, whose episode length this env keeps)
 from controllers import make_controller
 from flexarm_env.envs.flexarm import FlexArmEnv
 from flexarm_env.validation import flag, real, real_array
@@ -127,7 +128,5 @@ def make_residual_env(residual_bound: float = 0.25, render_mode=None, base: str 
 
 def register() -> None:
     if RESIDUAL_ID not in gym.registry:
-        import flexarm_env  # noqa: F401  (registers FlexArm-v0, whose episode length this env keeps)
-
         steps = gym.spec("FlexArm-v0").max_episode_steps
         gym.register(id=RESIDUAL_ID, entry_point="agents.residual:make_residual_env", max_episode_steps=steps)

@@ -45,6 +45,7 @@ import time
 import unicodedata
 import warnings
 
+import numpy as np
 import yaml
 
 from .config import ConfigError
@@ -97,8 +98,6 @@ def validate_run_name(name: str) -> str:
 def check_writable(directory) -> pathlib.Path:
     """Create ``directory`` if needed and write a file in it: a folder we cannot write is found
     before any work, not after it."""
-    import tempfile
-
     directory = pathlib.Path(directory)
     try:
         directory.mkdir(parents=True, exist_ok=True)
@@ -399,8 +398,6 @@ class RunFolder:
         stop: nothing is deleted; ``abandoned/evaluations.npz`` keeps the set-aside evaluations
         (they still count for the best model, which is kept).
         """
-        import numpy as np
-
         target = self.abandoned / stamp.replace(":", "-")
         target.mkdir(parents=True, exist_ok=True)
         moved = []

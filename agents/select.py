@@ -19,6 +19,7 @@ import math
 import pathlib
 import sys
 
+from controllers.metrics import step_metrics
 from flexarm_env.tasks.slew import DEFAULT_MAX_TORQUE
 
 from .config import ALGOS, ConfigError
@@ -33,8 +34,6 @@ MAX_CHATTER = 1.0  # [N m] mean torque change per step over the last second
 
 
 def _metrics(spec: PolicySpec):
-    from controllers.metrics import step_metrics
-
     env = make_env(spec, {})
     run = rollout(spec.build(env), env, 0)
     env.close()

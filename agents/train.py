@@ -18,6 +18,7 @@ import argparse
 import contextlib
 import dataclasses
 import json
+import numbers
 import pathlib
 import shlex
 import shutil
@@ -25,6 +26,12 @@ import signal
 import sys
 import time
 import warnings
+
+import gymnasium as gym
+import numpy as np
+
+import agents  # noqa: F401  (registers FlexArmResidual-v0)
+import flexarm_env  # registers FlexArm-v0 (and its version goes into the run's config)
 
 from .config import (
     ALGOS,
@@ -36,6 +43,7 @@ from .config import (
     positive_int,
     sb3_arguments,
 )
+from .model_files import load_agent, model_summary
 from .run_folder import (
     CHECKPOINT_RE,
     RunFolder,
@@ -102,8 +110,6 @@ def _steps_of(path: pathlib.Path) -> int:
     m = CHECKPOINT_RE.match(path.name)
     if m:
         return int(m.group(2))
-    from .model_files import model_summary
-
     return int(model_summary(path).get("num_timesteps", 0))
 
 
@@ -133,8 +139,6 @@ def _plan_resume(resume, algo, env_id, seed, env_kwargs, hyperparams_file, times
         start, checkpoint = points[-1]
     else:
         checkpoint, start = resume, _steps_of(resume)
-    from .model_files import model_summary
-
     model_summary(checkpoint)  # a readable SB3 zip, before anything else is checked or loaded
     newest = max([s for s, _ in run.listed("resume") if not off_policy or run.buffer_path(s).is_file()], default=0)
     if start < newest:
@@ -179,15 +183,12 @@ def _disk_cost(model, algo_off_policy: bool, start: int, total: int, eval_freq: 
 
 
 def _import_dependencies() -> None:
-    """Import the training stack up front, before any argument is checked, and register the envs."""
-    import gymnasium  # noqa: F401
+    """Import the training stack up front, before any argument is checked (the envs are registered when
+    this module is imported)."""
     import stable_baselines3  # noqa: F401
     import torch  # noqa: F401
 
-    import agents  # noqa: F401  (registers FlexArmResidual-v0)
-    import flexarm_env  # noqa: F401
-
-    from . import callbacks, model_files  # noqa: F401
+    from . import callbacks  # noqa: F401  # lazy: pulls in stable_baselines3 and torch (the rl extra)
 
 
 def _off_policy(algo: str) -> bool:
@@ -208,8 +209,6 @@ def _checked_arguments(eval_freq, threads, timesteps, keep_buffers, seed, env_kw
     threads = positive_int("--threads", threads, upper=MAX_THREADS, allow_none=True)
     timesteps = positive_int("--timesteps", timesteps, allow_none=True)
     keep_buffers = None if keep_buffers is None else _check_keep_buffers(keep_buffers)
-    import numbers
-
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, numbers.Integral)
                              or not 0 <= seed < 2**32):
         raise ConfigError(f"--seed must be an integer in [0, 2**32), got {seed!r}")
@@ -326,7 +325,6 @@ def _resolve_config(plan: _Plan, timesteps, eval_freq: int):
 
 def _make_envs(plan: _Plan, trainer: dict):
     """The evaluation env, the training vec env and its seed: (eval_env, venv, venv_seed)."""
-    import gymnasium as gym
     from stable_baselines3.common.env_util import make_vec_env
 
     gym_id, _ = make_env_fn(plan.env_id, plan.env_kwargs)
@@ -341,7 +339,7 @@ def _make_envs(plan: _Plan, trainer: dict):
             raise ConfigError(f"vec_env: batched is for {ENV_ID} (the residual env wraps a Python controller)")
         from stable_baselines3.common.vec_env import VecMonitor
 
-        from flexarm_env.envs.sb3 import FlexArmSB3VecEnv
+        from flexarm_env.envs.sb3 import FlexArmSB3VecEnv  # lazy: pulls in stable_baselines3 and torch (the rl extra)
 
         venv = VecMonitor(FlexArmSB3VecEnv(n_envs, **plan.env_kwargs))
         venv.seed(venv_seed)
@@ -361,8 +359,6 @@ def _check_tensorboard(tensorboard: bool) -> None:
 
 def _make_model(plan: _Plan, trainer, kwargs, venv, eval_env, venv_seed: int, off_policy: bool, trust: bool):
     """A new run's model, or the resumed one from its checkpoint and replay buffer, checked against the plan."""
-    from .model_files import load_agent
-
     if plan.new_run:
         try:
             return algo_class(plan.algo)(trainer["policy"], venv, seed=plan.seed, device=DEVICE, verbose=0, **kwargs)
@@ -418,12 +414,8 @@ def _open_session(plan: _Plan, command, settings: dict, printer, locks: contextl
     """Create (or reopen) the run folder, set aside a killed session's leftovers, write config and command.
 
     A new run's folder is locked (in ``locks``) as soon as it is made; a resumed one already is."""
-    import gymnasium as gym
-    import numpy as np
     import stable_baselines3
     import torch
-
-    import flexarm_env
 
     started = utc_now()
     if plan.replaces_failed:
@@ -470,7 +462,7 @@ def _set_logger(model, session: _Session, tensorboard: bool) -> None:
 
 def _callbacks(plan: _Plan, run: RunFolder, eval_env, eval_freq: int, keep_buffers: int, off_policy: bool, printer):
     """(meta, evaluation, interrupts, resume points): the model files' metadata and the session's callbacks."""
-    from .callbacks import Interrupts, ResumePoints, RunEvaluation
+    from .callbacks import Interrupts, ResumePoints, RunEvaluation  # lazy: pulls in stable_baselines3 and torch
 
     meta = {"algo": plan.algo, "env_id": plan.env_id, "env_kwargs": plan.env_kwargs, "seed": plan.seed}
     evaluation = RunEvaluation(run, eval_env, eval_freq, meta, printer)
@@ -501,7 +493,7 @@ def _learn(model, plan: _Plan, session: _Session, evaluation, interrupts, points
 
 def _save_final(model, session: _Session, points, meta: dict, venv, eval_env) -> None:
     """The final resume point and model.zip, the session finished in the config, the envs closed."""
-    from .callbacks import save_model
+    from .callbacks import save_model  # lazy: pulls in stable_baselines3 and torch (the rl extra)
 
     steps = int(model.num_timesteps)
     points.save()  # the final state is resumable

@@ -14,6 +14,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 
+import flexarm_env  # noqa: F401  (registers FlexArm2-v0, whose episode length this env keeps)
 from controllers.two_link import TWO_LINK_CONTROLLERS
 from flexarm_env.envs.two_link import FlexArm2Env
 from flexarm_env.validation import real, real_array
@@ -74,8 +75,6 @@ def make_two_link_residual_env(residual_bound: float = 0.25, base: str = "compos
 
 def register() -> None:
     if TWO_LINK_RESIDUAL_ID not in gym.registry:
-        import flexarm_env  # noqa: F401  (registers FlexArm2-v0, whose episode length this env keeps)
-
         steps = gym.spec("FlexArm2-v0").max_episode_steps
         gym.register(id=TWO_LINK_RESIDUAL_ID, entry_point="agents.two_link_residual:make_two_link_residual_env",
                      max_episode_steps=steps)

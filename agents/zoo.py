@@ -18,6 +18,9 @@ import importlib.util
 import runpy
 import sys
 
+import agents  # noqa: F401  (registers FlexArmResidual-v0)
+import flexarm_env  # noqa: F401  (registers FlexArm-v0)
+
 
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -34,9 +37,6 @@ def main(argv=None) -> int:
         print(f"agents.zoo: no module {module!r} (is rl_zoo3 installed? pip install \"flexarm[zoo]\")",
               file=sys.stderr)
         return 2
-    import agents  # noqa: F401  (registers FlexArmResidual-v0)
-    import flexarm_env  # noqa: F401  (registers FlexArm-v0)
-
     sys.argv = [module, *argv[1:]]
     try:
         runpy.run_module(module, run_name="__main__", alter_sys=True)

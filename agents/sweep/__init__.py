@@ -8,12 +8,6 @@ the ``sweep`` extra; nothing here imports them until a sweep runs.
 """
 
 from .config import RunSpec, SweepConfig, load_sweep_config, parse_sweep_config
+from .engine import run_sweep
 
 __all__ = ["RunSpec", "SweepConfig", "load_sweep_config", "parse_sweep_config", "run_sweep"]
-
-
-def run_sweep(*args, **kwargs):
-    """See :func:`agents.sweep.engine.run_sweep`."""
-    from .engine import run_sweep as run
-
-    return run(*args, **kwargs)

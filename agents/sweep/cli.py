@@ -14,6 +14,13 @@ import argparse
 import shlex
 import sys
 
+from ..config import ConfigError
+from ..ray_cluster import check_address
+from ..text import plural
+from ..yaml_files import read_yaml_file
+from . import engine, preflight
+from .config import load_sweep_config
+
 EPILOG = """\
 files:
   <out>/<name>/ holds sweep.yml, runs/<run>/ (flexarm train run folders with sweep_result.json),
@@ -40,9 +47,6 @@ def load_runtime_env(path: str) -> dict:
     """``--runtime-env FILE``: a Ray runtime_env mapping, in YAML or JSON (read with the limits of
     :func:`~agents.yaml_files.read_yaml_file`); ConfigError in one line naming the file (not
     readable, not text, not YAML or JSON, not a mapping of names)."""
-    from ..config import ConfigError
-    from ..yaml_files import read_yaml_file
-
     value = read_yaml_file(path, "--runtime-env")
     if not isinstance(value, dict):
         got = "an empty file" if value is None else f"a {type(value).__name__}"
@@ -75,35 +79,25 @@ def main(argv=None) -> int:
                         help="validate the config, list the runs, start nothing (default: run the sweep)")
     args = parser.parse_args(argv)
 
-    from ..config import ConfigError
-    from ..text import plural
-
     def fail(message) -> int:
         print(f"flexarm sweep: error: {message}", file=sys.stderr)
         return 2
 
     try:
-        from .config import load_sweep_config
-
         config = load_sweep_config(args.config)
         if args.num_cpus is not None and args.num_cpus < 1:
             raise ConfigError(f"--num-cpus must be a positive integer, got {args.num_cpus}")
         runtime_env = None if args.runtime_env is None else load_runtime_env(args.runtime_env)
         if args.dry_run:
-            from ..ray_cluster import check_address
-            from .preflight import preflight
-
             check_address(args.address)
-            preflight(config)
+            preflight.preflight(config)  # the module's, at the call: tests replace it
             if config.search is None:
                 for r in config.runs():
                     print(f"{r.name:40s} {r.configuration} seed {r.seed}")
             print(f"{plural(config.n_trials(), 'trial')}; config valid")
             return 0
-        from .engine import run_sweep
-
-        done = run_sweep(config, args.out, args.resume, args.address, args.num_cpus, runtime_env,
-                         printer=lambda line: print(line, flush=True))
+        done = engine.run_sweep(config, args.out, args.resume, args.address, args.num_cpus, runtime_env,
+                                printer=lambda line: print(line, flush=True))
     except ConfigError as e:
         return fail(e)
     except KeyboardInterrupt:

@@ -50,8 +50,11 @@ import math
 import numbers
 import pathlib
 
-from ..config import ALGOS, TRAINER_KEYS, ConfigError
+from ..config import ALGOS, TRAINER_KEYS, ConfigError, algo_class
 from ..env_ids import ENV_IDS, TWO_LINK_ENV_IDS
+from ..evaluate import CASES, TWO_LINK_CASES
+from ..policies import CONTROLLER_NAMES, TWO_LINK_CONTROLLER_NAMES
+from ..run_folder import validate_run_name
 from ..yaml_files import MAX_DEPTH, read_yaml_file
 
 __all__ = ["SweepConfig", "RunSpec", "SearchSpec", "load_sweep_config", "parse_sweep_config", "SEARCH_METRICS",
@@ -343,8 +346,6 @@ def _check_spec(where: str, value, search: bool) -> None:
 
 
 def _hyper_keys(algo: str) -> set:
-    from ..config import algo_class
-
     cls = algo_class(algo)
     keys = set()
     for klass in cls.__mro__:
@@ -380,9 +381,6 @@ def _parse_search(raw, algos, env_ids) -> SearchSpec | None:
 
 def parse_sweep_config(raw, source: str = "<config>") -> SweepConfig:
     """Validate a sweep's mapping (see the module docstring); raises :class:`ConfigError`."""
-    from ..evaluate import CASES, TWO_LINK_CASES
-    from ..policies import CONTROLLER_NAMES, TWO_LINK_CONTROLLER_NAMES
-
     if not isinstance(raw, dict):
         raise ConfigError(f"{source}: a sweep config is a mapping of {', '.join(KEYS)}; got {type(raw).__name__}")
     for key in raw:
@@ -392,8 +390,6 @@ def parse_sweep_config(raw, source: str = "<config>") -> SweepConfig:
     name = raw.get("name")
     if name is None:
         name = pathlib.Path(source).stem
-    from ..run_folder import validate_run_name
-
     try:
         validate_run_name(name)
         plain = name.isprintable() and len(name) <= MAX_NAME

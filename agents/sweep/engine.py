@@ -38,11 +38,16 @@ import time
 
 import yaml
 
+import flexarm_env
+
 from ..config import ConfigError
+from ..evaluate import evaluate
+from ..policies import controller_spec
 from ..ray_cluster import check_address, connect, default_runtime_env
-from ..run_folder import atomic_write
+from ..run_folder import atomic_write, check_writable, utc_now
 from ..text import plural
 from ..yaml_files import MAX_DEPTH, read_yaml_file
+from . import preflight
 from .config import (
     SEARCH_METRICS,
     SweepConfig,
@@ -50,7 +55,8 @@ from .config import (
     load_sweep_config,
     parse_sweep_config,
 )
-from .trial import STOP_FILE
+from .report import write_report
+from .trial import STOP_FILE, plain_rows, run_trial
 
 __all__ = ["run_sweep", "check_address", "connect", "default_runtime_env", "evaluate_controllers", "SWEEP_FILE",
            "StopTrials", "STOP_TIMEOUT"]
@@ -62,8 +68,6 @@ SWEEP_FILE = "sweep.yml"
 def _check_folder(config: SweepConfig, out, resume: bool) -> dict | None:
     """Refuse a folder that exists (a new sweep) or holds another sweep (--resume); nothing is
     written. Returns the stored sweep.yml of a resumed sweep."""
-    from ..run_folder import check_writable
-
     sweep_dir = check_writable(out) / config.name
     stored = sweep_dir / SWEEP_FILE
     if not resume:
@@ -83,8 +87,6 @@ def _check_folder(config: SweepConfig, out, resume: bool) -> dict | None:
 
 def _open_folder(config: SweepConfig, out, saved: dict | None) -> pathlib.Path:
     """Create the sweep folder (``saved`` None) or add a session to a resumed one's sweep.yml."""
-    import flexarm_env
-
     resume = saved is not None
     sweep_dir = pathlib.Path(out) / config.name
     stored = sweep_dir / SWEEP_FILE
@@ -115,8 +117,6 @@ def _remove_new_folder(sweep_dir: pathlib.Path) -> None:
 
 
 def _now() -> str:
-    from ..run_folder import utc_now
-
     return utc_now()
 
 
@@ -154,13 +154,11 @@ def _make_trainable(trial_fn, raw: dict, sweep_dir: str, payloads: dict):
             return True
 
         def step(self) -> dict:
-            from agents.sweep.config import parse_sweep_config as parse
-
             tune_config = self._tune_config
             if "run" in tune_config:
                 payload = payloads[tune_config["run"]]
             else:
-                cfg = parse(raw)
+                cfg = parse_sweep_config(raw)
                 payload = _trial_payload(cfg, pathlib.Path(sweep_dir), _search_runs(cfg, tune_config))
             out = trial_fn(payload)
             # Tune sees the finite metrics (a search's objective; its loggers warn on inf), the table
@@ -356,10 +354,6 @@ def _collect(grid, config: SweepConfig, payloads: dict):
 
 def evaluate_controllers(config: SweepConfig, sweep_dir: pathlib.Path) -> dict:
     """The classical rows: each controller on the sweep's cases, once (kept in controllers.json)."""
-    from ..evaluate import evaluate
-    from ..policies import controller_spec
-    from .trial import plain_rows
-
     path = sweep_dir / "controllers.json"
     cached = {}
     if path.is_file():
@@ -400,11 +394,9 @@ def run_sweep(config, out="runs/sweeps", resume: bool = False, address: str | No
         address = os.environ["RAY_ADDRESS"]
     address = check_address(address)
     saved = _check_folder(config, out, resume)  # the cheap refusals first, then the checks that build models
-    from .preflight import preflight
-
-    preflight(config)
+    preflight.preflight(config)  # the module's, at the call: tests replace it
     if trial_fn is None:
-        from .trial import run_trial as trial_fn
+        trial_fn = run_trial
     resources = connect(address, num_cpus, runtime_env)  # before the folder: a failed join leaves none
     sweep_dir = _open_folder(config, out, saved).resolve()
     try:
@@ -422,8 +414,6 @@ def run_sweep(config, out="runs/sweeps", resume: bool = False, address: str | No
     results, failed, unfinished = _collect(grid, config, payloads)
     files = []
     if results or failed:
-        from .report import write_report
-
         controllers = evaluate_controllers(config, sweep_dir) if results else {}
         files = write_report(sweep_dir, results, failed, controllers, config.cases, f"Sweep {config.name}",
                              config.bootstrap_samples)

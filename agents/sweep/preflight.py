@@ -9,7 +9,13 @@ from __future__ import annotations
 
 import itertools
 
-from ..config import ConfigError
+import gymnasium as gym
+
+import agents  # noqa: F401  (registers FlexArmResidual-v0)
+import flexarm_env  # noqa: F401  (registers FlexArm-v0)
+
+from ..config import ConfigError, algo_class, load_hyperparams, sb3_arguments
+from ..train import make_env_fn
 from .config import SweepConfig, _grid, _is_spec
 
 __all__ = ["preflight"]
@@ -34,14 +40,6 @@ def _corners(table: dict) -> list[dict]:
 
 def preflight(config: SweepConfig) -> None:
     """Raise :class:`ConfigError` naming the first combination the env or SB3 refuses."""
-    import gymnasium as gym
-
-    import agents  # noqa: F401
-    import flexarm_env  # noqa: F401
-
-    from ..config import algo_class, load_hyperparams, sb3_arguments
-    from ..train import make_env_fn
-
     expand = _corners if config.search is not None else _grid
     env_combos = expand(config.env_kwargs)
     envs = {}

@@ -30,13 +30,15 @@ import csv
 import io
 import math
 import pathlib
+import warnings
 
 import numpy as np
 
 from ..env_ids import TWO_LINK_ENV_IDS
 from ..run_folder import atomic_write
 from ..text import plural
-from .stats import N_BOOTSTRAP, aggregate, bootstrap_ci
+from .stats import N_BOOTSTRAP, aggregate, bootstrap_ci, iqm
+from .trial import score, unsettled_score
 
 __all__ = ["write_report", "table_rows", "format_markdown", "format_number"]
 
@@ -201,11 +203,7 @@ def plot_learning_curves(path: pathlib.Path, results: list[dict], controllers: d
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from .stats import iqm
-
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4), dpi=100)
-    from .trial import unsettled_score
-
     cap = unsettled_score(any(r["spec"]["env_id"] in TWO_LINK_ENV_IDS for r in results))
     for k, (name, (t, ret, st)) in enumerate(curves.items()):
         color = f"C{k % 10}"
@@ -265,8 +263,6 @@ def write_rliable(out: pathlib.Path, results: list[dict], controller_rows: dict,
     import matplotlib
 
     matplotlib.use("Agg")
-    import warnings
-
     import matplotlib.pyplot as plt
 
     finite = {k: np.minimum(v, 10.0) for k, v in scores.items()}  # a return near 0 would dominate the mean
@@ -338,8 +334,6 @@ def write_report(out, results: list[dict], failed: list[dict], controller_rows: 
                  reps: int = N_BOOTSTRAP) -> list:
     """Write every file of the module docstring into ``out``; returns the paths written.
     ``reps``: bootstrap resamples of every interval (ours and rliable's)."""
-    from .trial import score
-
     out = pathlib.Path(out)
     controllers = {name: score(rows) for name, rows in controller_rows.items()}
     rows = table_rows(results, controllers, failed, reps)

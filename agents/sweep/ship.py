@@ -43,7 +43,7 @@ from ..config import ALGOS, ConfigError
 from ..env_ids import ENV_IDS
 from ..manifest import PRETRAINED_DIR, load_manifest
 from ..policies import export_for_shipping
-from ..run_folder import atomic_write
+from ..run_folder import atomic_write, check_writable
 from ..text import plural
 from ..yaml_files import read_yaml_file
 from .report import format_number
@@ -305,8 +305,6 @@ def _card(name: str, run: dict, family: list[dict], config: dict, sweep: dict, r
 
 # -- shipping ---------------------------------------------------------------------------------------
 def _check_out(out: pathlib.Path) -> pathlib.Path:
-    from ..run_folder import check_writable
-
     if out.exists() and not out.is_dir():
         raise ConfigError(f"--out {str(out)!r} is not a folder")
     return check_writable(out)

@@ -41,11 +41,19 @@ import time
 
 import numpy as np
 
+import agents  # noqa: F401  (registers FlexArmResidual-v0 in the worker)
+import flexarm_env  # noqa: F401  (registers FlexArm-v0 in the worker)
+from flexarm_env._jit import silence_compile_notice
 from flexarm_env.envs.task import DEFAULT_HORIZON
 from flexarm_env.envs.two_link_config import DEFAULT_HORIZON as TWO_LINK_HORIZON
+from flexarm_env.file_lock import exclusive_lock
+from flexarm_env.warmup import warm
 
 from ..config import ConfigError
-from ..run_folder import atomic_write
+from ..evaluate import evaluate
+from ..policies import agent_spec
+from ..run_folder import RunFolder, atomic_write
+from ..train import train
 from .config import RunSpec
 
 __all__ = ["prepare_worker", "run_one", "run_trial", "run_lock", "RESULT_FILE", "UNSETTLED_SCORE", "unsettled_score",
@@ -71,11 +79,6 @@ def prepare_worker(env_ids=("FlexArm-v0",), threads: int = 1) -> dict:
     import torch
 
     torch.set_num_threads(threads)
-    import agents  # noqa: F401  (registers FlexArmResidual-v0)
-    import flexarm_env  # noqa: F401  (registers FlexArm-v0)
-    from flexarm_env._jit import silence_compile_notice
-    from flexarm_env.warmup import warm
-
     silence_compile_notice()
     targets = ["env", "vector"] + (["model"] if "FlexArmResidual-v0" in env_ids else [])  # vector: evaluation
     return warm(targets)
@@ -85,8 +88,6 @@ def run_lock(runs_dir: pathlib.Path, name: str, log=print, timeout: float = 900.
     """Hold ``<runs>/.<name>.lock`` (it holds the owner's pid and host) while a process works on
     the run: a resumed sweep waits for the worker of an interrupted one, which may still be
     finishing (or dying), instead of writing into the same run folder with it."""
-    from flexarm_env.file_lock import exclusive_lock
-
     def waiting(holder):
         log(f"{name}: waiting for the process working on it ({holder}) to end")
 
@@ -165,9 +166,6 @@ def _set_aside(run_path: pathlib.Path) -> pathlib.Path:
 
 def _train(spec: RunSpec, runs_dir: pathlib.Path, keep_buffers: int, log) -> dict:
     """Train (new, or continued) to the run's total; returns the run's config.yml."""
-    from ..run_folder import RunFolder
-    from ..train import train
-
     run_path = runs_dir / spec.name
     if (run_path / "config.yml").is_file() and not RunFolder(run_path).listed("resume"):
         moved = _set_aside(run_path)
@@ -228,9 +226,6 @@ def score(rows: list[dict]) -> dict:
 
 
 def _evaluate(spec: RunSpec, run_path: pathlib.Path, cases, evaluate_model: str) -> tuple[dict, list]:
-    from ..evaluate import evaluate
-    from ..policies import agent_spec
-
     file = run_path / ("model.zip" if evaluate_model == "final" else "best_model.zip")
     if not file.is_file():
         raise ConfigError(f"{str(file)!r} is missing: the run has no {evaluate_model} model to evaluate")
@@ -249,8 +244,7 @@ def run_one(spec: RunSpec, sweep_dir, cases=("nominal",), evaluate_model="final"
 
 
 def _run_locked(spec: RunSpec, runs_dir: pathlib.Path, cases, evaluate_model, keep_buffers, log) -> dict:
-    from ..callbacks import load_history
-    from ..run_folder import RunFolder
+    from ..callbacks import load_history  # lazy: pulls in stable_baselines3 and torch (the rl extra)
 
     run_path = runs_dir / spec.name
     result_path = run_path / RESULT_FILE

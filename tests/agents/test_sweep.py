@@ -470,3 +470,15 @@ def test_the_report_is_reproduced_exactly(tmp_path, rng):
         texts.append(((out / "rliable.csv").read_text(), (out / "results.csv").read_text()))
     assert texts[0] == texts[1]
     assert (np.random.get_state()[1] == state).all()  # the caller's global generator is left as it was
+
+
+def test_a_clusters_workers_get_this_checkout_as_their_working_dir():
+    """default_runtime_env ships the repository the driver runs (its pyproject.toml and agents/)."""
+    import pathlib
+
+    from agents.ray_cluster import PROJECT_ROOT, default_runtime_env
+
+    assert (PROJECT_ROOT / "pyproject.toml").is_file() and (PROJECT_ROOT / "agents" / "cli.py").is_file()
+    assert PROJECT_ROOT == pathlib.Path(__file__).resolve().parents[2]
+    env = default_runtime_env({"pip": ["rich"]})
+    assert env["working_dir"] == str(PROJECT_ROOT) and ".venv" in env["excludes"] and env["pip"] == ["rich"]
