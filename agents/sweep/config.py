@@ -379,14 +379,8 @@ def _parse_search(raw, algos, env_ids) -> SearchSpec | None:
     return SearchSpec(algorithm, _int_in("search.num_samples", search.get("num_samples")), metric, mode, seed)
 
 
-def parse_sweep_config(raw, source: str = "<config>") -> SweepConfig:
-    """Validate a sweep's mapping (see the module docstring); raises :class:`ConfigError`."""
-    if not isinstance(raw, dict):
-        raise ConfigError(f"{source}: a sweep config is a mapping of {', '.join(KEYS)}; got {type(raw).__name__}")
-    for key in raw:
-        if key not in KEYS:
-            raise _unknown(f"key in {source}:", key, KEYS)
-    _check_finite(source, raw)
+def _name(raw: dict, source: str) -> str:
+    """The sweep's name (default: the file's stem): a plain, printable folder name."""
     name = raw.get("name")
     if name is None:
         name = pathlib.Path(source).stem
@@ -398,6 +392,11 @@ def parse_sweep_config(raw, source: str = "<config>") -> SweepConfig:
     if not plain:
         raise ConfigError(f"name must be a plain folder name (no '/' or '..', printable, at most {MAX_NAME} "
                           f"characters), got {name!r}")
+    return name
+
+
+def _algos_seeds_envs(raw: dict) -> tuple[list, list, list]:
+    """``algos``, ``seeds`` and ``env_ids``, each checked against what exists."""
     algos = _list(raw, "algos", names=True)
     for a in algos:
         if a not in ALGOS:
@@ -410,7 +409,11 @@ def parse_sweep_config(raw, source: str = "<config>") -> SweepConfig:
     for e in env_ids:
         if e not in ENV_IDS:
             raise _unknown("env id", e, ENV_IDS)
-    search = _parse_search(raw, algos, env_ids)
+    return algos, seeds, env_ids
+
+
+def _hyperparams(raw: dict, algos: list, searched: bool) -> dict:
+    """``hyperparams``: per algorithm of ``algos``, its known hyperparameters within their limits."""
     hyper = raw.get("hyperparams") or {}
     if not isinstance(hyper, dict):
         raise ConfigError(f"hyperparams must map algorithms to mappings, got {hyper!r}")
@@ -423,13 +426,23 @@ def parse_sweep_config(raw, source: str = "<config>") -> SweepConfig:
         for k, v in table.items():
             if k not in known:
                 raise _unknown(f"{algo.upper()} hyperparameter", k, sorted(known))
-            _check_spec(f"hyperparams.{algo}.{k}", v, search is not None)
+            _check_spec(f"hyperparams.{algo}.{k}", v, searched)
             _check_hyper_limits(f"hyperparams.{algo}.{k}", k, v)
+    return hyper
+
+
+def _env_kwargs(raw: dict, searched: bool) -> dict:
     env_kwargs = raw.get("env_kwargs") or {}
     if not isinstance(env_kwargs, dict):
         raise ConfigError(f"env_kwargs must be a mapping, got {env_kwargs!r}")
     for k, v in env_kwargs.items():
-        _check_spec(f"env_kwargs.{k}", v, search is not None)
+        _check_spec(f"env_kwargs.{k}", v, searched)
+    return env_kwargs
+
+
+def _cases_and_controllers(raw: dict, env_ids: list) -> tuple[list, list]:
+    """``cases`` (with the arm's nominal case first if missing) and ``controllers``, all of the
+    one arm of ``env_ids`` (a sweep mixing the arms is refused)."""
     cases = _list(raw, "cases", ["nominal"], names=True)
     for c in cases:
         if c not in CASES:
@@ -450,13 +463,11 @@ def parse_sweep_config(raw, source: str = "<config>") -> SweepConfig:
             raise _unknown("controller", c, CONTROLLER_NAMES)
         if (c in TWO_LINK_CONTROLLER_NAMES) != (nominal == "two_link"):
             raise ConfigError(f"controller {c!r} is not of the arm of env_ids {env_ids}")
-    evaluate_model = raw.get("evaluate_model", "final")
-    if not isinstance(evaluate_model, str) or evaluate_model not in ("final", "best"):
-        raise ConfigError(f"evaluate_model must be 'final' or 'best', got {evaluate_model!r}")
-    cpus = raw.get("cpus_per_trial", 1)
-    if isinstance(cpus, bool) or not isinstance(cpus, numbers.Real) or not MIN_CPUS <= cpus <= MAX_CPUS:
-        raise ConfigError(f"cpus_per_trial must be a number in [{MIN_CPUS:g}, {MAX_CPUS}] (Ray's resolution is "
-                          f"{MIN_CPUS:g} CPU; a trial runs on one node), got {cpus!r}")
+    return cases, controllers
+
+
+def _check_run_count(search, env_ids, seeds, env_kwargs, hyper, algos) -> None:
+    """At most :data:`MAX_RUNS` runs, counted before any grid is expanded."""
     if search is None:
         runs = len(env_ids) * len(seeds) * _grid_size(env_kwargs) * sum(_grid_size(hyper.get(a, {})) for a in algos)
         what = "configurations x seeds"
@@ -464,6 +475,30 @@ def parse_sweep_config(raw, source: str = "<config>") -> SweepConfig:
         runs, what = search.num_samples * len(seeds), "search.num_samples x seeds"
     if runs > MAX_RUNS:
         raise ConfigError(f"the sweep has {runs} runs ({what}): a sweep may have [1, {MAX_RUNS}] runs")
+
+
+def parse_sweep_config(raw, source: str = "<config>") -> SweepConfig:
+    """Validate a sweep's mapping (see the module docstring); raises :class:`ConfigError`."""
+    if not isinstance(raw, dict):
+        raise ConfigError(f"{source}: a sweep config is a mapping of {', '.join(KEYS)}; got {type(raw).__name__}")
+    for key in raw:
+        if key not in KEYS:
+            raise _unknown(f"key in {source}:", key, KEYS)
+    _check_finite(source, raw)
+    name = _name(raw, source)
+    algos, seeds, env_ids = _algos_seeds_envs(raw)
+    search = _parse_search(raw, algos, env_ids)
+    hyper = _hyperparams(raw, algos, search is not None)
+    env_kwargs = _env_kwargs(raw, search is not None)
+    cases, controllers = _cases_and_controllers(raw, env_ids)
+    evaluate_model = raw.get("evaluate_model", "final")
+    if not isinstance(evaluate_model, str) or evaluate_model not in ("final", "best"):
+        raise ConfigError(f"evaluate_model must be 'final' or 'best', got {evaluate_model!r}")
+    cpus = raw.get("cpus_per_trial", 1)
+    if isinstance(cpus, bool) or not isinstance(cpus, numbers.Real) or not MIN_CPUS <= cpus <= MAX_CPUS:
+        raise ConfigError(f"cpus_per_trial must be a number in [{MIN_CPUS:g}, {MAX_CPUS}] (Ray's resolution is "
+                          f"{MIN_CPUS:g} CPU; a trial runs on one node), got {cpus!r}")
+    _check_run_count(search, env_ids, seeds, env_kwargs, hyper, algos)
     config = SweepConfig(
         name=name, algos=tuple(algos), seeds=tuple(int(s) for s in seeds), env_ids=tuple(env_ids),
         timesteps=_int_in("timesteps", raw.get("timesteps"), allow_none=True),

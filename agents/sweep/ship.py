@@ -310,21 +310,8 @@ def _check_out(out: pathlib.Path) -> pathlib.Path:
     return check_writable(out)
 
 
-def ship(sweep_dir, out=PRETRAINED_DIR, rule: str = "median-return", prefix: str | None = None,
-         configurations=None, printer=print) -> list[dict]:
-    """Export one agent per family of ``sweep_dir`` into ``out``; returns the manifest entries written.
-
-    Everything is read and checked first; the agents and cards are then written into a
-    temporary folder in ``out`` and moved into place with the manifest last, so a refusal
-    leaves ``out`` as it was."""
-    sweep_dir, out = pathlib.Path(sweep_dir), pathlib.Path(out)
-    if rule not in RULES:
-        raise ConfigError(f"unknown rule {rule!r}; use one of {', '.join(RULES)}")
-    if not sweep_dir.is_dir():
-        raise ConfigError(f"{str(sweep_dir)!r} is not a sweep folder (not a folder)")
-    root = sweep_dir.resolve()
-    sweep = _sweep_record(sweep_dir, root)
-    prefix = _plain("--prefix" if prefix else "the sweep's name", prefix or sweep.get("name") or sweep_dir.name)
+def _families(sweep_dir, root, configurations) -> dict[str, list[dict]]:
+    """The finished runs of ``sweep_dir`` by configuration (only ``configurations``, if given)."""
     families: dict[str, list[dict]] = {}
     for r in _results(sweep_dir, root):
         families.setdefault(r["configuration"], []).append(r)
@@ -336,6 +323,12 @@ def ship(sweep_dir, out=PRETRAINED_DIR, rule: str = "median-return", prefix: str
     if len(families) > MAX_FAMILIES:
         raise ConfigError(f"{str(sweep_dir)!r} has {len(families)} families: ship exports at most {MAX_FAMILIES} at "
                           "once (choose some with --configurations)")
+    return families
+
+
+def _plans(families, rule, root, prefix) -> list[tuple]:
+    """Per family: (configuration, runs, the chosen run, its config, its model file, the file stem),
+    every cap checked."""
     plans = []
     for configuration, runs in families.items():
         if len(runs) > MAX_MEMBERS:
@@ -351,51 +344,83 @@ def ship(sweep_dir, out=PRETRAINED_DIR, rule: str = "median-return", prefix: str
         if size > MAX_MODEL_BYTES:
             raise ConfigError(f"{str(model)!r} is {size / 2**20:.0f} MB: more than the {MAX_MODEL_BYTES // 2**20} MB "
                               "of a model ship exports")
-        stem = f"{configuration.replace(' ', '_')}_{prefix}"
-        plans.append((configuration, runs, run, config, model, stem))
+        plans.append((configuration, runs, run, config, model, f"{configuration.replace(' ', '_')}_{prefix}"))
     stems = [p[-1] for p in plans]
     if len(set(stems)) != len(stems):
         raise ConfigError(f"two families make the same file name ({sorted(stems)}): give them other configurations")
-    out = _check_out(out)
-    manifest = [{k: v for k, v in e.items() if k != "path"} for e in load_manifest(out)]
-    manifest_path = out / "manifest.yml"
+    return plans
+
+
+def _manifest_header(manifest_path: pathlib.Path) -> str:
+    """The manifest's own comment block (a default one for a new manifest)."""
     header = ("# Shipped agents: how each was produced (command, seed, budget, wall time); the sweep\n"
               "# families' agents have a model card (card:). Loaded by `flexarm evaluate --pretrained`.\n")
-    if manifest_path.is_file():  # keep the manifest's own comment block
+    if manifest_path.is_file():
         lines = manifest_path.read_text(encoding="utf-8").splitlines(keepends=True)
         kept = "".join(line for line in lines[:next((i for i, x in enumerate(lines) if not x.startswith("#")),
                                                      len(lines))])
         header = kept or header
+    return header
+
+
+def _stage(plan, staging, out, sweep, rule, prefix) -> tuple[dict, list[str], str]:
+    """Export one family's agent and card into ``staging``: (manifest entry, files, the line to print)."""
+    configuration, runs, run, config, model, stem = plan
+    file = f"{stem}.zip"
+    try:
+        size = export_for_shipping(config["algo"], model, staging / file)
+    except ConfigError:
+        raise
+    except Exception as e:  # an unreadable model: one line, not a traceback
+        raise ConfigError(f"{str(model)!r} cannot be exported: {type(e).__name__}: {e}") from None
+    if size > MAX_SIZE:
+        raise ConfigError(f"{file}: {size / 2**20:.1f} MB exceeds the {MAX_SIZE / 2**20:.0f} MB of a shipped "
+                          "agent; nothing was shipped")
+    atomic_write(staging / f"{stem}.md", _card(f"{configuration} ({prefix})", run, runs, config, sweep, rule, file))
+    entry = {
+        "name": f"{configuration.replace(' ', '-')}-{prefix}", "algo": config["algo"],
+        "env_id": config["env_id"], "file": file, "card": f"{stem}.md",
+        "command": f"flexarm sweep agents/sweep/configs/{sweep.get('name')}.yml (run {run['path'].name})",
+        "seed": run["seed"], "timesteps": run.get("timesteps"), "checkpoint": "model.zip (final)",
+        "train_wall_time_s": run.get("train_wall_time_s"),
+        "selected_by": f"{rule} over seeds {sorted(r['seed'] for r in runs)}",
+        # what flexarm evaluate measured on the nominal step (tests/agents/test_pretrained.py reproduces it)
+        "nominal": {k: float(run["metrics"][k]) for k in ("settling_time", "peak_tip_deflection", "return")},
+        "note": f"trained on {config['env_id']} with the sweep's env kwargs (its card)",
+    }
+    said = (f"{configuration}: seed {run['seed']} (return {float(run['metrics']['return']):.2f}, the "
+            f"median of {len(runs)}) -> {out / file} ({size / 1e6:.2f} MB), card {stem}.md")
+    return entry, [file, f"{stem}.md"], said
+
+
+def ship(sweep_dir, out=PRETRAINED_DIR, rule: str = "median-return", prefix: str | None = None,
+         configurations=None, printer=print) -> list[dict]:
+    """Export one agent per family of ``sweep_dir`` into ``out``; returns the manifest entries written.
+
+    Everything is read and checked first; the agents and cards are then written into a
+    temporary folder in ``out`` and moved into place with the manifest last, so a refusal
+    leaves ``out`` as it was."""
+    sweep_dir, out = pathlib.Path(sweep_dir), pathlib.Path(out)
+    if rule not in RULES:
+        raise ConfigError(f"unknown rule {rule!r}; use one of {', '.join(RULES)}")
+    if not sweep_dir.is_dir():
+        raise ConfigError(f"{str(sweep_dir)!r} is not a sweep folder (not a folder)")
+    root = sweep_dir.resolve()
+    sweep = _sweep_record(sweep_dir, root)
+    prefix = _plain("--prefix" if prefix else "the sweep's name", prefix or sweep.get("name") or sweep_dir.name)
+    plans = _plans(_families(sweep_dir, root, configurations), rule, root, prefix)
+    out = _check_out(out)
+    manifest = [{k: v for k, v in e.items() if k != "path"} for e in load_manifest(out)]
+    manifest_path = out / "manifest.yml"
+    header = _manifest_header(manifest_path)
     staging = pathlib.Path(tempfile.mkdtemp(prefix=".ship-", dir=out))
     try:
         entries, files, said = [], [], []
-        for configuration, runs, run, config, model, stem in plans:
-            file = f"{stem}.zip"
-            try:
-                size = export_for_shipping(config["algo"], model, staging / file)
-            except ConfigError:
-                raise
-            except Exception as e:  # an unreadable model: one line, not a traceback
-                raise ConfigError(f"{str(model)!r} cannot be exported: {type(e).__name__}: {e}") from None
-            if size > MAX_SIZE:
-                raise ConfigError(f"{file}: {size / 2**20:.1f} MB exceeds the {MAX_SIZE / 2**20:.0f} MB of a shipped "
-                                  "agent; nothing was shipped")
-            atomic_write(staging / f"{stem}.md", _card(f"{configuration} ({prefix})", run, runs, config, sweep, rule,
-                                                        file))
-            files += [file, f"{stem}.md"]
-            entries.append({
-                "name": f"{configuration.replace(' ', '-')}-{prefix}", "algo": config["algo"],
-                "env_id": config["env_id"], "file": file, "card": f"{stem}.md",
-                "command": f"flexarm sweep agents/sweep/configs/{sweep.get('name')}.yml (run {run['path'].name})",
-                "seed": run["seed"], "timesteps": run.get("timesteps"), "checkpoint": "model.zip (final)",
-                "train_wall_time_s": run.get("train_wall_time_s"),
-                "selected_by": f"{rule} over seeds {sorted(r['seed'] for r in runs)}",
-                # what flexarm evaluate measured on the nominal step (tests/agents/test_pretrained.py reproduces it)
-                "nominal": {k: float(run["metrics"][k]) for k in ("settling_time", "peak_tip_deflection", "return")},
-                "note": f"trained on {config['env_id']} with the sweep's env kwargs (its card)",
-            })
-            said.append(f"{configuration}: seed {run['seed']} (return {float(run['metrics']['return']):.2f}, the "
-                        f"median of {len(runs)}) -> {out / file} ({size / 1e6:.2f} MB), card {stem}.md")
+        for plan in plans:
+            entry, written, line = _stage(plan, staging, out, sweep, rule, prefix)
+            entries.append(entry)
+            files += written
+            said.append(line)
         names = {e["name"] for e in entries}
         manifest = [e for e in manifest if e.get("name") not in names] + entries
         text = header + yaml.safe_dump(manifest, sort_keys=False)
