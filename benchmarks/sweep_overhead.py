@@ -27,34 +27,33 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 
-def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("config", nargs="?", default=str(ROOT / "agents/sweep/configs/smoke.yml"))
-    parser.add_argument("--out", default="runs/bench_sweep")
-    parser.add_argument("--doc", default=str(ROOT / "docs/sweep_overhead.md"))
-    parser.add_argument("--part", default=None, help=argparse.SUPPRESS)  # "i/n": run runs[i::n] serially, then exit
-    args = parser.parse_args(argv)
+def quiet(line):
+    """A printer or log that drops its line."""
 
-    from agents.sweep import load_sweep_config
-    from agents.sweep.engine import run_sweep
+
+def run_part(config, out, part) -> int:
+    """``--part i/n``: one of the plain processes of the no-Ray parallel baseline: runs[i::n], serially."""
     from agents.sweep.trial import prepare_worker, run_one
 
-    out = pathlib.Path(args.out)
-    config = load_sweep_config(args.config)
-    runs = config.runs()
-    cpus = os.cpu_count()
-    if args.part is not None:  # one of the plain processes of the no-Ray parallel baseline
-        i, n = map(int, args.part.split("/"))
-        os.environ["OMP_NUM_THREADS"] = "1"
-        prepare_worker(config.env_ids)
-        for spec in runs[i::n]:
-            run_one(spec, out, config.cases, config.evaluate_model, config.keep_buffers, log=lambda line: None)
-        return 0
-    shutil.rmtree(out, ignore_errors=True)
+    i, n = map(int, part.split("/"))
+    os.environ["OMP_NUM_THREADS"] = "1"
+    prepare_worker(config.env_ids)
+    for spec in config.runs()[i::n]:
+        run_one(spec, out, config.cases, config.evaluate_model, config.keep_buffers, log=quiet)
+    return 0
+
+
+def time_sweep(config, out):
+    """The sweep on an embedded local Ray into ``out``: (wall time [s], run_sweep's summary)."""
+    from agents.sweep.engine import run_sweep
 
     t0 = time.perf_counter()
-    done = run_sweep(config, out / "ray", verbose=0, printer=lambda line: None)
-    sweep_s = time.perf_counter() - t0
+    done = run_sweep(config, out, verbose=0, printer=quiet)
+    return time.perf_counter() - t0, done
+
+
+def time_ray_init(cpus) -> float:
+    """Ray's fixed cost: ``ray.init`` to the first task's result [s] (Ray shut down before and after)."""
     import ray
 
     ray.shutdown()
@@ -68,31 +67,49 @@ def main(argv=None) -> int:
     ray.get(nothing.remote())
     init_s = time.perf_counter() - t0
     ray.shutdown()
+    return init_s
+
+
+def time_serial(config, out):
+    """The same runs one after another in this process, no Ray: ({run name: result}, wall time [s])."""
+    from agents.sweep.trial import prepare_worker, run_one
 
     os.environ["OMP_NUM_THREADS"] = "1"
     prepare_worker(config.env_ids)
     t0 = time.perf_counter()
     serial = {}
-    for spec in runs:
-        r = run_one(spec, out / "serial" / config.name, config.cases, config.evaluate_model, config.keep_buffers,
-                    log=lambda line: None)
-        serial[spec.name] = r
-    serial_s = time.perf_counter() - t0
+    for spec in config.runs():
+        serial[spec.name] = run_one(spec, out, config.cases, config.evaluate_model, config.keep_buffers, log=quiet)
+    return serial, time.perf_counter() - t0
 
-    # the same runs split over `cpus` plain processes (no Ray): what two at once cost by themselves
+
+def time_plain(config_path, out, cpus) -> float:
+    """The same runs split over ``cpus`` plain processes (no Ray), what running that many at once
+    costs by itself: wall time [s], their imports included."""
     import subprocess
 
     t0 = time.perf_counter()
-    procs = [subprocess.Popen([sys.executable, __file__, args.config, "--out", str(out / "plain" / config.name),
-                               "--part", f"{i}/{cpus}"]) for i in range(cpus)]
+    procs = [subprocess.Popen([sys.executable, __file__, config_path, "--out", str(out), "--part", f"{i}/{cpus}"])
+             for i in range(cpus)]
     if any(p.wait() != 0 for p in procs):
         raise SystemExit("a plain process failed")
-    plain_s = time.perf_counter() - t0
+    return time.perf_counter() - t0
 
+
+def swept_results(runs_folder) -> dict:
+    """{run name: sweep_result.json} of the sweep's runs in ``runs_folder``."""
     swept = {}
-    for path in (out / "ray" / config.name / "runs").glob("*/sweep_result.json"):
+    for path in pathlib.Path(runs_folder).glob("*/sweep_result.json"):
         r = json.loads(path.read_text())
         swept[r["spec"]["name"]] = r
+    return swept
+
+
+def report_lines(config_path, config, cpus, times, serial, swept):
+    """The markdown report, and whether the per-run metrics of the sweep and the serial runs are
+    identical; ``times`` holds the wall times ``sweep_s``, ``serial_s``, ``plain_s`` and ``init_s``."""
+    sweep_s, serial_s, plain_s, init_s = times["sweep_s"], times["serial_s"], times["plain_s"], times["init_s"]
+    runs = config.runs()
     same = all(json.dumps(swept[k]["metrics"], sort_keys=True) == json.dumps(serial[k]["metrics"], sort_keys=True)
                for k in serial)
     per_run = [r["session_wall_time_s"] + r["eval_wall_time_s"] for r in serial.values()]
@@ -100,9 +117,10 @@ def main(argv=None) -> int:
     slowdown = sorted(in_ray[k] / (serial[k]["session_wall_time_s"] + serial[k]["eval_wall_time_s"]) for k in serial)
     phase = max(r["ended_at"] for r in swept.values()) - min(r["started_at"] for r in swept.values())
     ideal = serial_s / min(cpus, len(runs))
+    shown = pathlib.Path(config_path).resolve().relative_to(ROOT)
     lines = [
         "# Ray's overhead for `flexarm sweep` on this machine", "",
-        f"`python benchmarks/sweep_overhead.py {pathlib.Path(args.config).relative_to(ROOT)}`: {len(runs)} runs "
+        f"`python benchmarks/sweep_overhead.py {shown}`: {len(runs)} runs "
         f"({', '.join(config.algos)} x {len(config.seeds)} seeds, {config.timesteps} steps each), {cpus} CPUs.", "",
         "| | wall time [s] |", "|---|---:|",
         f"| serial, same trial body, no Ray | {serial_s:.1f} |",
@@ -126,11 +144,40 @@ def main(argv=None) -> int:
         "of issue 12 (40 runs) at this budget, "
         + ", ".join(f"{n} CPUs ~ {math.ceil(40 / n) * max(per_run) + init_s:.0f} s" for n in (2, 8, 40)) + ".",
     ]
+    return lines, same
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("config", nargs="?", default=str(ROOT / "agents/sweep/configs/smoke.yml"))
+    parser.add_argument("--out", default="runs/bench_sweep")
+    parser.add_argument("--doc", default=str(ROOT / "docs/sweep_overhead.md"))
+    parser.add_argument("--part", default=None, help=argparse.SUPPRESS)  # "i/n": run runs[i::n] serially, then exit
+    args = parser.parse_args(argv)
+
+    # imported by every process, the plain ones (--part) too: their start-up is part of what they measure
+    import agents.sweep.engine  # noqa: F401
+    import agents.sweep.trial  # noqa: F401
+    from agents.sweep import load_sweep_config
+
+    out = pathlib.Path(args.out)
+    config = load_sweep_config(args.config)
+    cpus = os.cpu_count()
+    if args.part is not None:  # one of the plain processes of the no-Ray parallel baseline
+        return run_part(config, out, args.part)
+    shutil.rmtree(out, ignore_errors=True)
+
+    sweep_s, done = time_sweep(config, out / "ray")
+    init_s = time_ray_init(cpus)
+    serial, serial_s = time_serial(config, out / "serial" / config.name)
+    plain_s = time_plain(args.config, out / "plain" / config.name, cpus)
+    swept = swept_results(out / "ray" / config.name / "runs")
+    times = {"sweep_s": sweep_s, "serial_s": serial_s, "plain_s": plain_s, "init_s": init_s}
+    lines, same = report_lines(args.config, config, cpus, times, serial, swept)
     text = "\n".join(lines) + "\n"
     print(text)
     pathlib.Path(args.doc).write_text(text)
-    print(json.dumps({"sweep_s": sweep_s, "serial_s": serial_s, "plain_s": plain_s, "init_s": init_s, "same": same,
-                      "finished": done["finished"]}))
+    print(json.dumps({**times, "same": same, "finished": done["finished"]}))
     return 0 if same else 1
 
 

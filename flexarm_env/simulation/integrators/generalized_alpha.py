@@ -303,6 +303,83 @@ def input_jump(evaluate, input_force, model, state, u_old, u_new, drive, ws):
     return OK
 
 
+# -- newton_step and its parts, inlined into it (numba IR: no library of their own). A part takes
+# the arrays it reads and writes, never ``ws`` or a state view (each would re-bind their arrays).
+@cached_njit(inline="always")
+def _newmark_update(q0, v0, a0, a1, h, beta, gam, q1, v1):
+    """Newmark's formulas (eq. 21): q1 and v1 from the state at t_n and the accelerations a1."""
+    bh2 = beta * h * h
+    gh = gam * h
+    for i in range(q0.shape[0]):
+        q1[i] = q0[i] + h * v0[i] + h * h * (0.5 - beta) * a0[i] + bh2 * a1[i]
+        v1[i] = v0[i] + h * (1.0 - gam) * a0[i] + gh * a1[i]
+
+
+@cached_njit(inline="always")
+def _step_residual(M, f, phi, a1, i0, f0, am, af, bh2, rhs):
+    """The step equations at the iterate into ``rhs``: the alpha-weighted equations of motion
+    (eq. 22), then phi / (beta h^2). Returns the largest |residual| of the equations of motion."""
+    n = a1.shape[0]
+    res = 0.0
+    for i in range(n):
+        acc = am * i0[i] + (1.0 - af) * f[i] + af * f0[i]
+        for j in range(n):
+            acc += (1.0 - am) * M[i, j] * a1[j]
+        rhs[i] = acc
+        if abs(acc) > res:
+            res = abs(acc)
+    for r in range(phi.shape[0]):
+        rhs[n + r] = phi[r] / bh2
+    return res
+
+
+@cached_njit(inline="always")
+def _iteration_matrix(M, dMa, dfq, dfv, phiq, am, af, bh2, gh, J):
+    """The iteration matrix J of eq. 23 from the mass matrix and the tangents."""
+    n = M.shape[0]
+    m = phiq.shape[0]
+    for i in range(n):
+        for j in range(n):
+            J[i, j] = (1.0 - am) * (M[i, j] + bh2 * dMa[i, j]) + (1.0 - af) * (bh2 * dfq[i, j] + gh * dfv[i, j])
+    for r in range(m):
+        for j in range(n):
+            J[n + r, j] = phiq[r, j]
+            J[j, n + r] = (1.0 - af) * phiq[r, j]
+        for j in range(m):
+            J[n + r, n + j] = 0.0
+
+
+@cached_njit(inline="always")
+def _apply_correction(rhs, bh2, a1, lam1):
+    """Subtract the Newton correction in ``rhs`` from a1 and lam1; returns the position correction
+    beta h^2 max |delta a|."""
+    n = a1.shape[0]
+    corr = 0.0
+    for i in range(n):
+        a1[i] -= rhs[i]
+        d = abs(bh2 * rhs[i])
+        if d > corr:
+            corr = d
+    for r in range(lam1.shape[0]):
+        lam1[r] -= rhs[n + r]
+    return corr
+
+
+@cached_njit(inline="always")
+def _step_forces(M, a1, i0, f0, am, af, i1, f1):
+    """The forces kept for the next step: i1 = M a1 and, from the converged equation of motion,
+    f1 (left as it is for alpha_f = 1)."""
+    n = a1.shape[0]
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            acc += M[i, j] * a1[j]
+        i1[i] = acc
+    if af != 1.0:
+        for i in range(n):
+            f1[i] = -((1.0 - am) * i1[i] + am * i0[i] + af * f0[i]) / (1.0 - af)
+
+
 @cached_njit(no_cpython_wrapper=True)
 def newton_step(evaluate, model, settings, u, drive, now, nxt, ws, info):
     """One generalized-alpha step from the state ``now`` (:class:`~.arrays.StateViews`) to ``nxt``.
@@ -310,6 +387,10 @@ def newton_step(evaluate, model, settings, u, drive, now, nxt, ws, info):
     ``nxt.lam`` holds the initial guess of the multipliers on entry. ``info`` receives
     (iterations, last position correction, residual norm of the last evaluation).
     Returns a status code (0: converged).
+
+    The loop of modified Newton; the arithmetic is in the inlined parts :func:`_newmark_update`,
+    :func:`_step_residual`, :func:`_iteration_matrix`, :func:`_apply_correction` and
+    :func:`_step_forces`.
     """
     q0, v0, a0, i0, f0 = now.q, now.qd, now.qdd, now.inertial, now.internal
     q1, v1, a1, lam1, i1, f1 = nxt.q, nxt.qd, nxt.qdd, nxt.lam, nxt.inertial, nxt.internal
@@ -323,11 +404,9 @@ def newton_step(evaluate, model, settings, u, drive, now, nxt, ws, info):
     af = coeffs[1]
     beta = coeffs[2]
     gam = coeffs[3]
-    n = q0.shape[0]
-    m = lam1.shape[0]
     bh2 = beta * h * h
     gh = gam * h
-    for i in range(n):
+    for i in range(q0.shape[0]):
         a1[i] = a0[i]
     status = NOT_CONVERGED
     corr = np.inf
@@ -337,45 +416,19 @@ def newton_step(evaluate, model, settings, u, drive, now, nxt, ws, info):
     fresh = bool(True)  # noqa: UP018 (typed bool) -- the factorization in J belongs to the current tangents
     while it < max_iter:
         it += 1
-        for i in range(n):
-            q1[i] = q0[i] + h * v0[i] + h * h * (0.5 - beta) * a0[i] + bh2 * a1[i]
-            v1[i] = v0[i] + h * (1.0 - gam) * a0[i] + gh * a1[i]
+        _newmark_update(q0, v0, a0, a1, h, beta, gam, q1, v1)
         evaluate(model, q1, v1, a1, lam1, u, drive, fresh, M, f, dMa, dfq, dfv, phi, phiq, gamma, work)
-        res = 0.0
-        for i in range(n):
-            acc = am * i0[i] + (1.0 - af) * f[i] + af * f0[i]
-            for j in range(n):
-                acc += (1.0 - am) * M[i, j] * a1[j]
-            rhs[i] = acc
-            if abs(acc) > res:
-                res = abs(acc)
-        for r in range(m):
-            rhs[n + r] = phi[r] / bh2
+        res = _step_residual(M, f, phi, a1, i0, f0, am, af, bh2, rhs)
         if not np.isfinite(res):
             status = NOT_FINITE
             break
         if fresh:
-            for i in range(n):
-                for j in range(n):
-                    J[i, j] = (1.0 - am) * (M[i, j] + bh2 * dMa[i, j]) + (1.0 - af) * (bh2 * dfq[i, j] + gh * dfv[i, j])
-            for r in range(m):
-                for j in range(n):
-                    J[n + r, j] = phiq[r, j]
-                    J[j, n + r] = (1.0 - af) * phiq[r, j]
-                for j in range(m):
-                    J[n + r, n + j] = 0.0
+            _iteration_matrix(M, dMa, dfq, dfv, phiq, am, af, bh2, gh, J)
             if not lu_factor_inplace(J, piv):
                 status = SINGULAR
                 break
         lu_solve_factored(J, piv, rhs)
-        corr = 0.0
-        for i in range(n):
-            a1[i] -= rhs[i]
-            d = abs(bh2 * rhs[i])
-            if d > corr:
-                corr = d
-        for r in range(m):
-            lam1[r] -= rhs[n + r]
+        corr = _apply_correction(rhs, bh2, a1, lam1)
         if not np.isfinite(corr):
             status = NOT_FINITE
             break
@@ -385,17 +438,8 @@ def newton_step(evaluate, model, settings, u, drive, now, nxt, ws, info):
         # Modified Newton: keep the factorization while it contracts fast, else refresh it.
         fresh = corr > 0.1 * prev
         prev = corr
-    for i in range(n):
-        q1[i] = q0[i] + h * v0[i] + h * h * (0.5 - beta) * a0[i] + bh2 * a1[i]
-        v1[i] = v0[i] + h * (1.0 - gam) * a0[i] + gh * a1[i]
-    for i in range(n):
-        acc = 0.0
-        for j in range(n):
-            acc += M[i, j] * a1[j]
-        i1[i] = acc
-    if af != 1.0:
-        for i in range(n):
-            f1[i] = -((1.0 - am) * i1[i] + am * i0[i] + af * f0[i]) / (1.0 - af)
+    _newmark_update(q0, v0, a0, a1, h, beta, gam, q1, v1)
+    _step_forces(M, a1, i0, f0, am, af, i1, f1)
     info[0] = it
     info[1] = corr
     info[2] = res
