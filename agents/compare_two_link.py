@@ -18,7 +18,7 @@ import gymnasium as gym
 import numpy as np
 
 from controllers.metrics import joint_step_metrics
-from controllers.two_link import TWO_LINK_CONTROLLERS
+from controllers.registry import controllers_for, make_controller
 
 from .extras import missing_extra
 from .text import plural
@@ -31,9 +31,9 @@ JOINTS = ("shoulder", "elbow")
 def run_two_link(env_id: str = "FlexArm2-v0", **env_kwargs) -> dict:
     """{controller key: (series dict, metrics)} of one episode of each controller."""
     out = {}
-    for key, cls in TWO_LINK_CONTROLLERS.items():
+    for key in sorted(controllers_for("two-link"), key=("pd", "fl", "composite").index):  # simplest first
         env = gym.make(env_id, **env_kwargs)
-        controller = cls.for_env(env)
+        controller = make_controller(key, env)
         obs, info = env.reset(seed=0)
         rows, rewards = [info], [0.0]
         while True:

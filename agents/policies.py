@@ -16,7 +16,6 @@ import gymnasium as gym
 import agents  # noqa: F401  (registers FlexArmResidual-v0, which make_env makes)
 import flexarm_env  # noqa: F401
 from controllers import CONTROLLERS, make_controller
-from controllers.two_link import TWO_LINK_CONTROLLERS
 
 from .config import ALGOS, ConfigError
 from .env_ids import ENV_IDS
@@ -79,9 +78,7 @@ class PolicySpec:
         file) unless ``trust_model_file``; the file's algorithm and env id must match the spec's.
         """
         if self.kind == "controller":
-            if self.name in TWO_LINK_CONTROLLER_NAMES:
-                return TWO_LINK_CONTROLLERS[TWO_LINK_CONTROLLER_NAMES[self.name]].for_env(env)
-            return make_controller(self.name, env)
+            return make_controller(TWO_LINK_CONTROLLER_NAMES.get(self.name, self.name), env)
         return load_agent(self.path, env, self.algo, self.env_id, self.trust_model_file).model
 
 

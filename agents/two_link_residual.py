@@ -15,7 +15,7 @@ import gymnasium as gym
 import numpy as np
 
 import flexarm_env  # noqa: F401  (registers FlexArm2-v0, whose episode length this env keeps)
-from controllers.two_link import TWO_LINK_CONTROLLERS
+from controllers.registry import controllers_for, make_controller
 from flexarm_env.envs.two_link import FlexArm2Env
 from flexarm_env.validation import real, real_array
 
@@ -32,9 +32,10 @@ class TwoLinkResidual(gym.Wrapper):
         super().__init__(env)
         self.residual_bound = real("residual_bound", residual_bound, 0.0, 2.0, low_open=True)
         self.residual_weight = real("residual_weight", residual_weight, 0.0, 1e6)
-        if base not in TWO_LINK_CONTROLLERS:
-            raise ValueError(f"base must be one of {', '.join(TWO_LINK_CONTROLLERS)}, got {base!r}")
-        self.controller = TWO_LINK_CONTROLLERS[base].for_env(env)
+        bases = controllers_for("two-link")
+        if base not in bases:
+            raise ValueError(f"base must be one of {', '.join(bases)}, got {base!r}")
+        self.controller = make_controller(base, env)
         inner = env.observation_space
         self.observation_space = gym.spaces.Box(np.append(inner.low, [-1.0, -1.0]).astype(np.float32),
                                                 np.append(inner.high, [1.0, 1.0]).astype(np.float32),

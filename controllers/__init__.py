@@ -7,7 +7,11 @@
 * :class:`~controllers.optimal.TimeOptimalTracking`: the minimum-time slew of the arm's own
   model (CasADi, the ``optimal`` extra) tracked by a time-varying LQR ("time_optimal");
 * :class:`~controllers.optimal.NonlinearMPC`: receding-horizon control on that model ("nmpc");
+* :mod:`controllers.two_link`: PD, feedback linearization and composite control of the two-link arm;
 * :mod:`controllers.metrics`: the step-response metrics every comparison uses.
+
+:func:`make_controller` builds any of them by short name for an env of any arm it applies to
+(:mod:`controllers.registry`).
 """
 
 from .base import Controller
@@ -20,6 +24,7 @@ from .metrics import step_metrics
 from .optimal.nmpc import NonlinearMPC
 from .optimal.tracking import TimeOptimalTracking
 from .pd import PDController
+from .registry import CONTROLLERS, REGISTRY, arm_of, make_controller
 
 __all__ = [
     "Controller",
@@ -36,31 +41,7 @@ __all__ = [
     "sampled_lqr",
     "step_metrics",
     "CONTROLLERS",
+    "REGISTRY",
+    "arm_of",
     "make_controller",
 ]
-
-CONTROLLERS = {
-    "fl": FeedbackLinearization,
-    "composite": CompositeControl,
-    "pd": PDController,
-    "zv": lambda **kw: ShapedSlew(shaper="ZV", **kw),
-    "zvd": lambda **kw: ShapedSlew(shaper="ZVD", **kw),
-    "time_optimal": TimeOptimalTracking,
-    "nmpc": NonlinearMPC,
-}
-
-
-def make_controller(name: str, env=None, **kwargs) -> Controller:
-    """A controller by short name (fl, composite, pd, zv, zvd, time_optimal, nmpc), for ``env`` if given.
-
-    The optimal-control ones need CasADi (``pip install 'flexarm[optimal]'``); they solve
-    (and cache) their plan on first use.
-    """
-    if name not in CONTROLLERS:
-        raise ValueError(f"unknown controller {name!r}; choose from {sorted(CONTROLLERS)}")
-    factory = CONTROLLERS[name]
-    if env is None:
-        return factory(**kwargs)
-    if isinstance(factory, type):
-        return factory.for_env(env, **kwargs)
-    return ShapedSlew.for_env(env, shaper=name.upper(), **kwargs)

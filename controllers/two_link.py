@@ -46,7 +46,7 @@ from flexarm_env.validation import real, time_step
 from .lqr import sampled_lqr
 
 __all__ = ["TwoLinkController", "TwoLinkPD", "TwoLinkFeedbackLinearization", "TwoLinkComposite",
-           "TWO_LINK_CONTROLLERS", "DEFAULT_BANDWIDTH"]
+           "DEFAULT_BANDWIDTH"]
 
 #: The joint loops' natural frequency [rad/s]: a third of the arm's first (locked-joint) frequency
 #: at the target... the locked arm's first mode is 0.44 Hz (2.8 rad/s): 1 rad/s keeps the loops below it.
@@ -273,5 +273,3 @@ class TwoLinkComposite(TwoLinkController):
         self.last_split = (slow, fast)
         return slow + fast
 
-
-TWO_LINK_CONTROLLERS = {"pd": TwoLinkPD, "fl": TwoLinkFeedbackLinearization, "composite": TwoLinkComposite}
