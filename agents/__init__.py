@@ -5,7 +5,5 @@ Importing it registers ``FlexArmResidual-v0`` (residual RL on composite control)
 """
 
 from .residual import register as _register_residual
-from .two_link_residual import register as _register_two_link_residual
 
 _register_residual()
-_register_two_link_residual()

@@ -82,7 +82,7 @@ def make_env_fn(env_id: str, env_kwargs: dict):
     """A module-qualified id for worker processes (Gymnasium's registry does not cross them)."""
     qualified = {ENV_ID: "flexarm_env:FlexArm-v0", RESIDUAL_ID: "agents.residual:FlexArmResidual-v0",
                  "FlexArm2-v0": "flexarm_env:FlexArm2-v0",
-                 "FlexArm2Residual-v0": "agents.two_link_residual:FlexArm2Residual-v0"}
+                 "FlexArm2Residual-v0": "agents.residual:FlexArm2Residual-v0"}
     return qualified.get(env_id, env_id), env_kwargs
 
 

@@ -47,9 +47,9 @@ def test_bad_residual_arguments_are_named(kwargs, message):
 
 
 def test_residual_actions_are_checked():
-    from agents.two_link_residual import make_two_link_residual_env
+    from agents.residual import make_residual_env
 
-    env = make_two_link_residual_env()
+    env = make_residual_env("FlexArm2-v0", observe_base=True, observe_time=False)
     with pytest.raises(gym.error.ResetNeeded):
         env.step(np.zeros(2))
     env.reset(seed=0)

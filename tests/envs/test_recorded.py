@@ -1,5 +1,6 @@
 """Every registered env replays its recorded rollout to 1e-12 (the CHANGELOG's version policy):
-a refactor that changes a number is a new env version, not a new recording."""
+a refactor that changes a number is a new env version, not a new recording. A value added to
+``info`` changes none of the recorded ones; a recorded value that is gone fails."""
 
 import numpy as np
 import pytest
@@ -18,7 +19,8 @@ def test_the_env_replays_its_recording(env_id):
     with np.load(FOLDER / f"{env_id}.npz", allow_pickle=False) as data:
         recorded = {k: data[k] for k in data.files}
     replayed = rollout(env_id)
-    assert sorted(replayed) == sorted(recorded), "the recorded quantities changed"
+    gone = sorted(set(recorded) - set(replayed))
+    assert not gone, f"recorded quantities are gone: {gone}"  # a new info value is no change of the old ones
     for name, want in recorded.items():
         got = replayed[name]
         assert got.shape == want.shape, f"{name}: shape {got.shape}, recorded {want.shape}"
