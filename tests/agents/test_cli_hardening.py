@@ -10,9 +10,9 @@ import subprocess
 import sys
 
 import pytest
-import yaml
 
 from agents.cli import main as flexarm
+from tests.agents.test_issue9_inputs import one_trial_config
 
 REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -237,13 +237,7 @@ def test_compare_needs_no_extra_at_all(tmp_path):
 
 @pytest.fixture
 def sweep_config(tmp_path):
-    path = tmp_path / "one.yml"
-    path.write_text(yaml.safe_dump({"name": "one", "algos": ["sac"], "seeds": [0], "timesteps": 256, "eval_freq": 128,
-                                    "hyperparams": {"sac": {"learning_starts": 64, "batch_size": 32,
-                                                            "buffer_size": 1000,
-                                                            "policy_kwargs": {"net_arch": [16, 16]}}},
-                                    "cases": ["nominal"], "controllers": ["composite"]}))
-    return path
+    return one_trial_config(tmp_path)
 
 
 @pytest.mark.parametrize("content, says", [
