@@ -39,7 +39,7 @@ def multibody_frequencies(params, elbow_angle, locked):
     return w if locked else w[2:]
 
 
-# Published in the README (Hz): FE reference, locked / free, elbow 0 and 90 degrees
+# Published in the user guide, docs/guide.md (Hz): FE reference, locked / free, elbow 0 and 90 degrees
 EXPECTED_HZ = {
     (0.0, True): [0.4381, 1.9728, 2.6689, 16.1178], (0.0, False): [1.4199, 2.6473, 16.1170, 22.1257],
     (90.0, True): [0.4780, 1.6914, 2.6778, 15.9502], (90.0, False): [1.4210, 2.5128, 15.9500, 22.1050],
