@@ -32,6 +32,7 @@ from flexarm_env.model import ArmParameters
 from flexarm_env.model.lagrange import LagrangeModel
 
 from .casadi_import import casadi
+from .reproduce import free_hub_frequencies
 
 __all__ = ["OptimalControlModel", "substeps_for"]
 
@@ -82,9 +83,7 @@ class OptimalControlModel:
         self.n_states = 2 * (1 + n)
         self.tip_shape = np.asarray(lag.tip_shape, dtype=float)
         self.rigid_inertia = params.rigid_inertia
-        A, _ = lag.linearize(np.zeros(self.n_states), 0.0)
-        w = np.sort(np.sqrt(np.abs(np.linalg.eigvals(A[n + 1 :, : n + 1]))))  # rates of the free-hub modes
-        self.frequencies = w[1:] / (2 * math.pi)
+        self.frequencies = free_hub_frequencies(lag)
 
         Minv = np.linalg.inv(lag.M_ff)
         s = lag.s

@@ -29,8 +29,8 @@ import numpy as np
 from flexarm_env.model import ArmParameters
 from flexarm_env.model.lagrange import LagrangeModel
 
-__all__ = ["SUBSTEPS_PER_PERIOD", "REPRODUCTION_TOLERANCE", "END_TOLERANCE", "reproduction_error", "state_scales",
-           "check_reproduces"]
+__all__ = ["free_hub_frequencies", "SUBSTEPS_PER_PERIOD", "REPRODUCTION_TOLERANCE", "END_TOLERANCE",
+           "reproduction_error", "state_scales", "check_reproduces"]
 
 #: RK4 substeps per period of the fastest mode in the re-integration (RK4's error per period
 #: about (2 pi / 48)^5 / 120 = 3e-7 of the amplitude).
@@ -50,6 +50,15 @@ END_TOLERANCE = 1e-6
 MAX_SUBSTEPS = 200_000
 
 
+def free_hub_frequencies(lagrange: LagrangeModel) -> np.ndarray:
+    """Natural frequencies [Hz] of the free-hub arm linearized at rest, ascending (the rigid
+    mode's zero left out)."""
+    n = lagrange.n_modes
+    A, _ = lagrange.linearize(np.zeros(2 * (n + 1)), 0.0)
+    rates = np.sort(np.sqrt(np.abs(np.linalg.eigvals(A[n + 1 :, : n + 1]))))
+    return rates[1:] / (2 * math.pi)
+
+
 class _BatchModel:
     """The Lagrange accelerations of many states at once (the Schur complement of M_ff)."""
 
@@ -61,10 +70,7 @@ class _BatchModel:
         self.Minv = np.linalg.inv(lag.M_ff)
         self.sMinv = self.s @ self.Minv
         self.inertia0 = lag.J0 - float(self.s @ self.Minv @ self.s)
-        A, _ = lag.linearize(np.zeros(2 * (self.n + 1)), 0.0)
-        n = self.n
-        rates = np.sort(np.sqrt(np.abs(np.linalg.eigvals(A[n + 1 :, : n + 1]))))
-        self.highest_frequency = float(rates[-1]) / (2 * math.pi)
+        self.highest_frequency = float(free_hub_frequencies(lag)[-1])
 
     def xdot(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         n = self.n
