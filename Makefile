@@ -33,16 +33,18 @@ demo: warmup
 
 # The quick-start test command: everything but the tests marked slow (CLI subprocesses, Ray,
 # long rollouts and references), on both cores (pytest-xdist); under 5 minutes from a cold start.
+# One BLAS thread per worker: two workers on two cores with BLAS threads of their own oversubscribe
+# them, and small dense solves then run tens of times slower.
 test: warmup
-	$(PY) -m pytest -q -n 2 --dist loadgroup -m "not slow"
+	OPENBLAS_NUM_THREADS=1 $(PY) -m pytest -q -n 2 --dist loadgroup -m "not slow"
 
 # The tests marked slow (CI runs them after `make test`; the Ray tests form one group on one worker).
 test-slow: warmup
-	$(PY) -m pytest -q -n 2 --dist loadgroup -m slow
+	OPENBLAS_NUM_THREADS=1 $(PY) -m pytest -q -n 2 --dist loadgroup -m slow
 
 # The whole suite in one run (what CI covers, in two parts).
 test-all: warmup
-	$(PY) -m pytest -q -n 2 --dist loadgroup
+	OPENBLAS_NUM_THREADS=1 $(PY) -m pytest -q -n 2 --dist loadgroup
 
 # The sweep of the README: SAC and TD3 x 3 seeds at a small budget on an embedded Ray (about
 # 2 min here); its table and plots land in runs/sweeps/smoke/. Re-running continues it.

@@ -1,7 +1,8 @@
 """Stable-Baselines3 agents on FlexArm-v0: training and evaluation (the ``flexarm`` command).
 
-Importing it registers ``FlexArmResidual-v0`` (residual RL on composite control) and
-``FlexArm2Residual-v0`` (the same on the two-link arm).
+Importing it registers the residual envs (:data:`agents.residual.RESIDUAL_ENVS`: residual RL on
+composite control, ``FlexArmResidual-v0`` on FlexArm-v0 and one on each chain arm, e.g.
+``FlexArm3Residual-v0`` on FlexArm3-v0).
 """
 
 from .residual import register as _register_residual

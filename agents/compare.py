@@ -38,7 +38,8 @@ from flexarm_env.tasks.limits import TORQUE_RANGE
 from flexarm_env.tasks.slew import DEFAULT_CONTROL_DT, DEFAULT_MAX_TORQUE
 from flexarm_env.validation import MAX_SUBSTEPS, duration, real, steps_in, time_step
 
-from .compare_two_link import main_two_link
+from .compare_chain import main_chain
+from .env_ids import ARM_ENV_IDS, ONE_LINK
 from .extras import available, missing_extra
 from .text import plain_text, plural
 
@@ -55,7 +56,8 @@ LABELS = {
     "theta": ("joint angle", "theta [deg]", 180 / math.pi),
 }
 TITLES = {"fl": "feedback linearization", "composite": "composite control"}
-ARMS = ("one-link", "two-link")
+#: The arms ``--arm`` takes: the one-link arm (the paper's example) and every chain arm.
+ARMS = tuple(ARM_ENV_IDS)
 #: When the time-optimal baseline (and NMPC) identify the payload [s]: a whole number of control periods.
 IDENTIFY_TIME = inspect.signature(TimeOptimalTracking).parameters["identify_time"].default
 
@@ -167,9 +169,10 @@ def main(argv=None) -> int:
     """``flexarm compare [--out DIR] ...``: run the comparison, write its files, print the table."""
     parser = argparse.ArgumentParser(prog="flexarm compare", description=plain_text(__doc__.splitlines()[0]))
     parser.add_argument("--arm", choices=ARMS, default="one-link",
-                        help="one-link: the paper's example (the options below); two-link: joint PD, feedback "
-                             "linearization and composite control on FlexArm2-v0's 90 / 45 degree move, with the "
-                             "env's settings (default: one-link)")
+                        help="one-link: the paper's example (the options below); a chain arm (" +
+                             ", ".join(f"{a}: {e}" for a, e in ARM_ENV_IDS.items() if a != ONE_LINK) +
+                             "): joint PD, feedback linearization and composite control on the arm's env and "
+                             "default move, with the env's settings (default: one-link)")
     parser.add_argument("--out", default="out/compare", help="output folder (default: out/compare)")
     parser.add_argument("--t-final", type=float, default=3.0, help="simulated time [s] (default: 3.0)")
     parser.add_argument("--control-dt", type=float, default=DEFAULT_CONTROL_DT,
@@ -182,9 +185,9 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     one_link_only = [f"--{name.replace('_', '-')}" for name in ("t_final", "dt", "control_dt", "max_torque")
                      if getattr(args, name) != parser.get_default(name)]
-    if args.arm == "two-link" and one_link_only:
-        parser.exit(2, f"flexarm compare: error: {', '.join(one_link_only)} set the one-link comparison; the two-link "
-                       "one runs FlexArm2-v0's own settings\n")
+    if args.arm != ONE_LINK and one_link_only:
+        parser.exit(2, f"flexarm compare: error: {', '.join(one_link_only)} set the one-link comparison; the "
+                       f"{args.arm} one runs {ARM_ENV_IDS[args.arm]}'s own settings\n")
     try:
         check_arguments(args.t_final, args.dt, args.control_dt, args.max_torque)
     except ValueError as e:
@@ -197,8 +200,8 @@ def main(argv=None) -> int:
             pass
     except OSError as e:
         parser.exit(2, f"flexarm compare: error: --out {str(out)!r} is not a writable folder: {e.strerror or e}\n")
-    if args.arm == "two-link":
-        return main_two_link(out)
+    if args.arm != ONE_LINK:
+        return main_chain(out, args.arm)
     skip = () if available("casadi") else OPTIMAL_CONTROLLERS
     figures = available("matplotlib")
     if skip:

@@ -42,8 +42,9 @@ Writes ``metrics.csv`` (one row per policy, case, variant and seed, the metrics 
 variant shown, plus ``payload_settling.png`` (settling time and peak tip deflection against
 payload).
 
-Each policy runs the cases of its arm (one link: nominal ... unmodelled; two links:
-two_link, two_link_goals); a policy with none of its cases in --cases is skipped with one
+Each policy runs the cases of its arm (one link: nominal ... unmodelled; each chain arm its
+nominal move from rest and six goals: two_link, two_link_goals on FlexArm2-v0, three_link,
+three_link_goals on FlexArm3-v0); a policy with none of its cases in --cases is skipped with one
 line, and if nothing is left to run the command exits with 2. Without matplotlib (the
 ``plot`` extra) the figures are skipped, and without CasADi (``optimal``) the time_optimal
 and nmpc controllers, each with one line saying which extra to install.
@@ -66,10 +67,11 @@ import agents  # noqa: F401  (registers the envs, also in a fresh Ray worker tha
 import flexarm_env  # noqa: F401
 from controllers.metrics import joint_step_metrics, step_metrics
 from flexarm_env.envs.vector import FlexArmVectorEnv
+from flexarm_env.tasks.reach import REACH_ARMS
 from flexarm_env.tasks.slew import DEFAULT_MAX_TORQUE
 
 from .config import ConfigError
-from .env_ids import TWO_LINK_ENV_IDS
+from .env_ids import ARM_ENV_IDS, ONE_LINK, arm_of_id, arm_slug
 from .extras import available, missing_extra, missing_module
 from .policies import (
     CONTROLLER_NAMES,
@@ -84,7 +86,8 @@ from .ray_cluster import check_address, connect
 from .run_folder import check_writable
 from .text import plain_text, plural
 
-__all__ = ["CASES", "TWO_LINK_CASES", "rollout", "run_metrics", "evaluate", "main"]
+__all__ = ["CASES", "ARM_CASES", "CASE_ARMS", "ArmCases", "arm_of_spec", "reach_goals", "rollout", "run_metrics",
+           "evaluate", "main"]
 
 DEG = math.pi / 180
 #: Every case pins the whole task through reset options, so that a policy whose training env
@@ -94,50 +97,104 @@ NOMINAL = {"target": 90 * DEG, "initial_angle": 0.0, "payload_mass": 0.1, "paylo
 TARGETS = (15, 30, 60, 120, 180, -90)
 #: The unmodelled-modes case: 3 and 4 bending modes simulated, the two of the nominal model observed.
 UNMODELLED = (3, 4)
-#: FlexArm2-v0's cases: its nominal move (0, 0) -> (90, 45) deg, and six goals drawn once
-#: (uniform in +-90 deg for both joints, numpy seed 14) from rest at (0, 0).
-TWO_LINK_NOMINAL = {"target": (90 * DEG, 45 * DEG), "initial": (0.0, 0.0)}
-TWO_LINK_GOALS = tuple(tuple(round(float(v), 4) for v in g)
-                       for g in np.random.default_rng(14).uniform(-math.pi / 2, math.pi / 2, (6, 2)))
-#: The cases of the two-link arm; the others are FlexArm-v0's.
-TWO_LINK_CASES = ("two_link", "two_link_goals")
-CASES = {
+#: The one-link arm's cases (FlexArm-v0 and its residual env), the nominal step first.
+ONE_LINK_CASES = {
     "nominal": [({}, NOMINAL, [0])],
-    "two_link": [({}, TWO_LINK_NOMINAL, [0])],
-    "two_link_goals": [({}, {"target": g, "initial": (0.0, 0.0)}, [0]) for g in TWO_LINK_GOALS],
     "payload": [({}, {**NOMINAL, "payload_mass": m}, [0]) for m in (0.0, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3)],
     "noise": [({"observation_noise": s}, NOMINAL, [0, 1, 2]) for s in (0.001, 0.003, 0.01)],
     "targets": [({}, {**NOMINAL, "target": d * DEG}, [0]) for d in TARGETS],
     "unmodelled": [({"n_modes": n, "observed_modes": 2}, NOMINAL, [0]) for n in UNMODELLED],
 }
+#: The goals of a chain arm's goals case: six, drawn once (uniform in +-90 deg for every joint,
+#: numpy seed 14, rounded to 4 decimals) from rest at zero.
+GOALS_SEED, N_GOALS = 14, 6
+
+
+def reach_goals(n_joints: int) -> tuple[tuple[float, ...], ...]:
+    """The goals of an ``n_joints`` chain's goals case [rad] (:data:`GOALS_SEED`)."""
+    draw = np.random.default_rng(GOALS_SEED).uniform(-math.pi / 2, math.pi / 2, (N_GOALS, n_joints))
+    return tuple(tuple(round(float(v), 4) for v in g) for g in draw)
+
+
+def _reach_cases(arm: str) -> dict:
+    """A chain arm's cases: ``<arm>`` (its default target from rest at zero, e.g. FlexArm2-v0's
+    (0, 0) -> (90, 45) deg) and ``<arm>_goals`` (:func:`reach_goals`)."""
+    reach = REACH_ARMS[arm]
+    rest = (0.0,) * reach.n_joints
+    name = arm_slug(arm)
+    return {name: [({}, {"target": tuple(reach.target), "initial": rest}, [0])],
+            f"{name}_goals": [({}, {"target": g, "initial": rest}, [0]) for g in reach_goals(reach.n_joints)]}
+
+
+@dataclasses.dataclass(frozen=True)
+class ArmCases:
+    """One arm's evaluation: its env, its cases (the nominal one first) and its joints (none named for one link)."""
+
+    env_id: str
+    cases: tuple[str, ...]
+    joints: tuple[str, ...] = ()
+
+    @property
+    def nominal(self) -> str:
+        """The case of the table's settling time, peak tip and return."""
+        return self.cases[0]
+
+    @property
+    def title(self) -> str:
+        """The figures' title: the env and, for a chain, which line style is which joint."""
+        if not self.joints:
+            return self.env_id
+        return f"{self.env_id} ({', '.join(f'{j} {n}' for j, (_, n) in zip(self.joints, LINE_STYLES))})"
+
+
+#: The line styles of a chain's joints in the figures, shoulder first.
+LINE_STYLES = (("-", "solid"), ("--", "dashed"), (":", "dotted"), ("-.", "dash-dotted"))
+_CHAIN_CASES = {arm: _reach_cases(arm) for arm in REACH_ARMS}
+#: Every arm's evaluation (the one table of cases per arm): FlexArm-v0's cases, then per chain arm of
+#: REACH_ARMS its nominal case and its goals case (``two_link``, ``two_link_goals``, ``three_link``, ...).
+ARM_CASES = {ONE_LINK: ArmCases(ARM_ENV_IDS[ONE_LINK], tuple(ONE_LINK_CASES)),
+             **{arm: ArmCases(ARM_ENV_IDS[arm], tuple(cases), REACH_ARMS[arm].params.joints)
+                for arm, cases in _CHAIN_CASES.items()}}
+#: Every case: (env kwargs, reset options, seeds) per variant.
+CASES = {**ONE_LINK_CASES, **{c: v for cases in _CHAIN_CASES.values() for c, v in cases.items()}}
+#: The arm of each case.
+CASE_ARMS = {case: arm for arm, a in ARM_CASES.items() for case in a.cases}
+#: The variants drawn in each case's figure.
 SHOWN = {"nominal": [0], "payload": [0, 2, 4, 6], "noise": [0, 1, 2], "targets": [0, 1, 3, 4, 5], "unmodelled": [0, 1],
-         "two_link": [0], "two_link_goals": [0, 1, 2, 3]}
+         **{c: [0] if c == a.nominal else [0, 1, 2, 3] for arm, a in ARM_CASES.items() if arm in REACH_ARMS
+            for c in a.cases}}
+
+
+def _joint_targets(env_kwargs, options):
+    return "target ({}) deg".format(", ".join(f"{v / DEG:.0f}" for v in options["target"]))
+
+
+#: Each case's variant label, from its env kwargs and reset options.
+LABELS = {
+    "nominal": lambda env_kwargs, options: "90 deg, 0.1 kg",
+    "payload": lambda env_kwargs, options: f"payload {options['payload_mass']:.2f} kg",
+    "noise": lambda env_kwargs, options: f"noise {env_kwargs['observation_noise']:g}",
+    "targets": lambda env_kwargs, options: f"target {round(options['target'] / DEG)} deg",
+    "unmodelled": lambda env_kwargs, options: f"{env_kwargs['n_modes']} modes, {env_kwargs['observed_modes']} observed",
+    **{c: _joint_targets for cases in _CHAIN_CASES.values() for c in cases},
+}
 
 
 def variant_label(case, env_kwargs, options):
-    if case in TWO_LINK_CASES:
-        return "target ({:.0f}, {:.0f}) deg".format(*(v / DEG for v in options["target"]))
-    if case == "payload":
-        return f"payload {options['payload_mass']:.2f} kg"
-    if case == "noise":
-        return f"noise {env_kwargs['observation_noise']:g}"
-    if case == "targets":
-        return f"target {round(options['target'] / DEG)} deg"
-    if case == "unmodelled":
-        return f"{env_kwargs['n_modes']} modes, {env_kwargs['observed_modes']} observed"
-    return "90 deg, 0.1 kg"
+    return LABELS[case](env_kwargs, options)
 
 
 def rollout(policy, env, seed=0, options=None) -> dict:
     """One deterministic episode: time series from the env's ``info`` and the rewards.
 
     FlexArm-v0 (and its residual env): ``theta``, ``tip_deflection``, ``torque`` (N + 1,);
-    FlexArm2-v0: ``angles``, ``tips``, ``torques`` (N + 1, 2) and ``initial``. ``torque[k]`` is
-    held over [t[k], t[k+1]) (the last repeats). :func:`run_metrics` reads either.
+    a chain (FlexArm2-v0, FlexArm3-v0, ...: ``joint_angles`` in ``info``): ``angles``, ``tips``,
+    ``torques`` (N + 1, n joints), ``initial`` and ``joints`` (the joints' names, shoulder first).
+    ``torque[k]`` is held over [t[k], t[k+1]) (the last repeats). :func:`run_metrics` reads either.
     """
     obs, info = env.reset(seed=seed, options=options)
-    two_link = "joint_angles" in info
-    keys = ("joint_angles", "tip_deflections", "torques") if two_link else ("theta", "tip_deflection", "torque")
+    chain = "joint_angles" in info
+    keys = ("joint_angles", "tip_deflections", "torques") if chain else ("theta", "tip_deflection", "torque")
     state, start = None, np.ones(1, dtype=bool)
     t, angle, tip, torque, rewards = [0.0], [info[keys[0]]], [info[keys[1]]], [], []
     initial = info[keys[0]]
@@ -158,9 +215,10 @@ def rollout(policy, env, seed=0, options=None) -> dict:
     torque.append(torque[-1])
     run = {"t": np.array(t), "rewards": np.array(rewards), "terminated": bool(terminated), "target": info["target"],
            "solver_fallbacks": fallbacks}
-    if two_link:
+    if chain:
+        config = env.unwrapped.config
         run.update(angles=np.array(angle), tips=np.array(tip), torques=np.array(torque), initial=np.array(initial),
-                   max_torque=np.asarray(env.unwrapped.config.max_torque))
+                   max_torque=np.asarray(config.max_torque), joints=tuple(config.params.joints))
     else:
         run.update(theta=np.array(angle), tip_deflection=np.array(tip), torque=np.array(torque))
     return run
@@ -168,9 +226,10 @@ def rollout(policy, env, seed=0, options=None) -> dict:
 
 def run_metrics(run: dict, max_torque=DEFAULT_MAX_TORQUE) -> dict:
     """The metrics of a :func:`rollout`: :func:`~controllers.metrics.step_metrics` for one link; for
-    the two-link arm (``angles`` in ``run``) the same names over the whole arm (the arm's settling
-    time, the largest peak tip, overshoot, chatter ... of the two joints, torques relative to each
-    joint's limit), and per joint ``shoulder_*`` / ``elbow_*`` settling times and peak tips."""
+    a chain (``angles`` in ``run``) the same names over the whole arm (the arm's settling time, the
+    largest peak tip, overshoot, chatter ... of its joints, torques relative to each joint's
+    limit), and per joint (``run["joints"]``: ``shoulder_*``, ``elbow_*``, ``wrist_*`` ...) its
+    settling time and peak tip."""
     if "angles" not in run:
         return step_metrics(run["t"], run["theta"], run["tip_deflection"], run["torque"], run["target"], 0.0,
                             max_torque, run["rewards"])
@@ -184,7 +243,7 @@ def run_metrics(run: dict, max_torque=DEFAULT_MAX_TORQUE) -> dict:
                                                            else max(values))
     out["settling_time"] = m["settling_time"]
     out["episode_return"] = m["episode_return"]
-    for name, j in zip(("shoulder", "elbow"), joints, strict=True):
+    for name, j in zip(run["joints"], joints, strict=True):
         out[f"{name}_settling_time"] = j["settling_time"]
         out[f"{name}_peak_tip_deflection"] = j["peak_tip_deflection"]
     return out
@@ -255,7 +314,7 @@ def evaluate_group(spec: PolicySpec, case: str, env_kwargs: dict, episodes, max_
     """One policy on the episodes of one case that share env kwargs: (metric rows, runs)."""
     env = make_env(spec, env_kwargs)
     policy = spec.build(env)
-    if batched and spec.env_id == "FlexArm-v0" and getattr(policy, "batched", True):
+    if batched and spec.env_id == ARM_ENV_IDS[ONE_LINK] and getattr(policy, "batched", True):
         runs = rollout_batch(policy, case_env_kwargs(spec.env_kwargs, env_kwargs), [o for _, o, _ in episodes],
                              [s for _, _, s in episodes])
     else:
@@ -281,23 +340,22 @@ def _remote_group(spec: PolicySpec, model_bytes, case, env_kwargs, episodes, max
                               batched)
 
 
-def _of_arm(spec: PolicySpec, case: str) -> bool:
-    """True if ``case`` is a case of the arm ``spec``'s policy acts on (one link or two)."""
+def arm_of_spec(spec: PolicySpec) -> str:
+    """The arm ``spec``'s policy acts on (:func:`agents.env_ids.arm_of_id` of its env)."""
+    return arm_of_id(spec.env_id)
 
-    return (spec.env_id in TWO_LINK_ENV_IDS) == (case in TWO_LINK_CASES)
+
+def _of_arm(spec: PolicySpec, case: str) -> bool:
+    """True if ``case`` is a case of the arm ``spec``'s policy acts on."""
+    return CASE_ARMS[case] == arm_of_spec(spec)
 
 
 #: The controllers that need CasADi (the ``optimal`` extra).
 OPTIMAL_CONTROLLERS = ("time_optimal", "nmpc")
 
 
-def _arm(spec: PolicySpec) -> str:
-
-    return "two-link" if spec.env_id in TWO_LINK_ENV_IDS else "one-link"
-
-
 def _cases_of(arm: str) -> list[str]:
-    return [c for c in CASES if (c in TWO_LINK_CASES) == (arm == "two-link")]
+    return list(ARM_CASES[arm].cases)
 
 
 def plan_cases(specs, cases, explicit: bool = True) -> tuple[list[str], list[str]]:
@@ -310,7 +368,7 @@ def plan_cases(specs, cases, explicit: bool = True) -> tuple[list[str], list[str
         raise ConfigError("nothing to evaluate: --cases is empty; choose from " + ", ".join(CASES))
     arms = {}
     for spec in specs:
-        arms.setdefault(_arm(spec), []).append(spec.name)
+        arms.setdefault(arm_of_spec(spec), []).append(spec.name)
     idle = {arm: names for arm, names in arms.items() if not set(_cases_of(arm)) & set(cases)}
     run = [c for c in cases if any(c in _cases_of(arm) for arm in arms)]
 
@@ -324,8 +382,7 @@ def plan_cases(specs, cases, explicit: bool = True) -> tuple[list[str], list[str
     notes = [f"skipped {', '.join(idle[arm])}: {'it acts' if acts(arm) == 'acts' else 'they act'} on the {arm} "
              f"arm, and --cases has none of its cases ({', '.join(_cases_of(arm))})" for arm in idle]
     if explicit:
-        notes += [f"skipped case {c}: no policy given acts on the {'two-link' if c in TWO_LINK_CASES else 'one-link'}"
-                  " arm" for c in cases if c not in run]
+        notes += [f"skipped case {c}: no policy given acts on the {CASE_ARMS[c]} arm" for c in cases if c not in run]
     return run, notes
 
 
@@ -345,8 +402,8 @@ def without_missing_extras(specs) -> tuple[list, list[str]]:
 def evaluate(specs, cases, max_torque=DEFAULT_MAX_TORQUE, batched=True, address=None):
     """Every policy on every case: (rows of metrics, {case: {variant: {policy: series}}}).
 
-    Each policy runs the cases of its own arm (FlexArm-v0's, or the two-link arm's
-    :data:`TWO_LINK_CASES`); a case no policy can run is left out.
+    Each policy runs the cases of its own arm (:data:`ARM_CASES`: FlexArm-v0's, or a chain arm's,
+    e.g. ``two_link`` and ``two_link_goals``); a case no policy can run is left out.
     Policies on FlexArm-v0 run each group of variants sharing env kwargs as one batched
     rollout (``batched``); residual agents, whose env wraps a controller, run one by one.
     With ``address`` (``local`` for an embedded Ray, ``auto``, ``host:port``) each (policy,
@@ -449,8 +506,8 @@ def plot(out: pathlib.Path, series, summary) -> list[pathlib.Path]:
         for j, label in enumerate(shown):
             for k, (name, run) in enumerate(variants[label].items()):
                 color = f"C{k % 10}"
-                if "angles" in run:  # the two-link arm: the shoulder solid, the elbow (link 2) dashed
-                    for joint, style in ((0, "-"), (1, "--")):
+                if "angles" in run:  # a chain: the shoulder solid, the elbow (link 2) dashed, ... (LINE_STYLES)
+                    for joint, (style, _) in zip(range(run["angles"].shape[1]), LINE_STYLES):
                         axes[0, j].plot(run["t"], np.degrees(run["angles"][:, joint]), color=color, ls=style, lw=1.2,
                                         label=name if joint == 0 else None)
                         axes[1, j].plot(run["t"], 1e3 * run["tips"][:, joint], color=color, ls=style, lw=1.2)
@@ -468,8 +525,7 @@ def plot(out: pathlib.Path, series, summary) -> list[pathlib.Path]:
         for ax in axes.ravel():
             ax.grid(alpha=0.3)
         axes[0, -1].legend(fontsize=7, loc="lower right")
-        fig.suptitle(f"{'FlexArm2-v0 (shoulder solid, elbow dashed)' if case in TWO_LINK_CASES else 'FlexArm-v0'}: "
-                     f"{case}")
+        fig.suptitle(f"{ARM_CASES[CASE_ARMS[case]].title}: {case}")
         fig.tight_layout()
         path = out / f"{case}.png"
         fig.savefig(path)

@@ -15,21 +15,32 @@ import gymnasium as gym
 
 import agents  # noqa: F401  (registers FlexArmResidual-v0, which make_env makes)
 import flexarm_env  # noqa: F401
-from controllers import CONTROLLERS, make_controller
+from controllers import make_controller
+from controllers.registry import controllers_for
 
 from .config import ALGOS, ConfigError
-from .env_ids import ENV_IDS
+from .env_ids import ARM_ENV_IDS, ENV_IDS, ONE_LINK, arm_slug, controller_family, is_residual
 from .manifest import PRETRAINED_DIR, load_manifest
 from .model_files import describe, load_agent, read_metadata, write_metadata
 
-__all__ = ["PolicySpec", "controller_spec", "TWO_LINK_CONTROLLER_NAMES", "INTERFACE_KWARGS", "interface_kwargs",
+__all__ = ["PolicySpec", "controller_spec", "CONTROLLER_ARMS", "INTERFACE_KWARGS", "interface_kwargs",
            "case_env_kwargs",
            "parse_agent", "agent_spec", "pretrained_specs", "make_env", "CONTROLLER_NAMES", "export_for_shipping"]
 
-#: The two-link arm's controllers (:mod:`controllers.two_link`) by policy name, on FlexArm2-v0.
-TWO_LINK_CONTROLLER_NAMES = {"two_link_pd": "pd", "two_link_fl": "fl", "two_link_composite": "composite"}
-#: Every classical controller's policy name: FlexArm-v0's (controllers.CONTROLLERS), then the two-link arm's.
-CONTROLLER_NAMES = (*CONTROLLERS, *TWO_LINK_CONTROLLER_NAMES)
+
+
+def _policy_name(arm: str, controller: str) -> str:
+    """A classical controller's policy name: the one-link arm's (the default arm) by its own name
+    (``pd``), a chain arm's prefixed with the arm (``two_link_pd``, ``three_link_pd``)."""
+    return controller if arm == ONE_LINK else f"{arm_slug(arm)}_{controller}"
+
+
+#: Every classical controller by policy name: (its arm, its name in controllers.registry), for each
+#: arm (agents.env_ids.ARMS) the controllers that apply to it (controllers.registry.controllers_for).
+CONTROLLER_ARMS = {_policy_name(arm, c): (arm, c) for arm in ARM_ENV_IDS
+                   for c in controllers_for(controller_family(arm))}
+#: Every classical controller's policy name: FlexArm-v0's, then each chain arm's.
+CONTROLLER_NAMES = tuple(CONTROLLER_ARMS)
 
 
 #: The training env kwargs that make a policy's interface: what it observes and what its
@@ -78,7 +89,7 @@ class PolicySpec:
         file) unless ``trust_model_file``; the file's algorithm and env id must match the spec's.
         """
         if self.kind == "controller":
-            return make_controller(TWO_LINK_CONTROLLER_NAMES.get(self.name, self.name), env)
+            return make_controller(CONTROLLER_ARMS[self.name][1], env)
         return load_agent(self.path, env, self.algo, self.env_id, self.trust_model_file).model
 
 
@@ -86,7 +97,7 @@ def controller_spec(name: str) -> PolicySpec:
     """The spec of a classical controller by policy name (:data:`CONTROLLER_NAMES`), on its arm's env."""
     if name not in CONTROLLER_NAMES:
         raise ConfigError(f"unknown controller {name!r}; choose from {', '.join(CONTROLLER_NAMES)}")
-    return PolicySpec(name, "controller", "FlexArm2-v0" if name in TWO_LINK_CONTROLLER_NAMES else "FlexArm-v0")
+    return PolicySpec(name, "controller", ARM_ENV_IDS[CONTROLLER_ARMS[name][0]])
 
 
 def agent_spec(path, algo: str | None = None, env_id: str | None = None, name: str | None = None,
@@ -96,7 +107,7 @@ def agent_spec(path, algo: str | None = None, env_id: str | None = None, name: s
     path = pathlib.Path(path)
     algo, env_id, meta, _ = describe(path, algo, env_id, trust_model_file)
     if name is None:
-        name = f"{algo}:{path.stem}" + ("+residual" if env_id != "FlexArm-v0" and "resid" not in path.stem else "")
+        name = f"{algo}:{path.stem}" + ("+residual" if is_residual(env_id) and "resid" not in path.stem else "")
     kwargs = (meta or {}).get("env_kwargs")
     if kwargs is not None and not isinstance(kwargs, dict):
         raise ConfigError(f"{str(path)!r}: its metadata's env_kwargs is not a mapping ({kwargs!r})")

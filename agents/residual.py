@@ -1,6 +1,6 @@
 """Residual RL on any arm: the agent adds a bounded correction to a classical controller.
 
-``FlexArmResidual-v0`` (on FlexArm-v0) and ``FlexArm2Residual-v0`` (on FlexArm2-v0) are one env,
+``FlexArmResidual-v0`` (on FlexArm-v0), ``FlexArm2Residual-v0`` and ``FlexArm3Residual-v0`` (on the chains) are one env,
 :class:`ResidualEnv`, whose action a in [-1, 1]^n (n joints) is added to a base controller's
 normalized torques (``base``: composite control by default, any controller of
 :func:`controllers.make_controller` that applies to the arm) after scaling by
@@ -24,18 +24,17 @@ import flexarm_env  # noqa: F401  (registers the arms' envs, whose episode lengt
 from controllers.registry import arm_of, controllers_for, make_controller
 from flexarm_env.validation import flag, real, real_array
 
-__all__ = ["ResidualEnv", "make_residual_env", "RESIDUAL_ID", "TWO_LINK_RESIDUAL_ID", "RESIDUAL_ENVS", "BASES",
-           "register"]
+__all__ = ["ResidualEnv", "make_residual_env", "RESIDUAL_ID", "RESIDUAL_ENVS", "BASES", "register"]
 
 RESIDUAL_ID = "FlexArmResidual-v0"
-TWO_LINK_RESIDUAL_ID = "FlexArm2Residual-v0"
+_CHAIN = {"observe_base": True, "observe_time": False}
 #: The registered residual envs: id -> (the env they wrap, their defaults).
-RESIDUAL_ENVS = {RESIDUAL_ID: ("FlexArm-v0", {}),
-                 TWO_LINK_RESIDUAL_ID: ("FlexArm2-v0", {"observe_base": True, "observe_time": False})}
+RESIDUAL_ENVS = {RESIDUAL_ID: ("FlexArm-v0", {}), "FlexArm2Residual-v0": ("FlexArm2-v0", _CHAIN),
+                 "FlexArm3Residual-v0": ("FlexArm3-v0", _CHAIN)}
 #: The classical controllers a residual agent can act on, per arm: cheap for any target (the
 #: optimal-control ones solve a plan per slew, see controllers.optimal; NMPC a problem per step).
 BASES = {"one-link": ("composite", "zvd", "zv", "fl", "pd", "time_optimal"),
-         "two-link": tuple(controllers_for("two-link"))}
+         "chain": tuple(controllers_for("chain"))}
 
 
 class ResidualEnv(gym.Wrapper):

@@ -1,4 +1,5 @@
-"""flexarm train: train an SB3 agent (SAC, TD3, PPO) on FlexArm-v0 or FlexArmResidual-v0.
+"""flexarm train: train an SB3 agent (SAC, TD3, PPO) on any arm's env (FlexArm-v0, FlexArm2-v0, FlexArm3-v0) or its
+residual env (FlexArmResidual-v0, ...: --residual).
 
 Each run writes into its own folder <out>/<name> (default name <algo>_<env>_<seed>), which
 is never overwritten (a run that failed before its first resume point is moved to
@@ -43,6 +44,7 @@ from .config import (
     positive_int,
     sb3_arguments,
 )
+from .env_ids import ENV_IDS, is_residual, residual_id_of
 from .model_files import load_agent, model_summary
 from .run_folder import (
     CHECKPOINT_RE,
@@ -54,10 +56,11 @@ from .run_folder import (
     validate_run_name,
 )
 
-__all__ = ["main", "train", "TrainingInterrupted", "ENV_IDS_BY_FLAG"]
+__all__ = ["main", "train", "TrainingInterrupted", "ENV_IDS_BY_FLAG", "env_id_of"]
 
 ENV_ID = "FlexArm-v0"
 RESIDUAL_ID = "FlexArmResidual-v0"
+#: FlexArm-v0's env by --residual (:func:`env_id_of` for any arm).
 ENV_IDS_BY_FLAG = {False: ENV_ID, True: RESIDUAL_ID}
 RESUME_EVERY = 5          # a resume point every fifth evaluation, and at the end of every session
 KEEP_BUFFERS = 2          # replay buffers kept on disk (each is buffer_size transitions: 16-24 MB for SAC here)
@@ -79,11 +82,26 @@ class TrainingInterrupted(KeyboardInterrupt):
 
 
 def make_env_fn(env_id: str, env_kwargs: dict):
-    """A module-qualified id for worker processes (Gymnasium's registry does not cross them)."""
-    qualified = {ENV_ID: "flexarm_env:FlexArm-v0", RESIDUAL_ID: "agents.residual:FlexArmResidual-v0",
-                 "FlexArm2-v0": "flexarm_env:FlexArm2-v0",
-                 "FlexArm2Residual-v0": "agents.residual:FlexArm2Residual-v0"}
-    return qualified.get(env_id, env_id), env_kwargs
+    """A module-qualified id for worker processes (Gymnasium's registry does not cross them): the
+    module that registers it, ``flexarm_env`` or, for a residual env, ``agents.residual``."""
+    if env_id not in ENV_IDS:
+        return env_id, env_kwargs
+    return f"{'agents.residual' if is_residual(env_id) else 'flexarm_env'}:{env_id}", env_kwargs
+
+
+def env_id_of(env: str | None, residual: bool) -> str | None:
+    """The env of ``flexarm train --env ENV [--residual]``: ``env`` (FlexArm-v0 if None), or with
+    ``residual`` the residual env on its arm (FlexArm3-v0 -> FlexArm3Residual-v0). ConfigError if
+    ``env`` is not one of :data:`~agents.env_ids.ENV_IDS` or has no residual env."""
+    env = ENV_ID if env is None else env
+    if env not in ENV_IDS:
+        raise ConfigError(f"unknown env id {env!r}; choose from {', '.join(ENV_IDS)}")
+    if not residual:
+        return env
+    try:
+        return residual_id_of(env)
+    except ValueError as e:
+        raise ConfigError(str(e)) from None
 
 
 @dataclasses.dataclass
@@ -116,7 +134,8 @@ def _steps_of(path: pathlib.Path) -> int:
 def _plan_resume(resume, algo, env_id, seed, env_kwargs, hyperparams_file, timesteps, off_policy_of, trust):
     run = RunFolder.of(resume)
     config = run.read_config()
-    for name, given, saved in (("--algo", algo, config["algo"]), ("the env (--residual)", env_id, config["env_id"]),
+    for name, given, saved in (("--algo", algo, config["algo"]), ("the env (--env, --residual)", env_id,
+                                                                  config["env_id"]),
                                ("--seed", seed, config.get("seed")), ("--env-kwargs", env_kwargs or None,
                                                                      config.get("env_kwargs") or None)):
         if given is not None and given != saved:
@@ -264,6 +283,8 @@ def _plan_run(algo, env_id, timesteps, seed, env_kwargs, out, resume, hyperparam
     env_kwargs = dict(env_kwargs or {})
     seed = 0 if seed is None else seed
     env_id = ENV_ID if env_id is None else env_id
+    if env_id not in ENV_IDS:
+        raise ConfigError(f"unknown env id {env_id!r}; choose from {', '.join(ENV_IDS)}")
     hyper = load_hyperparams(algo, env_id, hyperparams_file)
     if overrides is not None:
         if not isinstance(overrides, dict):
@@ -598,9 +619,13 @@ def main(argv=None) -> int:
                                      epilog=HELP_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--algo", choices=ALGOS, default=None,
                         help="the algorithm (required for a new run; a resumed run keeps its own)")
+    parser.add_argument("--env", default=None, choices=ENV_IDS, metavar="ENV_ID",
+                        help=f"the env to train on, one of {', '.join(ENV_IDS)} (default: FlexArm-v0; when "
+                             "resuming, the run's)")
     parser.add_argument("--residual", action="store_true",
-                        help="train on FlexArmResidual-v0 (a bounded correction added to composite control) "
-                             "instead of FlexArm-v0 (default: FlexArm-v0)")
+                        help="train on the residual env of --env's arm (a bounded correction added to composite "
+                             "control: FlexArmResidual-v0 on FlexArm-v0, FlexArm3Residual-v0 on FlexArm3-v0, ...) "
+                             "instead of the env itself (default: off)")
     parser.add_argument("--timesteps", type=int, default=None,
                         help="total env steps of the run, counting earlier sessions when resuming "
                              "(default: n_timesteps of the hyperparameters; when resuming, the run's total)")
@@ -642,9 +667,10 @@ def main(argv=None) -> int:
 
     if args.algo is None and args.resume is None:
         return fail("--algo is required (or --resume RUN to continue a run)")
-    # resuming: the run's own env, unless --residual says otherwise (and is then checked against it)
-    env_id = ENV_IDS_BY_FLAG[args.residual] if args.resume is None or args.residual else None
+    # resuming: the run's own env, unless --env or --residual says otherwise (and is then checked against it)
     try:
+        given = args.resume is None or args.residual or args.env is not None
+        env_id = env_id_of(args.env, args.residual) if given else None
         env_kwargs = parse_env_kwargs(args.env_kwargs)
         run, config = train(args.algo, env_id, args.timesteps, args.seed, env_kwargs or None, args.out,
                             args.eval_freq, args.tensorboard, args.resume, args.threads, not args.no_progress,

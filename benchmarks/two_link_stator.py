@@ -18,7 +18,8 @@ import time
 
 import numpy as np
 
-from flexarm_env.model.two_link import TwoLinkParameters, two_link_arm, two_link_readouts
+from flexarm_env.model.arms import TwoLinkParameters
+from flexarm_env.model.chain import chain_arm, chain_readouts
 from flexarm_env.simulation import simulate
 
 STATOR_INERTIAS = (0.0, 1e-4, 1e-3, 1e-2)  # [kg m^2]
@@ -31,8 +32,8 @@ STEP, T_FINAL, DT = 0.1, 0.5, 1e-4  # [N m], [s], [s]
 def step_response(stator_inertia: float, link1_modes: int) -> dict:
     """The read-outs of the elbow torque step (plus link 1's tip slope psi^T q_1 [rad])."""
     params = TwoLinkParameters(stator_inertia=stator_inertia, n_modes=(link1_modes, 2))
-    system = two_link_arm(params)
-    readouts = two_link_readouts(system)
+    system = chain_arm(params)
+    readouts = chain_readouts(system)
     modal = system.modal_slice("link1")
     slope = system.point_data("link1", params.link1_length).psi
     readouts["link1_tip_slope"] = lambda t, q, qd: float(slope @ q[modal])

@@ -7,7 +7,7 @@
 * :class:`~controllers.optimal.TimeOptimalTracking`: the minimum-time slew of the arm's own
   model (CasADi, the ``optimal`` extra) tracked by a time-varying LQR ("time_optimal");
 * :class:`~controllers.optimal.NonlinearMPC`: receding-horizon control on that model ("nmpc");
-* :mod:`controllers.two_link`: PD, feedback linearization and composite control of the two-link arm;
+* :mod:`controllers.chain`: PD, feedback linearization and composite control of any chain (two, three links);
 * :mod:`controllers.metrics`: the step-response metrics every comparison uses.
 
 :func:`make_controller` builds any of them by short name for an env of any arm it applies to

@@ -4,38 +4,38 @@ A controller's short name (``pd``, ``fl``, ``composite``, ``zv``, ``zvd``, ``tim
 ``nmpc``) names one control law; each arm it applies to has its implementation:
 
 =============  ===========================================  ==========================================
-name           one-link arm (FlexArm-v0 and its variants)   two-link arm (FlexArm2-v0, FlexArm2Goals)
+name           one-link arm (FlexArm-v0 and its variants)   any chain (FlexArm2-v0, FlexArm3-v0, ...)
 =============  ===========================================  ==========================================
-pd             :class:`~controllers.pd.PDController`        :class:`~controllers.two_link.TwoLinkPD`
-fl             :class:`~controllers.FeedbackLinearization`  :class:`~controllers.two_link.TwoLinkFeedbackLinearization`
-composite      :class:`~controllers.CompositeControl`       :class:`~controllers.two_link.TwoLinkComposite`
+pd             :class:`~controllers.pd.PDController`        :class:`~controllers.chain.ChainPD`
+fl             :class:`~controllers.FeedbackLinearization`  :class:`~controllers.chain.ChainFeedbackLinearization`
+composite      :class:`~controllers.CompositeControl`       :class:`~controllers.chain.ChainComposite`
 zv, zvd        :class:`~controllers.ShapedSlew`             -
 time_optimal   :class:`~controllers.optimal.TimeOptimalTracking`  -
 nmpc           :class:`~controllers.optimal.NonlinearMPC`   -
 =============  ===========================================  ==========================================
 
 The arm of an env is read from its configuration's parameters (:func:`arm_of`: an
-:class:`~flexarm_env.model.ArmParameters` or a :class:`~flexarm_env.model.two_link.TwoLinkParameters`),
+:class:`~flexarm_env.model.ArmParameters` or a :class:`~flexarm_env.model.chain.ChainParameters`),
 never from the env's class, so this layer does not import the envs.
 """
 
 from __future__ import annotations
 
 from flexarm_env.model import ArmParameters
-from flexarm_env.model.two_link import TwoLinkParameters
+from flexarm_env.model.chain import ChainParameters
 
+from .chain import ChainComposite, ChainFeedbackLinearization, ChainPD
 from .composite import CompositeControl
 from .feedback_linearization import FeedbackLinearization
 from .input_shaping import ShapedSlew
 from .optimal.nmpc import NonlinearMPC
 from .optimal.tracking import TimeOptimalTracking
 from .pd import PDController
-from .two_link import TwoLinkComposite, TwoLinkFeedbackLinearization, TwoLinkPD
 
 __all__ = ["ARMS", "REGISTRY", "CONTROLLERS", "arm_of", "make_controller", "controllers_for"]
 
 #: The arms, by the type of their parameters.
-ARMS = {"one-link": ArmParameters, "two-link": TwoLinkParameters}
+ARMS = {"one-link": ArmParameters, "chain": ChainParameters}
 
 
 def _shaped(shaper: str):
@@ -47,9 +47,9 @@ def _shaped(shaper: str):
 
 #: name -> {arm: the controller's class (or factory)}.
 REGISTRY = {
-    "fl": {"one-link": FeedbackLinearization, "two-link": TwoLinkFeedbackLinearization},
-    "composite": {"one-link": CompositeControl, "two-link": TwoLinkComposite},
-    "pd": {"one-link": PDController, "two-link": TwoLinkPD},
+    "fl": {"one-link": FeedbackLinearization, "chain": ChainFeedbackLinearization},
+    "composite": {"one-link": CompositeControl, "chain": ChainComposite},
+    "pd": {"one-link": PDController, "chain": ChainPD},
     "zv": {"one-link": _shaped("ZV")},
     "zvd": {"one-link": _shaped("ZVD")},
     "time_optimal": {"one-link": TimeOptimalTracking},

@@ -90,11 +90,11 @@ def _model() -> str:
     return "read-outs, linearize"
 
 
-def _two_link() -> str:
+def _chain() -> str:
     import gymnasium as gym
     import numpy as np
 
-    env = gym.make("FlexArm2-v0")
+    env = gym.make("FlexArm2-v0")  # one compile serves every chain (the kernels take any number of links)
     env.reset(seed=0)
     env.step(env.action_space.high)
     env.close()
@@ -112,9 +112,9 @@ TARGETS = {
     "simulate": (_simulate, "flexarm_env.simulation.simulate"),
     "sensors": (_sensors, "FlexArm-v0 with sensor observations"),
     "model": (_model, "model read-outs and linearization (controllers)"),
-    "two_link": (_two_link, "FlexArm2-v0, single and batched"),
+    "chain": (_chain, "the chain envs (FlexArm2-v0, FlexArm3-v0), single and batched"),
 }
-DEFAULT_TARGETS = ("env", "vector", "simulate", "two_link")
+DEFAULT_TARGETS = ("env", "vector", "simulate", "chain")
 
 
 def warm(names=DEFAULT_TARGETS, report=None) -> dict:

@@ -37,6 +37,7 @@ DEFINED_IN = {
     "DEFAULT_MAX_TORQUES": {"flexarm_env/tasks/reach.py"},
     "DEFAULT_PARAMETERS": {"flexarm_env/tasks/reach.py"},
     "JOINT_ANGLE_BOUND": {"flexarm_env/tasks/reach.py"},
+    "REACH_ARMS": {"flexarm_env/tasks/reach.py"},
     "TORQUE_RANGE": {"flexarm_env/tasks/limits.py"},
 }
 
@@ -122,7 +123,7 @@ def test_no_controller_imports_the_env_layer():
 
 def test_the_controllers_import_without_the_env_layer():
     code = BLOCK + (
-        "import controllers, controllers.metrics, controllers.two_link, controllers.compare\n"
+        "import controllers, controllers.metrics, controllers.chain, controllers.compare\n"
         "print(sorted(m for m in sys.modules if m.startswith('flexarm_env.envs')))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT)
@@ -162,9 +163,6 @@ def test_each_task_constant_is_defined_once():
       "RATE_BOUND", "TIP_BOUND", "angle_band"]),
     ("flexarm_env.envs.task", "flexarm_env.tasks.observation", ["ObservationSpec", "check_bounds"]),
     ("flexarm_env.envs.reach_task", "flexarm_env.tasks.observation", ["ObservationSpec2"]),
-    ("flexarm_env.envs.two_link_config", "flexarm_env.tasks.reach",
-     ["DEFAULT_PARAMETERS", "DEFAULT_MAX_TORQUES", "DEFAULT_HORIZON", "DEFAULT_CONTROL_DT", "MAX_EPISODE_STEPS",
-      "JOINTS", "JOINT_ANGLE_BOUND"]),
     ("flexarm_env.envs.config", "flexarm_env.tasks.limits", ["TORQUE_RANGE"]),
 ])
 def test_the_env_modules_still_export_the_task_constants(old, new, names):

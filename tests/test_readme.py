@@ -16,7 +16,7 @@ def test_the_readme_examples_run_and_say_what_they_claim():
                          timeout=600)
     assert out.returncode == 0, out.stderr
     lines = out.stdout.splitlines()
-    assert lines[-2:] == ["FlexArm-v0 CompositeControl True", "FlexArm2-v0 TwoLinkComposite True"], out.stdout
+    assert lines[-2:] == ["FlexArm-v0 CompositeControl True", "FlexArm2-v0 ChainComposite True"], out.stdout
     time, tip = map(float, lines[0].split())  # the random episode (unseeded actions): at most its 3 s horizon
     assert 0.0 < time <= 3.0 and abs(tip) < 0.25
 

@@ -51,17 +51,27 @@ import numbers
 import pathlib
 
 from ..config import ALGOS, TRAINER_KEYS, ConfigError, algo_class
-from ..env_ids import ENV_IDS, TWO_LINK_ENV_IDS
-from ..evaluate import CASES, TWO_LINK_CASES
-from ..policies import CONTROLLER_NAMES, TWO_LINK_CONTROLLER_NAMES
+from ..env_ids import ARMS, ENV_IDS, ONE_LINK, arm_of_id, arm_slug, is_residual
+from ..evaluate import ARM_CASES, CASES
+from ..policies import CONTROLLER_ARMS, CONTROLLER_NAMES
 from ..run_folder import validate_run_name
 from ..yaml_files import MAX_DEPTH, read_yaml_file
 
 __all__ = ["SweepConfig", "RunSpec", "SearchSpec", "load_sweep_config", "parse_sweep_config", "SEARCH_METRICS",
            "LIMITS", "HYPER_LIMITS"]
 
-ENV_SHORT = {"FlexArm-v0": "scratch", "FlexArmResidual-v0": "residual", "FlexArm2-v0": "two_link_scratch",
-             "FlexArm2Residual-v0": "two_link_residual"}
+
+
+def _env_short(env_id: str) -> str:
+    """An env id in run names: ``scratch`` / ``residual`` on the one-link arm (the default arm), prefixed with
+    the arm on a chain (``two_link_scratch``, ``three_link_residual``)."""
+    arm = arm_of_id(env_id)
+    kind = "residual" if is_residual(env_id) else "scratch"
+    return kind if arm == ONE_LINK else f"{arm_slug(arm)}_{kind}"
+
+
+#: Each env id's name in run names (:func:`_env_short`).
+ENV_SHORT = {env_id: _env_short(env_id) for env_id in ENV_IDS}
 KEYS = ("name", "algos", "seeds", "env_ids", "timesteps", "eval_freq", "hyperparams", "env_kwargs", "cases",
         "controllers", "evaluate_model", "search", "max_concurrent", "cpus_per_trial", "max_failures",
         "keep_buffers", "bootstrap_samples")
@@ -443,15 +453,16 @@ def _env_kwargs(raw: dict, searched: bool) -> dict:
 def _cases_and_controllers(raw: dict, env_ids: list) -> tuple[list, list]:
     """``cases`` (with the arm's nominal case first if missing) and ``controllers``, all of the
     one arm of ``env_ids`` (a sweep mixing the arms is refused)."""
-    cases = _list(raw, "cases", ["nominal"], names=True)
+    arms = sorted({arm_of_id(e) for e in env_ids}, key=ARMS.index)
+    if len(arms) > 1:
+        raise ConfigError(f"env_ids mixes the {' and the '.join(arms)} arm ({env_ids}): one sweep, one arm")
+    (arm,) = arms
+    nominal = ARM_CASES[arm].nominal  # the table's settling time, peak tip and return
+    cases = _list(raw, "cases", [nominal], names=True)
     for c in cases:
         if c not in CASES:
             raise _unknown("case", c, list(CASES))
-    two_link = [e in TWO_LINK_ENV_IDS for e in env_ids]
-    if any(two_link) and not all(two_link):
-        raise ConfigError(f"env_ids mixes the one-link and the two-link arm ({env_ids}): one sweep, one arm")
-    nominal = "two_link" if all(two_link) else "nominal"  # the table's settling time, peak tip and return
-    wrong = [c for c in cases if (c in TWO_LINK_CASES) != (nominal == "two_link")]
+    wrong = [c for c in cases if c not in ARM_CASES[arm].cases]
     if wrong:
         raise ConfigError(f"cases {wrong} are not of the arm of env_ids {env_ids}")
     if nominal not in cases:
@@ -461,7 +472,7 @@ def _cases_and_controllers(raw: dict, env_ids: list) -> tuple[list, list]:
     for c in controllers:
         if not isinstance(c, str) or c not in CONTROLLER_NAMES:
             raise _unknown("controller", c, CONTROLLER_NAMES)
-        if (c in TWO_LINK_CONTROLLER_NAMES) != (nominal == "two_link"):
+        if CONTROLLER_ARMS[c][0] != arm:
             raise ConfigError(f"controller {c!r} is not of the arm of env_ids {env_ids}")
     return cases, controllers
 

@@ -34,7 +34,8 @@ import warnings
 
 import numpy as np
 
-from ..env_ids import TWO_LINK_ENV_IDS
+from ..env_ids import arm_of_id
+from ..evaluate import ARM_CASES, CASE_ARMS, CASES
 from ..run_folder import atomic_write
 from ..text import plural
 from .stats import N_BOOTSTRAP, aggregate, bootstrap_ci, iqm
@@ -107,6 +108,20 @@ def table_rows(results: list[dict], controllers: dict, failed: list[dict] = (), 
     return rows
 
 
+def nominal_text(cases) -> str:
+    """What the nominal case of ``cases``'s arm is, in words: FlexArm-v0's step (0 to 90 deg, 0.1 kg),
+    or a chain's move from rest, e.g. ((0, 0) to (90, 45) deg)."""
+    arm = next((CASE_ARMS[c] for c in cases if c in CASE_ARMS), None)
+    if arm is None or not ARM_CASES[arm].joints:
+        return "the nominal step (0 to 90 deg, 0.1 kg)"
+    options = CASES[ARM_CASES[arm].nominal][0][1]
+
+    def degrees(values):
+        return "(" + ", ".join(f"{math.degrees(v):.0f}" for v in values) + ")"
+
+    return f"the nominal move ({degrees(options['initial'])} to {degrees(options['target'])} deg)"
+
+
 def format_markdown(rows: list[dict], cases, title: str) -> str:
     head = ["configuration", "seeds"]
     for _, label, _ in STATS:
@@ -117,8 +132,7 @@ def format_markdown(rows: list[dict], cases, title: str) -> str:
     head = [h for h in head if h is not None]
     lines = [f"# {title}", "",
              "Over seeds: median and interquartile mean (IQM) with 95 % percentile-bootstrap intervals; "
-             + ("the nominal move ((0, 0) to (90, 45) deg)" if "two_link" in cases else
-                "the nominal step (0 to 90 deg, 0.1 kg)")
+             + nominal_text(cases)
              + (f"; worst settle: the median over seeds of the worst settling time over {', '.join(cases)}"
                 if len(cases) > 1 else "") + ". Classical controllers are deterministic (one row each).", "",
              "| " + " | ".join(head) + " |",
@@ -204,7 +218,7 @@ def plot_learning_curves(path: pathlib.Path, results: list[dict], controllers: d
     import matplotlib.pyplot as plt
 
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4), dpi=100)
-    cap = unsettled_score(any(r["spec"]["env_id"] in TWO_LINK_ENV_IDS for r in results))
+    cap = max(unsettled_score(arm_of_id(r["spec"]["env_id"])) for r in results)
     for k, (name, (t, ret, st)) in enumerate(curves.items()):
         color = f"C{k % 10}"
         for ax, data in ((a1, ret), (a2, np.minimum(st, cap))):

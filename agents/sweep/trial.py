@@ -44,13 +44,12 @@ import numpy as np
 import agents  # noqa: F401  (registers FlexArmResidual-v0 in the worker)
 import flexarm_env  # noqa: F401  (registers FlexArm-v0 in the worker)
 from flexarm_env._jit import silence_compile_notice
-from flexarm_env.envs.task import DEFAULT_HORIZON
-from flexarm_env.envs.two_link_config import DEFAULT_HORIZON as TWO_LINK_HORIZON
 from flexarm_env.file_lock import exclusive_lock
 from flexarm_env.warmup import warm
 
 from ..config import ConfigError
-from ..evaluate import evaluate
+from ..env_ids import ONE_LINK, horizon_of
+from ..evaluate import ARM_CASES, CASE_ARMS, evaluate
 from ..policies import agent_spec
 from ..run_folder import RunFolder, atomic_write
 from ..train import train
@@ -63,14 +62,18 @@ RESULT_FILE = "sweep_result.json"
 #: In the sweep folder: the sweep was interrupted, its running trials save a resume point and stop
 #: (written by the driver, removed when the sweep resumes).
 STOP_FILE = ".stop"
-UNSETTLED_SCORE = 2 * DEFAULT_HORIZON  # the settling "time" of a step that never settles, where it must be finite
-#: The same for the two-link arm (twice FlexArm2-v0's 8 s horizon).
-TWO_LINK_UNSETTLED_SCORE = 2 * TWO_LINK_HORIZON
 
 
-def unsettled_score(two_link: bool) -> float:
-    """The finite stand-in for a settling time of inf: twice the arm's episode length [s]."""
-    return TWO_LINK_UNSETTLED_SCORE if two_link else UNSETTLED_SCORE
+def unsettled_score(arm: str = ONE_LINK) -> float:
+    """The finite stand-in for a settling time of inf, where it must be finite: twice the arm's
+    episode length [s] (:func:`agents.env_ids.horizon_of`: 6 s for FlexArm-v0, 16 s for FlexArm2-v0)."""
+    return 2 * horizon_of(arm)
+
+
+#: The one-link arm's :func:`unsettled_score` (twice FlexArm-v0's 3 s horizon).
+UNSETTLED_SCORE = unsettled_score(ONE_LINK)
+#: The arms' nominal cases (each the first of its arm's cases).
+NOMINAL_CASES = tuple(a.nominal for a in ARM_CASES.values())
 
 
 def prepare_worker(env_ids=("FlexArm-v0",), threads: int = 1) -> dict:
@@ -207,7 +210,7 @@ def score(rows: list[dict]) -> dict:
     ``unmodelled_chatter`` / ``unmodelled_settling_time``: the worst episode chatter and
     settling time of the unmodelled-modes case (NaN without it); ``*_score``: the settling
     times with :func:`unsettled_score` for inf (what Tune and Optuna see)."""
-    nominal = next(r for r in rows if r["case"] in ("nominal", "two_link"))
+    nominal = next(r for r in rows if r["case"] in NOMINAL_CASES)
     settling = [r["settling_time"] for r in rows]
     out = {"settling_time": nominal["settling_time"], "peak_tip_deflection": nominal["peak_tip_deflection"],
            "return": nominal["episode_return"], "settled": bool(math.isfinite(nominal["settling_time"])),
@@ -219,7 +222,7 @@ def score(rows: list[dict]) -> dict:
     unmodelled = [r for r in rows if r["case"] == "unmodelled"]
     out["unmodelled_chatter"] = max(r["torque_chatter_episode"] for r in unmodelled) if unmodelled else math.nan
     out["unmodelled_settling_time"] = max(r["settling_time"] for r in unmodelled) if unmodelled else math.nan
-    cap = unsettled_score(nominal["case"] == "two_link")
+    cap = unsettled_score(CASE_ARMS[nominal["case"]])
     out["settling_score"] = out["settling_time"] if out["settled"] else cap
     out["worst_settling_score"] = out["worst_settling_time"] if math.isfinite(out["worst_settling_time"]) else cap
     return out

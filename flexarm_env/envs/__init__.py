@@ -4,15 +4,17 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["register_envs", "ENV_ID", "VARIANTS", "TASK_FAMILY", "UNMODELLED_MODES", "TWO_LINK_ENV_ID",
-           "TWO_LINK_VARIANTS", "TWO_LINK_GOALS"]
+__all__ = ["register_envs", "ENV_ID", "VARIANTS", "TASK_FAMILY", "UNMODELLED_MODES", "CHAIN_ENVS"]
 
 ENV_ID = "FlexArm-v0"
-#: The two-link arm (De Luca and Siciliano's), and its goal-conditioned variant.
-TWO_LINK_ENV_ID = "FlexArm2-v0"
-#: FlexArm2Goals-v0: target joint angles drawn in +-90 degrees for both joints at every reset.
-TWO_LINK_GOALS = {"target_range": ((-math.pi / 2, math.pi / 2), (-math.pi / 2, math.pi / 2))}
-TWO_LINK_VARIANTS = {"FlexArm2Goals-v0": TWO_LINK_GOALS}
+#: The reach on a flexible chain, one registration per arm (a key of flexarm_env.tasks.reach.REACH_ARMS) or
+#: variant: id -> the keyword arguments it is made with. FlexArm2Goals-v0 draws the target joint angles
+#: in +-90 degrees for both joints at every reset.
+CHAIN_ENVS = {
+    "FlexArm2-v0": {"arm": "two-link"},
+    "FlexArm2Goals-v0": {"arm": "two-link", "target_range": ((-math.pi / 2, math.pi / 2),) * 2},
+    "FlexArm3-v0": {"arm": "three-link"},
+}
 #: The task family: slews of 15 to 180 degrees either way from a start anywhere in +-180
 #: degrees, the payload drawn in 0-0.3 kg (every draw from the env's np_random).
 TASK_FAMILY = {"step_range": (math.radians(15.0), math.pi), "step_sign": "either",
@@ -40,13 +42,13 @@ def register_envs() -> None:
             vector_entry_point="flexarm_env.envs.vector:FlexArmVectorEnv",
             max_episode_steps=MAX_EPISODE_STEPS,  # the default horizon / control_dt
         )
-    from .two_link_config import MAX_EPISODE_STEPS as TWO_LINK_STEPS
+    from ..tasks.reach import REACH_ARMS
 
-    for env_id, kwargs in {TWO_LINK_ENV_ID: {}, **TWO_LINK_VARIANTS}.items():
+    for env_id, kwargs in CHAIN_ENVS.items():
         if env_id not in gym.registry:
-            gym.register(id=env_id, entry_point="flexarm_env.envs.two_link:FlexArm2Env",
-                         vector_entry_point="flexarm_env.envs.two_link_vector:FlexArm2VectorEnv",
-                         max_episode_steps=TWO_LINK_STEPS, kwargs=dict(kwargs))
+            gym.register(id=env_id, entry_point="flexarm_env.envs.chain:ChainEnv",
+                         vector_entry_point="flexarm_env.envs.chain_vector:ChainVectorEnv",
+                         max_episode_steps=REACH_ARMS[kwargs["arm"]].max_episode_steps, kwargs=dict(kwargs))
     for env_id, kwargs in VARIANTS.items():
         if env_id not in gym.registry:
             gym.register(id=env_id, entry_point="flexarm_env.envs.flexarm:FlexArmEnv",

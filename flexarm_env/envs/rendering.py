@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["ArmRenderer", "TwoLinkRenderer", "Rendered"]
+__all__ = ["ArmRenderer", "ChainRenderer", "Rendered"]
 
 BACKGROUND = (255, 255, 255)
 HUB = (70, 70, 70)
@@ -136,27 +136,28 @@ class ArmRenderer:
             self.window = None
 
 
-class TwoLinkRenderer(ArmRenderer):
-    """The two-link arm: both deformed links (deflections exaggerated), the joints, the payload
+class ChainRenderer(ArmRenderer):
+    """A chain of flexible links: every deformed link (deflections exaggerated), the joints, the payload
     and the target configuration's rigid links, dashed."""
 
     def __init__(self, reach: float, width: int = 500, height: int = 500, exaggeration: float = 5.0):
         super().__init__(reach, width, height, exaggeration)
 
-    def frame2(self, link1: np.ndarray, link2: np.ndarray, target_points: np.ndarray) -> np.ndarray:
-        """uint8 (H, W, 3) image from link 1's and link 2's axis points in the plane [m], (k, 2)
-        each, and the target configuration's shoulder, elbow and tip, (3, 2)."""
+    def chain_frame(self, links: list[np.ndarray], target_points: np.ndarray) -> np.ndarray:
+        """uint8 (H, W, 3) image from each link's axis points in the plane [m], (k, 2) each, shoulder
+        first, and the target configuration's joints and tip, (n_links + 1, 2)."""
         img = np.empty((self.height, self.width, 3))
         img[:] = BACKGROUND
         target = self.to_pixels(target_points)
         for a, b in zip(target[:-1], target[1:]):
             for k in range(10):
                 self._segment(img, a + (b - a) * (2 * k) / 20, a + (b - a) * (2 * k + 1) / 20, 2.0, TARGET)
-        for points in (link1, link2):
+        for points in links:
             pts = self.to_pixels(points)
             for p0, p1 in zip(pts[:-1], pts[1:]):
                 self._segment(img, p0, p1, 5.0, BEAM)
-        self._disc(img, self.to_pixels(link1[0])[0], 12.0, HUB)
-        self._disc(img, self.to_pixels(link2[0])[0], 9.0, HUB)
-        self._disc(img, self.to_pixels(link2[-1])[0], 7.0, PAYLOAD)
+        self._disc(img, self.to_pixels(links[0][0])[0], 12.0, HUB)
+        for points in links[1:]:
+            self._disc(img, self.to_pixels(points[0])[0], 9.0, HUB)
+        self._disc(img, self.to_pixels(links[-1][-1])[0], 7.0, PAYLOAD)
         return np.clip(np.rint(img), 0, 255).astype(np.uint8)

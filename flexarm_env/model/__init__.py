@@ -1,13 +1,14 @@
 """The physics of flexible multibody arms; knows nothing of Gymnasium or torch."""
 
 from .arm import BEAM, JOINT, one_link_arm, one_link_assembly
+from .arms import THREE_LINK, TwoLinkParameters
 from .assembly import Assembly
 from .beam import BeamModes, clamped_mass_modes
 from .bodies import FlexibleBeam, RigidBody
+from .chain import ChainParameters, chain_arm, chain_assembly, link_mode_bases
 from .joints import GROUND, Revolute, Weld
 from .parameters import MAX_MODES, ArmParameters
 from .system import MultibodySystem
-from .two_link import TwoLinkParameters, link_mode_bases, two_link_arm, two_link_assembly
 
 __all__ = [
     "ArmParameters",
@@ -25,8 +26,10 @@ __all__ = [
     "one_link_assembly",
     "JOINT",
     "BEAM",
-    "TwoLinkParameters",
+    "ChainParameters",
+    "chain_arm",
+    "chain_assembly",
     "link_mode_bases",
-    "two_link_arm",
-    "two_link_assembly",
+    "TwoLinkParameters",
+    "THREE_LINK",
 ]

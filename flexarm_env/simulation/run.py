@@ -240,7 +240,7 @@ def simulate(
         the arm of ``params`` (``arm_options``: those of :class:`MBDSimulator`).
     readouts : for a ``system``: ``{name: f(t, q, qd)}``, evaluated at every recorded
         step into ``result.readouts[name]``
-        (:func:`~flexarm_env.model.two_link_readouts.two_link_readouts` are the two-link arm's).
+        (:func:`~flexarm_env.model.chain.chain_readouts` are a chain's).
     interpolation : for ``torque(t)`` sampled at every step (MBD): ``"hold"`` (default)
         holds each sample over its step (zero-order hold, as the env does: exact for a
         torque that is piecewise constant on the steps, first order in ``dt`` for a smooth

@@ -74,9 +74,14 @@ def test_evaluate_plans_what_applies_and_says_what_it_skips():
     assert run == ["nominal"] and notes == ["skipped case two_link: no policy given acts on the two-link arm"]
     # the default cases (all): each policy on its arm's, silently, as before
     run, notes = plan_cases([one, two], list(CASES), explicit=False)
-    assert run == list(CASES) and notes == []
+    assert run == [c for c in CASES if not c.startswith("three_link")] and notes == []
     run, notes = plan_cases([one], list(CASES), explicit=False)
-    assert "two_link" not in run and notes == []
+    assert "two_link" not in run and "three_link" not in run and notes == []
+    three = controller_spec("three_link_pd")
+    run, notes = plan_cases([one, three], list(CASES), explicit=False)
+    assert run == [c for c in CASES if not c.startswith("two_link")] and notes == []
+    assert plan_cases([three], ["nominal", "three_link"]) == (
+        ["three_link"], ["skipped case nominal: no policy given acts on the one-link arm"])
 
 
 def test_evaluate_refuses_address_without_ray(tmp_path, capsys, monkeypatch):
@@ -152,12 +157,12 @@ def test_compare_runs_the_same_plan_as_run_comparison_without_the_skipped(monkey
 
 
 def test_compare_two_link_says_it_skips_the_figure(tmp_path, capsys, monkeypatch):
-    from agents import compare_two_link
+    from agents import compare_chain
 
-    monkeypatch.setattr(compare_two_link, "run_two_link", lambda: {"x": ("series", "metrics", "name")})
-    monkeypatch.setattr(compare_two_link, "write_two_link_outputs", lambda out, results: ["two_link_metrics.csv"])
-    monkeypatch.setattr(compare_two_link, "format_table", lambda results: "table")
-    assert compare_two_link.main_two_link(tmp_path) == 0
+    monkeypatch.setattr(compare_chain, "run_chain", lambda env_id: {"x": ("series", "metrics", "name")})
+    monkeypatch.setattr(compare_chain, "write_chain_outputs", lambda out, results, arm: [f"{arm}_metrics.csv"])
+    monkeypatch.setattr(compare_chain, "format_table", lambda results: "table")
+    assert compare_chain.main_chain(tmp_path, "two-link") == 0
     err = capsys.readouterr().err
     assert err.strip() == ("flexarm compare: skipped the figure: matplotlib is not installed: "
                            "pip install 'flexarm[plot]'")

@@ -102,10 +102,11 @@ def test_the_interface_of_a_policy_goes_into_every_case():
 
 
 def test_every_case_pins_the_task():
-    from agents.evaluate import TWO_LINK_CASES, TWO_LINK_NOMINAL
+    from agents.evaluate import CASE_ARMS
 
     for case, variants in CASES.items():
-        pinned = TWO_LINK_NOMINAL if case in TWO_LINK_CASES else NOMINAL  # the two-link arm's task: target, initial
+        # a chain arm's task: target, initial; the one-link arm's: NOMINAL's
+        pinned = NOMINAL if CASE_ARMS[case] == "one-link" else {"target": None, "initial": None}
         for _, options, _ in variants:
             assert set(options) == set(pinned), case
     assert [round(math.degrees(o["target"])) for _, o, _ in CASES["targets"]] == list(TARGETS)

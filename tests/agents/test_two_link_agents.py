@@ -12,12 +12,12 @@ from agents.config import ConfigError
 from agents.evaluate import CASES, evaluate, rollout, run_metrics
 from agents.policies import controller_spec
 from agents.sweep.config import parse_sweep_config
-from controllers.two_link import TwoLinkComposite
+from controllers.chain import ChainComposite
 
 
 def test_the_residual_env_at_zero_correction_is_its_base_controller():
     plain = gym.make("FlexArm2-v0").unwrapped
-    base = TwoLinkComposite.for_env(plain)
+    base = ChainComposite.for_env(plain)
     residual = gym.make("FlexArm2Residual-v0", residual_weight=0.1)
     obs_p, _ = plain.reset(seed=0)
     obs_r, _ = residual.reset(seed=0)
@@ -68,7 +68,7 @@ def test_two_link_cases_and_metrics_through_flexarm_evaluate():
     assert len(CASES["two_link_goals"]) == 6
     # run_metrics of a rollout is the arm's: its settling time equals the joints' joint settle
     env = gym.make("FlexArm2-v0")
-    run = rollout(TwoLinkComposite.for_env(env), env, seed=0)
+    run = rollout(ChainComposite.for_env(env), env, seed=0)
     m = run_metrics(run)
     assert m["settling_time"] == row["settling_time"] and m["episode_return"] == pytest.approx(row["episode_return"])
     assert m["settling_time"] >= max(m["shoulder_settling_time"], m["elbow_settling_time"]) - 1e-12

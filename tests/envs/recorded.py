@@ -25,7 +25,8 @@ import flexarm_env  # noqa: F401
 FOLDER = pathlib.Path(__file__).with_name("recorded")
 #: The ids recorded (every registered flexarm env).
 ENV_IDS = ("FlexArm-v0", "FlexArmTargets-v0", "FlexArmUnmodelled-v0", "FlexArmTargetsUnmodelled-v0",
-           "FlexArmResidual-v0", "FlexArm2-v0", "FlexArm2Goals-v0", "FlexArm2Residual-v0")
+           "FlexArmResidual-v0", "FlexArm2-v0", "FlexArm2Goals-v0", "FlexArm2Residual-v0", "FlexArm3-v0",
+           "FlexArm3Residual-v0")
 STEPS = 150
 SEEDS = (0, 7)
 

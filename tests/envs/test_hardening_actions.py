@@ -11,10 +11,10 @@ import warnings
 import numpy as np
 import pytest
 
+from flexarm_env.envs.chain import ChainEnv
+from flexarm_env.envs.chain_config import ChainConfig
+from flexarm_env.envs.chain_vector import ChainVectorEnv
 from flexarm_env.envs.flexarm import FlexArmEnv
-from flexarm_env.envs.two_link import FlexArm2Env
-from flexarm_env.envs.two_link_config import FlexArm2Config
-from flexarm_env.envs.two_link_vector import FlexArm2VectorEnv
 from flexarm_env.envs.vector import FlexArmVectorEnv
 
 
@@ -42,7 +42,7 @@ def _snapshot(env) -> list:
     if isinstance(u, FlexArmEnv):
         q, qd = u.physics.state_arrays()
         return [q.copy(), qd.copy(), u.physics.t, u._steps, u._torque, u.np_random.bit_generator.state]
-    if isinstance(u, FlexArm2Env):
+    if isinstance(u, ChainEnv):
         s = u.simulator
         return [s.q.copy(), s.qd.copy(), s.t, u._steps, u._torques.copy(), u.np_random.bit_generator.state]
     return [u._sim.x.copy(), u._steps.copy(), u._autoreset.copy()]  # the batched envs
@@ -70,7 +70,7 @@ def _check_refused(env, action, what):
     return message
 
 
-SINGLE = {"FlexArm-v0": (lambda: FlexArmEnv(), (1,)), "FlexArm2-v0": (lambda: FlexArm2Env(), (2,))}
+SINGLE = {"FlexArm-v0": (lambda: FlexArmEnv(), (1,)), "FlexArm2-v0": (lambda: ChainEnv(), (2,))}
 
 
 @pytest.mark.parametrize("env_id", SINGLE)
@@ -103,7 +103,7 @@ def test_single_env_still_refuses_nan_and_wrong_shapes(env_id):
     env.close()
 
 
-BATCHED = {"FlexArm-v0": (lambda: FlexArmVectorEnv(2), (2, 1)), "FlexArm2-v0": (lambda: FlexArm2VectorEnv(2), (2, 2))}
+BATCHED = {"FlexArm-v0": (lambda: FlexArmVectorEnv(2), (2, 1)), "FlexArm2-v0": (lambda: ChainVectorEnv(2), (2, 2))}
 
 
 @pytest.mark.parametrize("env_id", BATCHED)
@@ -144,14 +144,14 @@ def test_residual_envs_refuse_actions_that_are_not_real_numbers():
 
 def test_two_link_config_refuses_a_joint_step_over_two_pi():
     with pytest.raises(ValueError, match="2 pi") as caught:
-        FlexArm2Config(target=(4.0, 0.0), initial=(-3.0, 0.0))
+        ChainConfig(target=(4.0, 0.0), initial=(-3.0, 0.0))
     assert "shoulder" in str(caught.value) and "target" in str(caught.value)
     with pytest.raises(ValueError, match="2 pi"):
-        FlexArm2Config(target=(0.0, 6.0), initial_range=((-0.5, 0.5), (-1.0, 0.0)))  # elbow: up to 7 rad
+        ChainConfig(target=(0.0, 6.0), initial_range=((-0.5, 0.5), (-1.0, 0.0)))  # elbow: up to 7 rad
     with pytest.raises(ValueError, match="2 pi"):
-        FlexArm2Config(initial=(3.5, 0.0), target_range=((-3.0, 3.0), (0.0, 0.0)))  # shoulder: up to 6.5 rad
-    FlexArm2Config(target=(3.0, -3.0), initial=(-3.0, 3.0))  # 6 rad: under 2 pi, accepted
-    FlexArm2Config(initial_range=((-math.pi, math.pi),) * 2, target_range=((-math.pi, math.pi),) * 2)  # 2 pi at most
+        ChainConfig(initial=(3.5, 0.0), target_range=((-3.0, 3.0), (0.0, 0.0)))  # shoulder: up to 6.5 rad
+    ChainConfig(target=(3.0, -3.0), initial=(-3.0, 3.0))  # 6 rad: under 2 pi, accepted
+    ChainConfig(initial_range=((-math.pi, math.pi),) * 2, target_range=((-math.pi, math.pi),) * 2)  # 2 pi at most
 
 
 #: FlexArm2-v0 from rest at (-1, -1) rad to (0.5, 0.5) rad.
@@ -164,7 +164,7 @@ START_AND_TARGET = {"initial": (-1.0, -1.0), "target": (0.5, 0.5)}
     {"initial": (-6.0, 0.0)},  # to the configured target: the shoulder steps 6.5 rad
 ])
 def test_two_link_reset_refuses_a_joint_step_over_two_pi_before_anything_changes(options):
-    env = FlexArm2Env(**START_AND_TARGET)
+    env = ChainEnv(**START_AND_TARGET)
     env.reset(seed=0)
     env.step(np.ones(2, dtype=np.float32))
     before = _snapshot(env)
@@ -178,7 +178,7 @@ def test_two_link_reset_refuses_a_joint_step_over_two_pi_before_anything_changes
 
 
 def test_two_link_reset_refuses_a_step_a_drawn_start_could_make_too_large():
-    env = FlexArm2Env(initial_range=((-1.0, 1.0), (0.0, 0.0)), target=(0.5, 0.0))
+    env = ChainEnv(initial_range=((-1.0, 1.0), (0.0, 0.0)), target=(0.5, 0.0))
     env.reset(seed=0)
     before = _snapshot(env)
     with pytest.raises(ValueError, match="exceeds 2 pi"):
@@ -188,7 +188,7 @@ def test_two_link_reset_refuses_a_step_a_drawn_start_could_make_too_large():
 
 
 def test_two_link_batched_reset_refuses_a_joint_step_over_two_pi_before_anything_changes():
-    env = FlexArm2VectorEnv(2, **START_AND_TARGET)
+    env = ChainVectorEnv(2, **START_AND_TARGET)
     env.reset(seed=0)
     env.step(np.ones((2, 2), dtype=np.float32))
     before = _snapshot(env)

@@ -9,8 +9,9 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import flexarm_env  # noqa: F401 - registers the envs
-from flexarm_env.envs.two_link import FlexArm2Env
-from flexarm_env.envs.two_link_config import DEFAULT_PARAMETERS, FlexArm2Config
+from flexarm_env.envs.chain import ChainEnv
+from flexarm_env.envs.chain_config import ChainConfig
+from flexarm_env.tasks.reach import DEFAULT_PARAMETERS
 
 
 def _smooth_actions(n, seed=0):
@@ -109,11 +110,11 @@ def test_the_sensors_read_encoders_strain_gauges_and_tip_accelerometers():
 ])
 def test_bad_arguments_are_named(kwargs, message):
     with pytest.raises(ValueError, match=message):
-        FlexArm2Env(**kwargs)
+        ChainEnv(**kwargs)
 
 
 def test_bad_actions_and_options_raise_before_anything_changes():
-    env = FlexArm2Env()
+    env = ChainEnv()
     env.reset(seed=0)
     env.step(np.array([0.5, 0.5]))
     q = env.simulator.q.copy()
@@ -132,7 +133,7 @@ def test_bad_actions_and_options_raise_before_anything_changes():
 
 
 def test_leaving_the_state_bounds_terminates_with_the_cost_of_the_time_left():
-    env = FlexArm2Env(max_torque=(50.0, 20.0))
+    env = ChainEnv(max_torque=(50.0, 20.0))
     env.reset(seed=0)
     for k in range(200):  # noqa: B007 - k counts the steps taken
         _, reward, terminated, truncated, info = env.step(np.array([1.0, -1.0]))
@@ -145,7 +146,7 @@ def test_leaving_the_state_bounds_terminates_with_the_cost_of_the_time_left():
 
 
 def test_a_settled_arm_is_reported_settled():
-    env = FlexArm2Env()
+    env = ChainEnv()
     env.reset(seed=0, options={"target": (0.0, 0.0)})
     _, _, _, _, info = env.step(np.zeros(2))
     assert info["settled"] and info["reward_settle"] == 0.0 and info["reward_angle"] == 0.0
@@ -160,12 +161,12 @@ def test_the_env_step_follows_the_arm_under_held_torques(torques):
         actions = np.repeat(np.sign(np.random.default_rng(1).normal(size=(12, 2))), 50, axis=0)
 
     def run(dt):
-        env = FlexArm2Env(dt=dt)
+        env = ChainEnv(dt=dt)
         env.reset(seed=0)
         return np.array([np.r_[info["joint_angles"], info["tip_deflections"]]
                          for info in (env.step(a)[4] for a in actions)])
 
-    reference, default = run(2.5e-4), run(FlexArm2Config().dt)
+    reference, default = run(2.5e-4), run(ChainConfig().dt)
     error = np.abs(default - reference).max(axis=0)
     peaks = np.abs(reference).max(axis=0)
     assert error[0] < 5e-4 and error[1] < 5e-3  # measured 2.1e-4 and 2.5e-3 rad (smooth)
@@ -173,8 +174,8 @@ def test_the_env_step_follows_the_arm_under_held_torques(torques):
 
 
 def test_the_default_arm_is_documented():
-    assert DEFAULT_PARAMETERS.stator_inertia == 1e-2 and DEFAULT_PARAMETERS.n_modes == (2, 2)
-    assert "{arguments}" not in FlexArm2Env.__doc__ and "| `max_torque` |" in FlexArm2Env.__doc__
+    assert DEFAULT_PARAMETERS.stator_inertias == (1e-2,) and DEFAULT_PARAMETERS.n_modes == (2, 2)
+    assert "{arguments}" not in ChainEnv.__doc__ and "| `max_torque` |" in ChainEnv.__doc__
 
 
 def test_vectorised_by_gymnasium_and_rendered():
@@ -190,12 +191,12 @@ def test_vectorised_by_gymnasium_and_rendered():
     frame = env.render()
     assert frame.shape == (500, 500, 3) and frame.dtype == np.uint8 and frame.min() < 100  # links drawn
     with pytest.raises(ValueError, match="render_mode"):
-        FlexArm2Env(render_mode="ascii")
+        ChainEnv(render_mode="ascii")
 
 
 def _single_rollout(seed, actions, **kwargs):
     """One sub-environment's series as a single env with NEXT_STEP autoreset would give them."""
-    env = FlexArm2Env(**kwargs)
+    env = ChainEnv(**kwargs)
     obs, info = env.reset(seed=seed)
     out, reset_next = [(obs, 0.0, False, False, info["joint_angles"])], False
     for a in actions:
@@ -212,12 +213,12 @@ def _single_rollout(seed, actions, **kwargs):
 
 @pytest.mark.parametrize("kwargs", [{}, {"observation_noise": 0.05, "horizon": 0.3}], ids=["plain", "noisy-short"])
 def test_the_batched_env_is_n_single_envs_bit_for_bit(kwargs):
-    from flexarm_env.envs.two_link_vector import FlexArm2VectorEnv
+    from flexarm_env.envs.chain_vector import ChainVectorEnv
 
     N, steps = 3, 45
     actions = np.stack([_smooth_actions(steps, seed=s) for s in range(N)], axis=1)  # (steps, N, 2)
     venv = gym.make_vec("FlexArm2Goals-v0", num_envs=N, vectorization_mode="vector_entry_point", **kwargs)
-    assert isinstance(venv.unwrapped, FlexArm2VectorEnv)
+    assert isinstance(venv.unwrapped, ChainVectorEnv)
     obs, info = venv.reset(seed=10)
     series = [(obs, np.zeros(N), np.zeros(N, bool), np.zeros(N, bool), info["joint_angles"])]
     for k in range(steps):
@@ -236,9 +237,9 @@ def test_the_batched_env_is_n_single_envs_bit_for_bit(kwargs):
 def test_the_batched_env_checks_its_input_and_resets_in_the_same_step():
     from gymnasium.vector import AutoresetMode
 
-    from flexarm_env.envs.two_link_vector import FlexArm2VectorEnv
+    from flexarm_env.envs.chain_vector import ChainVectorEnv
 
-    venv = FlexArm2VectorEnv(2, autoreset_mode=AutoresetMode.SAME_STEP, horizon=0.05)
+    venv = ChainVectorEnv(2, autoreset_mode=AutoresetMode.SAME_STEP, horizon=0.05)
     venv.reset(seed=0)
     for bad in (np.zeros((2, 1)), np.zeros(4), [[0.0, math.nan], [0.0, 0.0]]):
         with pytest.raises(ValueError, match="actions"):
@@ -254,4 +255,4 @@ def test_the_batched_env_checks_its_input_and_resets_in_the_same_step():
     assert info["time"].tolist() == [0.0, 0.0] and info["final_info"]["time"][0] == pytest.approx(0.05)
     assert not np.array_equal(info["final_obs"][0], obs[0])  # the first observation of the next episode
     with pytest.raises(ValueError, match="sync"):
-        FlexArm2VectorEnv(2, observation="sensors")
+        ChainVectorEnv(2, observation="sensors")

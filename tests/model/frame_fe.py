@@ -1,12 +1,15 @@
-"""An independent finite-element model of the two-link arm at rest, for its linearised frequencies.
+"""An independent finite-element model of a planar n-link arm at rest, for its linearised frequencies.
 
-Planar frame elements (Hermite-cubic bending with EI, linear axial with a stiff EA standing in
-for the inextensible links of the multibody model), consistent mass matrices, the rigid parts
-as lumped masses and rotary inertias at their nodes. Nothing here comes from flexarm_env: the
-multibody model's assumed modes, its assembly and its linearisation are what this checks.
+Planar frame elements (Hermite-cubic bending with EI; linear axial, with a stiff EA standing in
+for the inextensible links of the multibody model, or every element's stretch constrained to
+zero), consistent mass matrices, the rigid parts as lumped masses and rotary inertias at their
+nodes. Nothing here comes from flexarm_env: the multibody model's assumed modes, its assembly
+and its linearisation are what this checks.
 """
 
 from __future__ import annotations
+
+import types
 
 import numpy as np
 import scipy.linalg
@@ -39,41 +42,68 @@ def _rotation(angle):
     return R
 
 
-def two_link_frequencies(p, elbow_angle: float, locked: bool, elements: int = 40, EA: float = 1e7):
-    """Natural frequencies [rad/s] of the arm of TwoLinkParameters ``p`` at rest, shoulder along x,
-    elbow at ``elbow_angle``; both joints ``locked`` or both free (the free arm's two zero
-    frequencies, its rigid turns, are dropped)."""
-    # node numbering: link 1 nodes 0..e, link 2 nodes e+1..2e+1 (its root shares link 1's tip translations)
+def chain_frequencies(p, joint_angles, locked: bool, elements: int = 40, EA: float | None = 1e7):
+    """Natural frequencies [rad/s] of the n-link chain of ChainParameters ``p`` at rest, the joints at
+    ``joint_angles`` (n relative angles [rad], the shoulder's from x); every joint ``locked`` or every
+    one free (the free chain's n zero frequencies, its rigid turns, are dropped).
+
+    ``EA``: the links' axial stiffness [N], or None for inextensible links: every element's stretch
+    constrained to zero (the multibody model's kinematics, with no stiff spring) and the pencil solved
+    inverted, for the largest 1 / (w^2 + 1), which the eigensolver gets to rounding relative to the
+    largest. The direct solve loses the lowest frequencies to the spread of the eigenvalues (the
+    highest grows like 1 / h^4): with EA = 1e7 on the three-link arm, up to 4e-6 relative at 40
+    elements per link and 3e-5 at 80. Inextensible and inverted, 40 -> 80 elements moves the lowest
+    six by 3e-8 at most, but for one (1.9e-7, the 80-element solve's own rounding: finer meshes lose
+    the lowest frequency again, 8e-6 at 160): 40 elements a link is the accurate mesh.
+
+    Only the parameters' numbers are read (``lengths``, ``densities``, ``flexural_rigidities``,
+    ``hub_inertia``, ``joint_masses``, ``rotor_inertias``, ``stator_inertias``, ``payload_mass``,
+    ``payload_inertia``): the rigid parts are point masses and rotary inertias at their nodes.
+    """
+    n = len(p.lengths)
+    if len(joint_angles) != n:
+        raise ValueError(f"need {n} joint angles, got {len(joint_angles)}")
+    # node numbering: link k (0-based) has nodes k (e+1) .. k (e+1) + e; its root shares link k-1's tip
+    # translations (and, locked, its rotation)
     e = elements
-    n_nodes = 2 * (e + 1)
+    n_nodes = n * (e + 1)
     dofs = np.arange(3 * n_nodes).reshape(n_nodes, 3)
-    tip1, root2 = e, e + 1
-    links = [(0, p.link1_length, p.link1_density, p.link1_flexural_rigidity, 0.0),
-             (e + 1, p.link2_length, p.link2_density, p.link2_flexural_rigidity, elbow_angle)]
+    roots = [k * (e + 1) for k in range(n)]
+    tips = [r + e for r in roots]
+    directions = np.cumsum(joint_angles)  # each link's absolute angle
     size = 3 * n_nodes
     K, M = np.zeros((size, size)), np.zeros((size, size))
-    for first, length, rho, EI, angle in links:
-        k, m = _frame_element(length / e, rho, EI, EA)
+    stretches = []  # inextensible: each element's axial stretch, a row on the dofs
+    for first, length, rho, EI, angle in zip(roots, p.lengths, p.densities, p.flexural_rigidities, directions):
+        k, m = _frame_element(length / e, rho, EI, 0.0 if EA is None else EA)
         R = _rotation(angle)
         kg, mg = R.T @ k @ R, R.T @ m @ R
         for j in range(e):
             idx = np.r_[dofs[first + j], dofs[first + j + 1]]
             K[np.ix_(idx, idx)] += kg
             M[np.ix_(idx, idx)] += mg
+            row = np.zeros(size)
+            row[idx] = R[3] - R[0]  # local u2 - u1
+            stretches.append(row)
     M[dofs[0, 2], dofs[0, 2]] += p.hub_inertia
-    M[dofs[tip1, 0], dofs[tip1, 0]] += p.joint2_mass
-    M[dofs[tip1, 1], dofs[tip1, 1]] += p.joint2_mass
-    M[dofs[tip1, 2], dofs[tip1, 2]] += p.stator_inertia
-    M[dofs[root2, 2], dofs[root2, 2]] += p.rotor2_inertia
+    for j in range(n - 1):  # joint j+2: its motor and stator at link j+1's tip, its rotor at link j+2's root
+        tip, root = tips[j], roots[j + 1]
+        M[dofs[tip, 0], dofs[tip, 0]] += p.joint_masses[j]
+        M[dofs[tip, 1], dofs[tip, 1]] += p.joint_masses[j]
+        M[dofs[tip, 2], dofs[tip, 2]] += p.stator_inertias[j]
+        M[dofs[root, 2], dofs[root, 2]] += p.rotor_inertias[j]
     last = n_nodes - 1
     M[dofs[last, 0], dofs[last, 0]] += p.payload_mass
     M[dofs[last, 1], dofs[last, 1]] += p.payload_mass
     M[dofs[last, 2], dofs[last, 2]] += p.payload_inertia
-    # constraints as a map from kept dofs: the elbow pin ties link 2's root translations to link 1's tip;
-    # a locked elbow ties the rotations too; the shoulder pins the root (and a locked one its rotation)
-    tie = {dofs[root2, 0]: dofs[tip1, 0], dofs[root2, 1]: dofs[tip1, 1]}
-    if locked:
-        tie[dofs[root2, 2]] = dofs[tip1, 2]
+    # constraints as a map from kept dofs: each pin ties link k's root translations to link k-1's tip;
+    # a locked joint ties the rotations too; the shoulder pins the root (and a locked one its rotation)
+    tie = {}
+    for tip, root in zip(tips[:-1], roots[1:]):
+        tie[dofs[root, 0]] = dofs[tip, 0]
+        tie[dofs[root, 1]] = dofs[tip, 1]
+        if locked:
+            tie[dofs[root, 2]] = dofs[tip, 2]
     fixed = {dofs[0, 0], dofs[0, 1]} | ({dofs[0, 2]} if locked else set())
     kept = [d for d in range(size) if d not in fixed and d not in tie]
     T = np.zeros((size, len(kept)))
@@ -83,6 +113,22 @@ def two_link_frequencies(p, elbow_angle: float, locked: bool, elements: int = 40
             T[d, col[d]] = 1.0
         elif d in tie:
             T[d, col[tie[d]]] = 1.0
-    w2 = scipy.linalg.eigh(T.T @ K @ T, T.T @ M @ T, eigvals_only=True)
+    if EA is None:  # the motions that stretch no element, and the pencil inverted: 1 / (w^2 + 1) (K + M) x = M x
+        T = T @ scipy.linalg.null_space(np.array(stretches) @ T)
+        Kr, Mr = T.T @ K @ T, T.T @ M @ T
+        w2 = 1.0 / scipy.linalg.eigh(Mr, Kr + Mr, eigvals_only=True)[::-1] - 1.0
+    else:
+        w2 = scipy.linalg.eigh(T.T @ K @ T, T.T @ M @ T, eigvals_only=True)
     w = np.sqrt(np.clip(w2, 0.0, None))
-    return w[2:] if not locked else w
+    return w[n:] if not locked else w
+
+
+def two_link_frequencies(p, elbow_angle: float, locked: bool, elements: int = 40, EA: float = 1e7):
+    """:func:`chain_frequencies` of the arm of TwoLinkParameters ``p`` (its flat fields read as a chain's),
+    shoulder along x, elbow at ``elbow_angle``."""
+    chain = types.SimpleNamespace(
+        lengths=(p.link1_length, p.link2_length), densities=(p.link1_density, p.link2_density),
+        flexural_rigidities=(p.link1_flexural_rigidity, p.link2_flexural_rigidity), hub_inertia=p.hub_inertia,
+        joint_masses=(p.joint2_mass,), rotor_inertias=(p.rotor2_inertia,), stator_inertias=(p.stator_inertia,),
+        payload_mass=p.payload_mass, payload_inertia=p.payload_inertia)
+    return chain_frequencies(chain, (0.0, elbow_angle), locked, elements, EA)

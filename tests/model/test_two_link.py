@@ -3,15 +3,11 @@
 import numpy as np
 import pytest
 
-from flexarm_env.model.two_link import (
-    ELBOW,
-    LINKS,
-    SHOULDER,
-    TwoLinkParameters,
-    link_mode_bases,
-    link_tip_bodies,
-    two_link_arm,
-)
+from flexarm_env.model.arms import TwoLinkParameters
+from flexarm_env.model.chain import chain_arm, joint_names, link_mode_bases, link_names, link_tip_bodies
+
+SHOULDER, ELBOW = joint_names(2)
+LINKS = link_names(2)
 
 # the paper's arm has no stator inertia: its basis warning is tested once, in test_two_link.py
 pytestmark = pytest.mark.filterwarnings("ignore::flexarm_env.errors.ModeBasisWarning")
@@ -32,7 +28,7 @@ def test_the_link_bases_give_the_papers_frequencies():
 @pytest.mark.parametrize("stator", [0.0, 1e-2])
 def test_the_assembled_arm_turns_rigidly_with_the_hand_computed_inertia(stator):
     p = TwoLinkParameters(stator_inertia=stator)
-    system = two_link_arm(p)
+    system = chain_arm(p)
     assert system.n_constraints == 4  # shoulder and elbow pins: two each
     names = system.coordinate_names
     independent = ["link1.theta", "link2.theta"] + [c for c in names if ".q" in c]
@@ -71,8 +67,8 @@ def test_bad_parameters_are_named(kwargs, message):
 def test_a_basis_without_a_stator_inertia_is_warned_about_and_one_with_it_is_not():
     from flexarm_env.errors import ModeBasisWarning
 
-    with pytest.warns(ModeBasisWarning, match="stator_inertia is 0"):
-        two_link_arm(TwoLinkParameters())
+    with pytest.warns(ModeBasisWarning, match=r"stator_inertias\[0\] is 0"):
+        chain_arm(TwoLinkParameters())
     with pytest.warns(ModeBasisWarning, match="docs/two_link_stator.md"):
         link_mode_bases(TwoLinkParameters())
-    two_link_arm(TwoLinkParameters(stator_inertia=1e-3))  # an error here if it warned
+    chain_arm(TwoLinkParameters(stator_inertia=1e-3))  # an error here if it warned

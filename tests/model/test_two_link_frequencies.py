@@ -3,16 +3,17 @@
 Both joints locked and both free, with the elbow at 0 and 90 degrees. The multibody arm is
 linearised about rest (flexarm_env.model.linearize; the locked joints are driving
 constraints); the reference is 40 frame elements per link (40 -> 80 elements moves the
-first frequency by 4e-6 relative).
+first frequency by 4e-6 relative: the direct eigensolver's rounding, see
+frame_fe.chain_frequencies, whose inextensible links, solved inverted, differ from it by 6e-6 at most).
 """
 
 import numpy as np
 import pytest
 
-from flexarm_env.model import Assembly, TwoLinkParameters, two_link_assembly
-from flexarm_env.model.linearize import linearize
+from flexarm_env.model import TwoLinkParameters
 
 from .frame_fe import two_link_frequencies
+from .linearised import multibody_frequencies as chain_multibody_frequencies
 
 # the paper's arm has no stator inertia: its basis warning is tested once, in test_two_link.py
 pytestmark = pytest.mark.filterwarnings("ignore::flexarm_env.errors.ModeBasisWarning")
@@ -20,23 +21,7 @@ pytestmark = pytest.mark.filterwarnings("ignore::flexarm_env.errors.ModeBasisWar
 
 def multibody_frequencies(params, elbow_angle, locked):
     """[rad/s], ascending; the free arm's two rigid turns dropped."""
-    assembly = two_link_assembly(params)
-    if locked:
-        assembly = Assembly(list(assembly.bodies.values()), assembly.joints, drivers=("shoulder", "elbow"))
-    system = assembly.build(params.geometric_stiffening)
-    modal = [c for c in system.coordinate_names if ".q" in c]
-    independent = modal if locked else ["link1.theta", "link2.theta"] + modal
-    q0 = np.zeros(system.n_coordinates)
-    q0[system.coordinate_index("link2.theta")] = elbow_angle
-    q0[system.coordinate_index("link2.R_x")] = params.link1_length
-    drive = np.array([[0.0, 0.0, 0.0], [elbow_angle, 0.0, 0.0]]) if locked else None
-    q, qd = system.assemble(q0, np.zeros_like(q0), independent, drive=drive)
-    A, _, _ = linearize(system, q, qd, np.zeros(system.n_inputs), independent, drive=drive)
-    k = len(independent)
-    w = np.sqrt(np.clip(np.sort(np.linalg.eigvals(-A[k:, :k]).real), 0.0, None))
-    if not locked:
-        assert w[:2] == pytest.approx(0.0, abs=1e-6)  # the two joints turn freely
-    return w if locked else w[2:]
+    return chain_multibody_frequencies(params, (0.0, elbow_angle), locked)
 
 
 # Published in the user guide, docs/guide.md (Hz): FE reference, locked / free, elbow 0 and 90 degrees

@@ -8,8 +8,9 @@ constraints and multipliers): equal accelerations at random states check both.
 import numpy as np
 import pytest
 
-from flexarm_env.model.two_link import TwoLinkParameters, two_link_arm, two_link_readouts
-from flexarm_env.model.two_link_lagrange import TwoLinkLagrangeModel
+from flexarm_env.model.arms import TwoLinkParameters
+from flexarm_env.model.chain import chain_arm, chain_readouts
+from flexarm_env.model.chain_lagrange import ChainLagrangeModel
 
 # the paper's arm has no stator inertia: its basis warning is tested once, in test_two_link.py
 pytestmark = pytest.mark.filterwarnings("ignore::flexarm_env.errors.ModeBasisWarning")
@@ -23,14 +24,14 @@ CASES = [
 
 
 def _random_state(model, rng):
-    n1, n2 = model.n1, model.n2
+    n1, n2 = model.n_modes
     return np.r_[rng.uniform(-np.pi, np.pi, 2), rng.normal(size=n1 + n2) * 0.02,
                  rng.normal(size=2) * 2.0, rng.normal(size=n1 + n2) * 0.3]
 
 
 @pytest.mark.parametrize("params", CASES, ids=["paper", "no-stiffening", "stator", "other-arm"])
 def test_accelerations_equal_the_multibody_models_at_random_states(params, rng):
-    model, system = TwoLinkLagrangeModel(params), two_link_arm(params)
+    model, system = ChainLagrangeModel(params), chain_arm(params)
     modal = [system.coordinate_index(c) for c in model._modal_names()]
     i1, i2 = system.coordinate_index("link1.theta"), system.coordinate_index("link2.theta")
     for _ in range(4):
@@ -41,7 +42,7 @@ def test_accelerations_equal_the_multibody_models_at_random_states(params, rng):
         np.testing.assert_allclose(model.reduced_state(system, q, qd), x, atol=1e-13)
         a, _ = system.consistent_accelerations(q, qd, tau)
         # z'' of the multibody accelerations: the elbow angle is theta_2 - theta_1 - psi_1^T q_1 (linear in q)
-        elbow = a[i2] - a[i1] - model.link1.slope @ a[modal[:model.n1]]
+        elbow = a[i2] - a[i1] - model.links[0].slope @ a[modal[:model.n_modes[0]]]
         z_dd = np.r_[a[i1], elbow, a[modal]]
         expected = model.accelerations(x, tau)
         np.testing.assert_allclose(z_dd, expected, rtol=0, atol=1e-12 * np.abs(expected).max())
@@ -53,12 +54,13 @@ def test_accelerations_equal_the_multibody_models_at_random_states(params, rng):
 
 def test_the_frame_map_its_jacobian_and_the_read_outs_agree(rng):
     params = TwoLinkParameters(stator_inertia=1e-3)
-    model, system = TwoLinkLagrangeModel(params), two_link_arm(params)
-    readouts = two_link_readouts(system)
+    model, system = ChainLagrangeModel(params), chain_arm(params)
+    readouts = chain_readouts(system)
     for _ in range(3):
         x = _random_state(model, rng)
         z = x[:model.n]
-        np.testing.assert_allclose(model.frame_jacobian(z), model.frame_jacobian_by_complex_step(z), atol=1e-15)
+        np.testing.assert_allclose(model.frame_jacobians(z)[1], model.frame_jacobian_by_complex_step(z, 1),
+                                   atol=1e-15)
         M = model.mass_matrix(z)
         assert np.allclose(M, M.T, rtol=0, atol=1e-15) and np.all(np.linalg.eigvalsh(M) > 0)
         q, qd = model.multibody_state(system, x)
@@ -71,8 +73,12 @@ def test_the_frame_map_its_jacobian_and_the_read_outs_agree(rng):
         np.testing.assert_allclose(values["tip_position"], model.tip_position(z), atol=1e-14)
 
 
-def test_read_outs_refuse_a_system_that_is_not_the_two_link_arm():
-    from flexarm_env.model import one_link_arm
+def test_read_outs_refuse_a_system_that_is_not_a_chain():
+    from flexarm_env.model import GROUND, Assembly, FlexibleBeam, Revolute, one_link_arm
 
-    with pytest.raises(KeyError):
-        two_link_readouts(one_link_arm())
+    with pytest.raises(ValueError, match="not the links of a chain"):  # its beam is "beam", not "link1"
+        chain_readouts(one_link_arm())
+    # a link named as a chain's but turned by a joint that is not the shoulder: the missing joint is named
+    odd = Assembly([FlexibleBeam("link1", 0.5, 0.1, 1.0)], [Revolute("hub", GROUND, "link1")]).build()
+    with pytest.raises(KeyError, match="shoulder"):
+        chain_readouts(odd)

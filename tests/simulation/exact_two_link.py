@@ -9,7 +9,7 @@ strain energy :math:`\frac12 \int EI \psi'^2 ds = \frac12 a^T K a`. The multibod
 stiffness and masses, so that the two differ by the geometric truncation only.
 
 Coordinates :math:`z = (\theta_1, \theta_2, a_1, a_2)` as in
-:class:`~flexarm_env.model.two_link_lagrange.TwoLinkLagrangeModel`; the axes are integrated
+:class:`~flexarm_env.model.chain_lagrange.ChainLagrangeModel`; the axes are integrated
 spectrally (24 Chebyshev nodes: 40 change the tips by 3e-12 relative), the equations of
 motion come from :math:`M(z)` and its complex-step derivatives. Written for the tests, from
 the mode shapes only.
@@ -21,7 +21,7 @@ import numpy as np
 from numpy.polynomial import chebyshev as C
 from scipy import integrate
 
-from flexarm_env.model.two_link import link_mode_bases
+from flexarm_env.model.chain import link_mode_bases
 
 STEP = 1e-30  # complex step
 

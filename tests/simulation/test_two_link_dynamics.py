@@ -10,8 +10,9 @@ with the step, measured 1.1e-4 / 5.4e-5 / 2.7e-5 rad at 1 / 0.5 / 0.25 ms).
 import numpy as np
 import pytest
 
-from flexarm_env.model.two_link import TwoLinkParameters, two_link_arm, two_link_readouts
-from flexarm_env.model.two_link_lagrange import TwoLinkLagrangeModel
+from flexarm_env.model.arms import TwoLinkParameters
+from flexarm_env.model.chain import chain_arm, chain_readouts
+from flexarm_env.model.chain_lagrange import ChainLagrangeModel
 from flexarm_env.simulation import MBDSimulator, simulate
 
 # the paper's arm has no stator inertia: its basis warning is tested once, in test_two_link.py
@@ -41,10 +42,10 @@ def _errors(result, reference, model, every):
 @pytest.mark.parametrize("stiffening", [True, False], ids=["stiffening", "no-stiffening"])
 def test_multibody_matches_the_lagrange_ode_at_second_order(stiffening):
     params = TwoLinkParameters(geometric_stiffening=stiffening)
-    model, system = TwoLinkLagrangeModel(params), two_link_arm(params)
+    model, system = ChainLagrangeModel(params), chain_arm(params)
     t_ref = np.linspace(0.0, T_FINAL, 201)
     reference = model.simulate(smooth_torques, t_ref)
-    readouts = two_link_readouts(system)
+    readouts = chain_readouts(system)
     errors = {}
     for integrator in ("hht", "newmark"):
         for dt in (1e-3, 5e-4, 2.5e-4):
@@ -80,7 +81,7 @@ def test_free_motion_conserves_angular_momentum_and_energy():
     nonlinear, so the trapezoidal rule conserves them only to O(dt^2) (exactly for the one-link
     arm's linear pin). Measured: momentum 2.1e-7 / 5.3e-8, energy 4.2e-7 / 1.0e-7 at 1 / 0.5 ms."""
     params = TwoLinkParameters(stator_inertia=1e-3)
-    model, system = TwoLinkLagrangeModel(params), two_link_arm(params)
+    model, system = ChainLagrangeModel(params), chain_arm(params)
     x0 = np.r_[0.0, 0.8, 0.01, -0.001, 0.003, 0.0005, 1.5, -2.0, 0.0, 0.0, 0.05, 0.0]
     q0, qd0 = model.multibody_state(system, x0)
     coarse = _free_motion_errors(system, q0, qd0, "newmark", 1e-3)
@@ -130,9 +131,9 @@ def test_the_stiff_arm_tends_to_the_textbook_rigid_two_link_arm():
     errors = []
     for EI in (1e3, 1e4):
         p = TwoLinkParameters(link1_flexural_rigidity=EI, link2_flexural_rigidity=EI, n_modes=(1, 1))
-        system = two_link_arm(p)
+        system = chain_arm(p)
         result = simulate(torques, 1.0, system=system, dt=2.5e-4, interpolation="linear",
-                          readouts={k: v for k, v in two_link_readouts(system).items() if k.endswith("angle")})
+                          readouts={k: v for k, v in chain_readouts(system).items() if k.endswith("angle")})
         t = result.t[::40]
         rigid = solve_ivp(textbook_rigid(p), (0.0, 1.0), np.zeros(4), t_eval=t, rtol=1e-12, atol=1e-12,
                           args=(torques,)).y

@@ -16,7 +16,8 @@ Measured (tip errors relative to each tip's peak deflection over the run):
 import numpy as np
 import pytest
 
-from flexarm_env.model.two_link import TwoLinkParameters, two_link_arm, two_link_readouts
+from flexarm_env.model.arms import TwoLinkParameters
+from flexarm_env.model.chain import chain_arm, chain_readouts
 from flexarm_env.simulation import simulate
 
 from .exact_two_link import ExactTwoLinkModel
@@ -45,8 +46,8 @@ def _exact_tips(torques, elbow_deg=0.0, t_final=2.0):
 def _tip_errors(torques, reference, elbow_deg=0.0, stiffening=True, t_final=2.0):
     """(relative tip errors of the multibody arm against the exact one, exact peaks / lengths)."""
     params = TwoLinkParameters(geometric_stiffening=stiffening)
-    system = two_link_arm(params)
-    readouts = {k: f for k, f in two_link_readouts(system).items() if k.endswith("tip_deflection")}
+    system = chain_arm(params)
+    readouts = {k: f for k, f in chain_readouts(system).items() if k.endswith("tip_deflection")}
     q0 = np.zeros(system.n_coordinates)
     q0[system.coordinate_index("link2.theta")] = np.radians(elbow_deg)
     q0[system.coordinate_index("link2.R_x")] = params.link1_length

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from flexarm_env.model.two_link import TwoLinkParameters, two_link_arm, two_link_readouts
+from flexarm_env.model.arms import TwoLinkParameters
+from flexarm_env.model.chain import chain_arm, chain_readouts
 from flexarm_env.simulation import simulate
 
 # the paper's arm has no stator inertia: its basis warning is tested once, in test_two_link.py
@@ -11,8 +12,8 @@ pytestmark = pytest.mark.filterwarnings("ignore::flexarm_env.errors.ModeBasisWar
 
 
 def _elbow_step(stator, link1_modes, dt=1e-4, t_final=0.5):
-    system = two_link_arm(TwoLinkParameters(stator_inertia=stator, n_modes=(link1_modes, 2)))
-    readouts = {k: f for k, f in two_link_readouts(system).items() if k in ("elbow_angle", "link1_tip_deflection")}
+    system = chain_arm(TwoLinkParameters(stator_inertia=stator, n_modes=(link1_modes, 2)))
+    readouts = {k: f for k, f in chain_readouts(system).items() if k in ("elbow_angle", "link1_tip_deflection")}
     return simulate(np.array([0.0, 0.1]), t_final, system=system, dt=dt, readouts=readouts).readouts
 
 

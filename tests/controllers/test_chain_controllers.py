@@ -1,23 +1,24 @@
-"""The two-link controllers (controllers.two_link): their laws against the Lagrange model, and the bar."""
+"""The two-link controllers (controllers.chain): their laws against the Lagrange model, and the bar."""
 
 import math
 
 import gymnasium as gym
 import numpy as np
 import pytest
+import scipy.linalg
 
 import flexarm_env  # noqa: F401
-from controllers.two_link import TwoLinkComposite, TwoLinkFeedbackLinearization, TwoLinkPD
-from flexarm_env.envs.two_link_config import DEFAULT_PARAMETERS
-from flexarm_env.model.two_link_lagrange import TwoLinkLagrangeModel
+from controllers.chain import ChainComposite, ChainFeedbackLinearization, ChainPD
+from flexarm_env.model.chain_lagrange import ChainLagrangeModel
+from flexarm_env.tasks.reach import DEFAULT_PARAMETERS
 
 
 def test_multibody_feedback_linearization_is_the_reduced_models_computed_torque(rng):
     """On the rigid coordinates' rows of the multibody model, with the modal accelerations zero, the
     torques equal M_L[:2] (a, 0) - h[:2] of the reduced Lagrange model: both are the joint rows of
     Lagrange's equations (the constraint forces drop out)."""
-    fl = TwoLinkFeedbackLinearization(max_torque=(1e9, 1e9))
-    lag = TwoLinkLagrangeModel(DEFAULT_PARAMETERS)
+    fl = ChainFeedbackLinearization(max_torque=(1e9, 1e9))
+    lag = ChainLagrangeModel(DEFAULT_PARAMETERS)
     for _ in range(5):
         angles, rates = rng.uniform(-2, 2, 2), rng.normal(size=2)
         q_f, q_f_dot = rng.normal(size=4) * 0.01, rng.normal(size=4) * 0.1
@@ -30,7 +31,7 @@ def test_multibody_feedback_linearization_is_the_reduced_models_computed_torque(
 
 
 def test_the_composite_fast_loop_is_stable_and_its_quasi_steady_forces_hold_the_modes():
-    cc = TwoLinkComposite()
+    cc = ChainComposite()
     for elbow in (0.0, math.pi / 4, math.pi / 2, -1.0):
         K = cc.fast_gain(elbow)
         assert K.shape == (2, 8) and np.all(np.isfinite(K))
@@ -51,7 +52,7 @@ def test_the_composite_fast_loop_is_stable_and_its_quasi_steady_forces_hold_the_
 
 def test_controllers_as_policies_and_their_errors():
     env = gym.make("FlexArm2Goals-v0")
-    pd = TwoLinkPD.for_env(env)
+    pd = ChainPD.for_env(env)
     obs, info = env.reset(seed=3)
     action, state = pd.predict(obs)
     assert state is None and action.shape == (2,) and np.all(np.abs(action) <= 1)
@@ -59,13 +60,13 @@ def test_controllers_as_policies_and_their_errors():
     batch, _ = pd.predict(np.stack([obs, obs]))
     np.testing.assert_allclose(batch[0], action)
     with pytest.raises(ValueError, match="state observation"):
-        TwoLinkPD.for_env(gym.make("FlexArm2-v0", observation="sensors"))
+        ChainPD.for_env(gym.make("FlexArm2-v0", observation="sensors"))
     with pytest.raises(ValueError, match="observation_spec"):
-        TwoLinkPD().predict(obs)
+        ChainPD().predict(obs)
     with pytest.raises(ValueError, match="max_torque"):
-        TwoLinkPD(max_torque=(0.3, 0.0))
+        ChainPD(max_torque=(0.3, 0.0))
     with pytest.raises(ValueError, match="bandwidth"):
-        TwoLinkPD(bandwidth=-1.0)
+        ChainPD(bandwidth=-1.0)
 
 
 @pytest.mark.slow
@@ -92,3 +93,55 @@ def test_composite_control_settles_the_90_45_move_with_the_smallest_tip_deflecti
     with pytest.raises(SystemExit) as exit_info:
         main(["--arm", "two-link", "--dt", "0.002", "--out", str(tmp_path)])
     assert exit_info.value.code == 2 and "--dt set the one-link comparison" in capsys.readouterr().err
+
+
+def test_on_three_links_feedback_linearization_is_the_reduced_models_computed_torque(rng):
+    """As on two links: the multibody inverse dynamics on the rigid rows equal the joint rows of the
+    reduced Lagrange model of the three-link arm (the model of its own: no shared invariants)."""
+    env = gym.make("FlexArm3-v0")
+    fl = ChainFeedbackLinearization.for_env(env)
+    fl.max_torque[:] = 1e9
+    lag = ChainLagrangeModel(env.unwrapped.config.params)
+    nf = lag.n - 3
+    for _ in range(4):
+        angles, rates = rng.uniform(-2, 2, 3), rng.normal(size=3)
+        q_f, q_f_dot = rng.normal(size=nf) * 0.01, rng.normal(size=nf) * 0.1
+        tau = fl.control(0.0, angles, rates, q_f, q_f_dot)
+        x = np.r_[angles, q_f, rates, q_f_dot]
+        M = lag.mass_matrix(x[:lag.n])
+        h = M @ lag.accelerations(x, np.zeros(3)) + lag.K @ x[:lag.n]
+        a = np.r_[fl.commanded_acceleration(angles, rates), np.zeros(nf)]
+        np.testing.assert_allclose(tau, M[:3] @ a - h[:3], rtol=1e-9, atol=1e-12)
+
+
+def test_pd_and_feedback_linearization_bring_the_three_link_arm_to_its_target():
+    """FlexArm3-v0's (45, 30, 30) degree move at its torque limits, 10 s. Measured: joint errors at
+    the end, PD (-0.4, 3.1, 6.7) mrad, FL (-0.3, 1.1, -1.0) mrad; peak tips PD 39.6 / 13.9 / 2.3 mm,
+    FL 42.0 / 17.9 / 3.0 mm (the links keep ringing: neither settles the tips within 1 mm)."""
+    for cls, bound in ((ChainPD, 1e-2), (ChainFeedbackLinearization, 2e-3)):
+        env = gym.make("FlexArm3-v0")
+        controller = cls.for_env(env)
+        obs, _ = env.reset(seed=0)
+        peaks = np.zeros(3)
+        for _ in range(env.spec.max_episode_steps):
+            action, _ = controller.predict(obs)
+            obs, _, terminated, truncated, info = env.step(action)
+            assert not terminated
+            peaks = np.maximum(peaks, np.abs(info["tip_deflections"]))
+        assert truncated and np.all(np.abs(info["joint_angles"] - info["target"]) < bound), cls.name
+        assert np.all(peaks < 0.05)
+
+
+def test_the_three_link_composite_fast_design_is_stable_in_its_own_model():
+    env = gym.make("FlexArm3-v0")
+    cc = ChainComposite.for_env(env)
+    for scheduled in ((0.0, 0.0), (math.pi / 4, math.pi / 6), (-1.0, 0.5)):
+        K = cc.fast_gain(np.array(scheduled))
+        assert K.shape == (3, 12) and np.all(np.isfinite(K))
+        _, _, P_fr, P_ff = cc._blocks(np.array(scheduled))
+        A = np.block([[np.zeros((6, 6)), np.eye(6)], [-cc.K_tilde @ P_ff, np.zeros((6, 6))]])
+        B = np.vstack([np.zeros((6, 3)), cc.K_tilde @ P_fr])
+        h = cc.control_dt / cc.epsilon
+        E = scipy.linalg.expm(np.block([[A, B], [np.zeros((3, 15))]]) * h)
+        radius = np.max(np.abs(np.linalg.eigvals(E[:12, :12] - E[:12, 12:] @ K)))
+        assert radius < 1.0  # measured 0.9975 straight

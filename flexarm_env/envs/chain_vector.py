@@ -1,14 +1,14 @@
-"""Batched FlexArm2-v0: N two-link arms stepped together in one compiled, parallel loop.
+"""Batched reach on a flexible chain (FlexArm2-v0, FlexArm3-v0): N arms stepped together in one compiled, parallel loop.
 
-``gym.make_vec("FlexArm2-v0", num_envs=N, vectorization_mode="vector_entry_point")`` returns a
-:class:`FlexArm2VectorEnv`, a :class:`gymnasium.vector.VectorEnv`, with the numbers of N
-single FlexArm2-v0 envs: the substeps run the single simulator's compiled step
+``gym.make_vec("FlexArm3-v0", num_envs=N, vectorization_mode="vector_entry_point")`` returns a
+:class:`ChainVectorEnv`, a :class:`gymnasium.vector.VectorEnv`, with the numbers of N
+single envs of the same id: the substeps run the single simulator's compiled step
 (:mod:`flexarm_env.simulation.batch`) and the task the single env's compiled kernel
 (:func:`~flexarm_env.envs.reach_task.evaluate_reach`); each sub-environment has its own random
 generator (seeded ``seed + i``, as :class:`gymnasium.vector.SyncVectorEnv` does), so its
 drawn targets are a single env's. Autoreset ``NEXT_STEP`` (default) or ``SAME_STEP`` (with
 ``info["final_obs"]`` / ``info["final_info"]``), ``info`` a dict of arrays with Gymnasium's
-``_key`` masks, a ``SimulationError`` ending its sub-environment only, actions of shape (N, 2),
+``_key`` masks, a ``SimulationError`` ending its sub-environment only, actions of shape (N, n_j),
 every option and seed checked before anything changes: FlexArm-v0's batched conventions.
 The state observation only (``observation="sensors"``: use ``vectorization_mode="sync"``).
 """
@@ -31,11 +31,11 @@ from ..simulation.batch import (
 )
 from ..simulation.layout import OK, state_views
 from ..validation import real_array
-from .reach_task import BOUND_NAMES, INFO_KEYS, READOUT, REWARD_TERMS, TIP_BAND, evaluate_reach
-from .two_link import FlexArm2Env
+from .chain import ChainEnv
+from .reach_task import BOUND_NAMES, INFO_KEYS, REWARD_TERMS, TIP_BAND, evaluate_reach
 from .vector import BatchedVectorEnv
 
-__all__ = ["FlexArm2VectorEnv", "batch_reach_step"]
+__all__ = ["ChainVectorEnv", "batch_reach_step"]
 
 _BOUND_NAMES = np.array(BOUND_NAMES, dtype=object)
 
@@ -56,17 +56,17 @@ def batch_reach_step(sim, settings, n_steps, restart, active, drives, arrays, to
         residual[k] = member_residual(model, x[k], drives[0])
 
 
-class FlexArm2VectorEnv(BatchedVectorEnv):
-    """N FlexArm2-v0 sub-environments on the batched kernel; kwargs as for FlexArm2-v0."""
+class ChainVectorEnv(BatchedVectorEnv):
+    """N sub-environments of one chain env (FlexArm2-v0, FlexArm3-v0) on the batched kernel; kwargs as for the env."""
 
-    env_class = FlexArm2Env
+    env_class = ChainEnv
 
     def __init__(self, num_envs: int = 1, autoreset_mode=AutoresetMode.NEXT_STEP, render_mode=None,
                  max_episode_steps: int | None = None, **kwargs):
         t = self._setup(num_envs, autoreset_mode, render_mode, max_episode_steps, kwargs)
         c, N = self.config, self.num_envs
         if c.observation != "state":
-            raise ValueError("the batched FlexArm2-v0 observes the state; for observation='sensors' use "
+            raise ValueError("the batched chain env observes the state; for observation='sensors' use "
                              "vectorization_mode='sync'")
         system = t.system
         fb, ib = pack_model(system.model)
@@ -78,12 +78,13 @@ class FlexArm2VectorEnv(BatchedVectorEnv):
         self._drives = np.zeros((c.substeps + 1, 0, 3))
         self._restart = np.ones(N, dtype=bool)
         self._steps = np.zeros(N, dtype=np.int64)
-        self._torques = np.zeros((N, 2))
+        nj = self.n_joints = t.n_joints
+        self._torques = np.zeros((N, nj))
         self._targets = np.tile(np.asarray(c.target, dtype=float), (N, 1))
-        self._bands = np.ones((N, 2))
+        self._bands = np.ones((N, nj))
         self._obs = np.zeros((N, self.task.state_spec.dim))
         self._terms = np.zeros((N, len(REWARD_TERMS)))
-        self._readout = np.zeros((N, len(READOUT)))
+        self._readout = np.zeros((N, len(t.task.readout_names)))
         self._codes = np.zeros(N, dtype=np.int64)
         self._status = np.zeros(N, dtype=np.int64)
         self._residual = np.zeros(N)
@@ -122,7 +123,7 @@ class FlexArm2VectorEnv(BatchedVectorEnv):
         if sigma <= 0:
             return self._obs[i].astype(np.float32)
         obs = self._obs[i].copy()
-        obs[:-2] += self._rngs[i].normal(0.0, sigma, obs.size - 2)
+        obs[:-self.n_joints] += self._rngs[i].normal(0.0, sigma, obs.size - self.n_joints)
         b = self.task.state_spec.bounds
         return np.clip(obs, -b, b).astype(np.float32)
 
@@ -134,10 +135,12 @@ class FlexArm2VectorEnv(BatchedVectorEnv):
     def _infos(self, mask: np.ndarray, penalty: np.ndarray, errors) -> dict:
         times = self._times
         r = self._readout
+        nj = self.n_joints
         targets, bands = self._targets, self._bands
-        settled = (np.all(np.abs(r[:, 0:2] - targets) <= bands, axis=1) & np.all(np.abs(r[:, 4:6]) <= TIP_BAND, axis=1))
+        angles, rates, tips = r[:, 0:nj], r[:, nj:2 * nj], r[:, 2 * nj:3 * nj]
+        settled = np.all(np.abs(angles - targets) <= bands, axis=1) & np.all(np.abs(tips) <= TIP_BAND, axis=1)
         dt_c = self.config.control_dt
-        values = (times, r[:, 0:2].copy(), r[:, 2:4].copy(), r[:, 4:6].copy(), r[:, 6:8].copy(), self._torques.copy(),
+        values = (times, angles.copy(), rates.copy(), tips.copy(), r[:, 3 * nj:3 * nj + 2].copy(), self._torques.copy(),
                   targets.copy(), self._sim.x[:, self._layout.multipliers].copy(), self._residual.copy(), settled,
                   *(-dt_c * self._terms[:, k] for k in range(len(REWARD_TERMS))), penalty,
                   _BOUND_NAMES[self._codes], errors)
@@ -149,7 +152,7 @@ class FlexArm2VectorEnv(BatchedVectorEnv):
     # -- VectorEnv API ------------------------------------------------------------------------
     @staticmethod
     def _per_env_option(value, n: int) -> bool:
-        """Options are joint-angle pairs: one per sub-environment is an (n, 2) array."""
+        """Options are joint angles: one set per sub-environment is an (n, n_j) array."""
         return not isinstance(value, (str, bytes)) and np.ndim(value) == 2 and np.shape(value)[0] == n
 
     def reset(self, *, seed=None, options=None):
@@ -166,9 +169,10 @@ class FlexArm2VectorEnv(BatchedVectorEnv):
 
     def step(self, actions):
         N = self.num_envs
-        a = real_array("actions", actions, f"an array of numbers of shape ({N}, 2)")
-        if a.shape != (N, 2):
-            raise ValueError(f"actions must have shape ({N}, 2), got shape {a.shape}")
+        nj = self.n_joints
+        a = real_array("actions", actions, f"an array of numbers of shape ({N}, {nj})")
+        if a.shape != (N, nj):
+            raise ValueError(f"actions must have shape ({N}, {nj}), got shape {a.shape}")
         if not np.all(np.isfinite(a)):
             bad = np.flatnonzero(~np.all(np.isfinite(a), axis=1)).tolist()
             raise ValueError(f"actions must be finite; sub-environments {bad} are not")

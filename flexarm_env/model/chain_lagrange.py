@@ -1,30 +1,32 @@
-r"""The Lagrange (ODE) model of the two-link arm: the reference the multibody model is checked against.
+r"""The Lagrange (ODE) model of a flexible chain: the reference the multibody model is checked against.
 
-Reduced coordinates :math:`z = (\theta_1, \theta_2, q_1, q_2)`: the shoulder angle, the
-elbow angle (link 2's root relative to link 1's tip cross-section) and the modal
-coordinates of the same clamped-mass modes as :func:`~flexarm_env.model.two_link.two_link_arm`
-(:func:`~flexarm_env.model.two_link.link_mode_bases`). Link 1's frame sits at the shoulder
-at angle :math:`\alpha_1 = \theta_1`; link 2's frame at link 1's deformed tip,
+Reduced coordinates :math:`z = (\theta_1 \dots \theta_n, q_1 \dots q_n)`: the joint angles
+(joint k's relative to link k-1's tip cross-section) and the modal coordinates of the same
+clamped-mass modes as :func:`~flexarm_env.model.chain.chain_arm`
+(:func:`~flexarm_env.model.chain.link_mode_bases`). Link 1's frame sits at the shoulder at
+angle :math:`\alpha_1 = \theta_1`; link k's frame at link k-1's deformed tip,
 
 .. math::
 
-    R_2 = A(\theta_1) \begin{bmatrix} L_1 - \tfrac12 q_1^T H_1(L_1) q_1 \\ \phi_1(L_1)^T q_1
-    \end{bmatrix}, \qquad \alpha_2 = \theta_1 + \phi_1'(L_1)^T q_1 + \theta_2 .
+    R_k = R_{k-1} + A(\alpha_{k-1}) \begin{bmatrix} L_{k-1} - \tfrac12 q_{k-1}^T H_{k-1}(L_{k-1}) q_{k-1} \\
+    \phi_{k-1}(L_{k-1})^T q_{k-1} \end{bmatrix}, \qquad
+    \alpha_k = \alpha_{k-1} + \phi_{k-1}'(L_{k-1})^T q_{k-1} + \theta_k .
 
-Each link's kinetic energy (hub 1 with link 1; the joint-2 stator and mass at its tip; the
-joint-2 rotor and the payload with link 2) is the floating-frame energy kept to second order
-in the link's own modal coordinates, the assumption of
-:mod:`flexarm_env.model.bodies`; the rotors and stator turn with their cross-sections. With
-:math:`T = \tfrac12 \dot z^T M_L(z) \dot z`, :math:`M_L = \sum_b J_b^T M_b J_b` (the link's
-quadratic form in its frame velocities :math:`(\dot R_b, \dot\alpha_b, \dot q_b)`, and
-:math:`J_b = \partial(R_b, \alpha_b, q_b)/\partial z`), Lagrange's equations are
+Each link's kinetic energy (with what rides on it: hub 1 or joint k's rotor at its root,
+joint k+1's motor and stator or the payload at its tip) is the floating-frame energy kept to
+second order in the link's own modal coordinates, the assumption of
+:mod:`flexarm_env.model.bodies`; the rotors and stators turn with their cross-sections. With
+:math:`T = \tfrac12 \dot z^T M_L(z) \dot z`, :math:`M_L = \sum_k J_k^T M_k J_k` (link k's
+quadratic form in its frame velocities :math:`(\dot R_k, \dot\alpha_k, \dot q_k)`, and
+:math:`J_k = \partial(R_k, \alpha_k, q_k)/\partial z`, built link by link from the frame map
+above), Lagrange's equations are
 
 .. math::
 
     M_L \ddot z = \tau_z - \dot M_L \dot z + \tfrac12 \partial_z(\dot z^T M_L \dot z) - K z,
-    \qquad \tau_z = (\tau_1, \tau_2, 0, 0),
+    \qquad \tau_z = (\tau_1 \dots \tau_n, 0 \dots 0),
 
-the elbow torque doing work on the relative angle :math:`\theta_2` only. The derivatives of
+joint k's torque doing work on its relative angle :math:`\theta_k` only. The derivatives of
 :math:`M_L` are taken by complex-step differentiation (exact to rounding, no step to tune),
 and the modal integrals are computed here by a quadrature of their own. So this model shares
 with the multibody one only the mode shapes: not its invariants, its closed-form
@@ -40,9 +42,9 @@ import numpy as np
 from scipy import integrate
 
 from .beam import BeamModes
-from .two_link import TwoLinkParameters, link_mode_bases
+from .chain import as_chain, link_mode_bases
 
-__all__ = ["TwoLinkLagrangeModel", "LinkIntegrals"]
+__all__ = ["ChainLagrangeModel", "LinkIntegrals"]
 
 #: Complex step [-]: the imaginary part carries the derivative to rounding for any step this small.
 COMPLEX_STEP = 1e-30
@@ -147,86 +149,118 @@ class LinkIntegrals:
         return M
 
 
-class TwoLinkLagrangeModel:
-    """ODE of the two-link arm in z = (theta1, theta2, q1, q2); see the module docstring."""
+def _riders(p, k: int):
+    """(x [m], mass [kg], inertia [kg m^2]) riding on link k (0-based): its root's rotor, its tip's motor or payload."""
+    root = (0.0, 0.0, p.hub_inertia if k == 0 else p.rotor_inertias[k - 1])
+    if k < p.n_links - 1:
+        tip = (p.lengths[k], p.joint_masses[k], p.stator_inertias[k])
+    else:
+        tip = (p.lengths[k], p.payload_mass, p.payload_inertia)
+    return [root, tip]
 
-    def __init__(self, params: TwoLinkParameters = TwoLinkParameters()):
-        self.params = params
-        p = params
-        modes1, modes2 = link_mode_bases(p)
-        self.n1, self.n2 = p.n_modes
-        L1, L2 = p.link1_length, p.link2_length
-        # hub 1 at link 1's root, the joint-2 mass and stator at its tip;
-        # the rotor at link 2's root, the payload at its tip
-        self.link1 = LinkIntegrals.compute(modes1, [(0.0, 0.0, p.hub_inertia), (L1, p.joint2_mass, p.stator_inertia)],
-                                           p.geometric_stiffening)
-        self.link2 = LinkIntegrals.compute(modes2, [(0.0, 0.0, p.rotor2_inertia),
-                                                    (L2, p.payload_mass, p.payload_inertia)], p.geometric_stiffening)
-        self.n = 2 + self.n1 + self.n2
+
+class ChainLagrangeModel:
+    """ODE of a flexible chain in z = (joint angles, modal coordinates of each link); see the module docstring.
+
+    ``params``: a :class:`~flexarm_env.model.chain.ChainParameters` or an arm description
+    (:class:`~flexarm_env.model.arms.TwoLinkParameters`).
+    """
+
+    def __init__(self, params):
+        p = as_chain(params)
+        self.params = p
+        self.n_links = nl = p.n_links
+        self.n_modes = p.n_modes
+        self.links = [LinkIntegrals.compute(modes, _riders(p, k), p.geometric_stiffening)
+                      for k, modes in enumerate(link_mode_bases(p))]
+        first = nl + np.concatenate([[0], np.cumsum(p.n_modes)]).astype(int)
+        #: where each link's modal coordinates sit in z
+        self.modal_slices = [slice(int(first[k]), int(first[k + 1])) for k in range(nl)]
+        self.n = int(first[-1])
         self.K = np.zeros((self.n, self.n))
-        self.K[2:2 + self.n1, 2:2 + self.n1] = self.link1.K
-        self.K[2 + self.n1:, 2 + self.n1:] = self.link2.K
+        for link, sl in zip(self.links, self.modal_slices, strict=True):
+            self.K[sl, sl] = link.K
 
     @property
     def n_states(self) -> int:
         return 2 * self.n
 
-    def split(self, z):
-        """(theta1, theta2, q1, q2) of a coordinate vector z."""
-        return z[0], z[1], z[2:2 + self.n1], z[2 + self.n1:]
-
-    def link2_frame(self, z):
-        """(R_2 (..., 2), alpha_2): link 2's frame origin (link 1's deformed tip) [m] and angle [rad]."""
+    def split(self, z) -> tuple[np.ndarray, list[np.ndarray]]:
+        """(joint angles (..., n_links), [modal coordinates of each link (..., n_k)]) of z."""
         z = np.asarray(z)
-        th1, th2, q1 = z[..., 0], z[..., 1], z[..., 2:2 + self.n1]
-        l1 = self.link1
-        c, s = np.cos(th1), np.sin(th1)
-        ux = self.params.link1_length - 0.5 * np.einsum("...i,ij,...j->...", q1, l1.H_tip, q1)
-        uy = q1 @ l1.tip
-        return np.stack([c * ux - s * uy, s * ux + c * uy], axis=-1), th1 + q1 @ l1.slope + th2
+        return z[..., :self.n_links], [z[..., sl] for sl in self.modal_slices]
 
-    def _frame_coordinates(self, z):
-        """Link 2's (R_x, R_y, alpha, q2) as one vector (complex-safe)."""
-        R, alpha = self.link2_frame(z)
-        return np.concatenate([R, np.asarray(alpha)[..., None], np.asarray(z)[..., 2 + self.n1:]], axis=-1)
+    def _tip_offset(self, k: int, q):
+        """(u_x, u_y, du_x/dq) of link k's deformed tip in its frame; batched, complex-safe."""
+        link = self.links[k]
+        ux = self.params.lengths[k] - 0.5 * np.einsum("...i,ij,...j->...", q, link.H_tip, q)
+        return ux, q @ link.tip, -(q @ link.H_tip)
 
-    def frame_jacobian(self, z) -> np.ndarray:
-        """J_2 = d(R_2, alpha_2, q2)/dz written out, (..., 3 + n2, n); complex-safe."""
+    def frames(self, z) -> list[tuple[np.ndarray, np.ndarray]]:
+        """[(R_k (..., 2), alpha_k)] of every link: its frame origin [m] and angle [rad]."""
+        angles, qs = self.split(z)
+        R = np.zeros(np.shape(z)[:-1] + (2,), dtype=np.result_type(z, float))
+        alpha = angles[..., 0]
+        out = [(R, alpha)]
+        for k in range(1, self.n_links):
+            ux, uy, _ = self._tip_offset(k - 1, qs[k - 1])
+            c, s = np.cos(alpha), np.sin(alpha)
+            R = R + np.stack([c * ux - s * uy, s * ux + c * uy], axis=-1)
+            alpha = alpha + qs[k - 1] @ self.links[k - 1].slope + angles[..., k]
+            out.append((R, alpha))
+        return out
+
+    def _frame_coordinates(self, z, k: int):
+        """Link k's (R_x, R_y, alpha, q_k) as one vector (complex-safe)."""
+        R, alpha = self.frames(z)[k]
+        return np.concatenate([R, np.asarray(alpha)[..., None], np.asarray(z)[..., self.modal_slices[k]]], axis=-1)
+
+    def frame_jacobians(self, z) -> list[np.ndarray]:
+        """[J_k = d(R_k, alpha_k, q_k)/dz (..., 3 + n_k, n)] written out link by link; complex-safe."""
         z = np.asarray(z)
-        th1, q1 = z[..., 0], z[..., 2:2 + self.n1]
-        n, n1, l1 = self.n, self.n1, self.link1
-        c, s = np.cos(th1), np.sin(th1)
-        ux = self.params.link1_length - 0.5 * np.einsum("...i,ij,...j->...", q1, l1.H_tip, q1)
-        uy = q1 @ l1.tip
-        dux = -(q1 @ l1.H_tip)
-        J = np.zeros(z.shape[:-1] + (3 + self.n2, n), dtype=np.result_type(z, float))
-        J[..., 0, 0] = -s * ux - c * uy
-        J[..., 1, 0] = c * ux - s * uy
-        J[..., 0, 2:2 + n1] = c[..., None] * dux - s[..., None] * l1.tip
-        J[..., 1, 2:2 + n1] = s[..., None] * dux + c[..., None] * l1.tip
-        J[..., 2, 0] = J[..., 2, 1] = 1.0
-        J[..., 2, 2:2 + n1] = l1.slope
-        J[..., 3:, 2 + n1:] = np.eye(self.n2)
-        return J
+        angles, qs = self.split(z)
+        dtype = np.result_type(z, float)
+        lead = z.shape[:-1]
+        dR = np.zeros(lead + (2, self.n), dtype=dtype)
+        dalpha = np.zeros(lead + (self.n,), dtype=dtype)
+        dalpha[..., 0] = 1.0
+        alpha = angles[..., 0]
+        out = []
+        for k in range(self.n_links):
+            if k:
+                ux, uy, dux = self._tip_offset(k - 1, qs[k - 1])
+                c, s = np.cos(alpha), np.sin(alpha)
+                sl = self.modal_slices[k - 1]
+                tip = self.links[k - 1].tip
+                dR = dR.copy()
+                dR[..., 0, :] += (-s * ux - c * uy)[..., None] * dalpha
+                dR[..., 1, :] += (c * ux - s * uy)[..., None] * dalpha
+                dR[..., 0, sl] += c[..., None] * dux - s[..., None] * tip
+                dR[..., 1, sl] += s[..., None] * dux + c[..., None] * tip
+                alpha = alpha + qs[k - 1] @ self.links[k - 1].slope + angles[..., k]
+                dalpha = dalpha.copy()
+                dalpha[..., sl] += self.links[k - 1].slope
+                dalpha[..., k] += 1.0
+            nk = self.n_modes[k]
+            J = np.zeros(lead + (3 + nk, self.n), dtype=dtype)
+            J[..., 0:2, :] = dR
+            J[..., 2, :] = dalpha
+            J[..., 3:, self.modal_slices[k]] = np.eye(nk)
+            out.append(J)
+        return out
 
-    def frame_jacobian_by_complex_step(self, z) -> np.ndarray:
-        """d(R_2, alpha_2, q2)/dz of the frame map itself (the check of :meth:`frame_jacobian`)."""
+    def frame_jacobian_by_complex_step(self, z, k: int) -> np.ndarray:
+        """d(R_k, alpha_k, q_k)/dz of the frame map itself (the check of :meth:`frame_jacobians`)."""
         zc = np.asarray(z, dtype=complex) + 1j * COMPLEX_STEP * np.eye(self.n)
-        return (self._frame_coordinates(zc).imag / COMPLEX_STEP).T
+        return (self._frame_coordinates(zc, k).imag / COMPLEX_STEP).T
 
     def mass_matrix(self, z) -> np.ndarray:
         """M_L(z), symmetric positive definite [kg m^2, kg m, kg]; batched over leading axes of z."""
         z = np.asarray(z)
-        n1 = self.n1
         M = np.zeros(z.shape[:-1] + (self.n, self.n), dtype=np.result_type(z, float))
-        th1, q1, q2 = z[..., 0], z[..., 2:2 + n1], z[..., 2 + n1:]
-        # link 1: frame fixed at the shoulder (R_1 = 0), alpha_1 = theta1, its modes
-        idx1 = np.r_[0, 2:2 + n1]
-        M[..., idx1[:, None], idx1] = self.link1.frame_mass_matrix(th1, q1)[..., 2:, 2:]
-        # link 2, through its frame map
-        J = self.frame_jacobian(z)
-        _, alpha2 = self.link2_frame(z)
-        M += np.swapaxes(J, -1, -2) @ self.link2.frame_mass_matrix(alpha2, q2) @ J
+        _, qs = self.split(z)
+        for link, (_, alpha), J, q in zip(self.links, self.frames(z), self.frame_jacobians(z), qs, strict=True):
+            M += np.swapaxes(J, -1, -2) @ link.frame_mass_matrix(alpha, q) @ J
         return M
 
     def _mass_matrix_derivatives(self, z) -> np.ndarray:
@@ -235,7 +269,7 @@ class TwoLinkLagrangeModel:
         return self.mass_matrix(zc).imag / COMPLEX_STEP
 
     def accelerations(self, x, tau) -> np.ndarray:
-        """z'' at state x = [z, z'] under joint torques tau = (shoulder, elbow) [N m]."""
+        """z'' at state x = [z, z'] under the joint torques tau (shoulder first) [N m]."""
         n = self.n
         z, v = x[:n], x[n:]
         M = self.mass_matrix(z)
@@ -243,8 +277,7 @@ class TwoLinkLagrangeModel:
         Mdot_v = np.einsum("kij,k,j->i", dM, v, v)
         dT = 0.5 * np.einsum("kij,i,j->k", dM, v, v)
         f = -Mdot_v + dT - self.K @ z
-        f[0] += tau[0]
-        f[1] += tau[1]
+        f[:self.n_links] += tau
         return np.linalg.solve(M, f)
 
     def rhs(self, t, x, torque) -> np.ndarray:
@@ -270,45 +303,43 @@ class TwoLinkLagrangeModel:
         z, v = x[:self.n], x[self.n:]
         return float(self.mass_matrix(z)[0] @ v)
 
-    def tip_deflections(self, z) -> tuple[float, float]:
+    def tip_deflections(self, z) -> tuple[float, ...]:
         """Each link's tip deflection in its own frame, phi(L)^T q [m]."""
-        _, _, q1, q2 = self.split(z)
-        return float(self.link1.tip @ q1), float(self.link2.tip @ q2)
+        _, qs = self.split(z)
+        return tuple(float(link.tip @ q) for link, q in zip(self.links, qs, strict=True))
 
     def tip_position(self, z) -> np.ndarray:
         """The payload's position [m]."""
-        R, alpha = self.link2_frame(z)
-        q2 = self.split(z)[3]
-        ux = self.params.link2_length - 0.5 * q2 @ self.link2.H_tip @ q2
-        uy = self.link2.tip @ q2
+        R, alpha = self.frames(z)[-1]
+        ux, uy, _ = self._tip_offset(self.n_links - 1, self.split(z)[1][-1])
         c, s = np.cos(alpha), np.sin(alpha)
         return R + np.array([c * ux - s * uy, s * ux + c * uy])
 
     # -- the multibody model's state, and back -------------------------------------
     def _modal_names(self):
-        return [f"link1.q{i + 1}" for i in range(self.n1)] + [f"link2.q{i + 1}" for i in range(self.n2)]
+        return [f"link{k + 1}.q{i + 1}" for k in range(self.n_links) for i in range(self.n_modes[k])]
 
     def multibody_state(self, system, x) -> tuple[np.ndarray, np.ndarray]:
-        """(q, qd) of the assembled arm ``system`` (:func:`~flexarm_env.model.two_link.two_link_arm`,
+        """(q, qd) of the assembled arm ``system`` (:func:`~flexarm_env.model.chain.chain_arm`,
         the same parameters) at this model's state ``x``, assembled to its constraints."""
         x = np.asarray(x, dtype=float)
         z, v = x[:self.n], x[self.n:]
-        idx = [system.coordinate_index(c) for c in ["link1.theta", "link2.theta"] + self._modal_names()]
-        J = self.frame_jacobian(z)
+        nl = self.n_links
+        angles = [system.coordinate_index(f"link{k + 1}.theta") for k in range(nl)]
+        idx = angles + [system.coordinate_index(c) for c in self._modal_names()]
         q, qd = np.zeros(system.n_coordinates), np.zeros(system.n_coordinates)
-        R, alpha = self.link2_frame(z)
-        q[idx] = np.r_[z[0], alpha, z[2:]]
-        qd[idx] = np.r_[v[0], J[2] @ v, v[2:]]
-        for axis, value, rate in zip(("R_x", "R_y"), R, J[:2] @ v, strict=True):  # a good first guess
-            q[system.coordinate_index(f"link2.{axis}")] = value
-            qd[system.coordinate_index(f"link2.{axis}")] = rate
+        frames, jacobians = self.frames(z), self.frame_jacobians(z)
+        q[idx] = np.r_[[alpha for _, alpha in frames], z[nl:]]
+        qd[idx] = np.r_[[J[2] @ v for J in jacobians], v[nl:]]
+        for k in range(1, nl):  # a good first guess of the dependent frame origins
+            for axis in range(2):
+                i = system.coordinate_index(f"link{k + 1}.{('R_x', 'R_y')[axis]}")
+                q[i] = frames[k][0][axis]
+                qd[i] = jacobians[k][axis] @ v
         return system.assemble(q, qd, idx)
 
     def reduced_state(self, system, q, qd) -> np.ndarray:
         """This model's state x of the arm ``system``'s (q, qd)."""
-        from .two_link import ELBOW
-
         modal = [system.coordinate_index(c) for c in self._modal_names()]
-        elbow, elbow_rate = system.joint_angle(ELBOW, q, qd)
-        i = system.coordinate_index("link1.theta")
-        return np.r_[q[i], elbow, np.asarray(q)[modal], qd[i], elbow_rate, np.asarray(qd)[modal]]
+        joints = [system.joint_angle(name, q, qd) for name in self.params.joints]
+        return np.r_[[a for a, _ in joints], np.asarray(q)[modal], [r for _, r in joints], np.asarray(qd)[modal]]

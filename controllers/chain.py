@@ -1,0 +1,297 @@
+r"""Classical controllers of a flexible chain (FlexArm2-v0, FlexArm3-v0, any number of joints): joint PD,
+multibody feedback linearization, and composite control after Siciliano and Book.
+
+Every controller maps the measured joint angles :math:`\theta = (\theta_1 \dots \theta_n)` (joint
+k's relative to link k-1's tip cross-section), their rates and the modal coordinates
+:math:`q_f` (the env's state observation, decoded) to the n joint torques, saturated at
+``max_torque``. Their models are their own (nominal
+:class:`~flexarm_env.model.chain.ChainParameters`), never the env's.
+
+* :class:`ChainPD`: :math:`\tau_j = J_j [\omega_c^2 e_j - 2\omega_c\dot\theta_j]` with
+  :math:`e = \theta_d - \theta` and :math:`J_j` the rigid arm's inertia seen by joint j at the
+  target.
+* :class:`ChainFeedbackLinearization`: the torques that give the commanded joint accelerations
+  :math:`a = \omega_c^2 e - 2\omega_c\dot\theta` with zero modal accelerations, by inverse dynamics
+  of the multibody model at the measured state,
+  :math:`M(q)\ddot q + K q + \varphi_q^T\lambda - Q_v(q, \dot q) = B_u \tau`, solved on the rigid
+  coordinates' rows for :math:`(\lambda, \tau)`; the modal rows, which no actuator reaches alone,
+  are left to respond (as eq. 8 of the paper does for one link).
+* :class:`ChainComposite`: Siciliano and Book (IJRR 7(4), 1988): with
+  :math:`P = M_z^{-1}` of the reduced model in :math:`z = (\theta, q_f)` (blocks
+  :math:`P_{rr}, P_{rf}, P_{fr}, P_{ff}`), the elastic forces :math:`\zeta = K_{ff} q_f`,
+  :math:`k = \min_i K_{ii}`, :math:`\tilde K = K_{ff}/k`, :math:`\varepsilon = k^{-1/2}`:
+  the slow control is the rigid arm's computed torque (:math:`q_f = 0`), the quasi-steady
+  elastic forces are :math:`\bar\zeta = P_{ff}^{-1} P_{fr}(\bar\tau + h_r)` at :math:`q_f = 0`,
+  the fast subsystem (fast time :math:`t/\varepsilon`, slow state frozen)
+  :math:`\eta_1'' = \tilde K(-P_{ff}\eta_1 + P_{fr}\tau_f)` with :math:`\eta_1 = \zeta - \bar\zeta`,
+  :math:`\eta_2 = \varepsilon\dot\zeta`, is stabilised by the sampled-data LQR of the paper's
+  weights (Q = 35 I, R = 8 I), and :math:`\tau = \bar\tau + \tau_f`. :math:`P` depends on the
+  joint angles beyond the shoulder: the gain is scheduled on them (recomputed per 0.01 rad).
+
+The reduced model is :class:`~flexarm_env.model.chain_lagrange.ChainLagrangeModel`, whose
+accelerations equal the multibody model's to 1e-12 (tests/model/test_two_link_lagrange.py,
+tests/model/test_three_link.py).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from flexarm_env.model.chain import as_chain, chain_arm
+from flexarm_env.model.chain_lagrange import ChainLagrangeModel
+from flexarm_env.tasks.reach import DEFAULT_ARM, REACH_ARMS
+from flexarm_env.validation import real, time_step
+
+from .lqr import sampled_lqr
+
+__all__ = ["ChainController", "ChainPD", "ChainFeedbackLinearization", "ChainComposite", "DEFAULT_BANDWIDTH"]
+
+#: The joint loops' natural frequency [rad/s]: below the arm's first (locked-joint) frequency at the
+#: target (the two-link arm's locked first mode is 0.44 Hz, 2.8 rad/s; the three-link arm's 0.30 Hz, 1.9 rad/s).
+DEFAULT_BANDWIDTH = 1.0
+
+
+class ChainController:
+    """Base of the chain controllers: measured state -> joint torques [N m], an SB3-style ``predict``.
+
+    Parameters
+    ----------
+    target : (n,) joint angles to reach [rad] (shoulder first); default: the arm's.
+    max_torque : (n,) torque limits [N m]; default: the arm's.
+    params : the controller's nominal arm (ChainParameters or an arm description; default: FlexArm2-v0's).
+    control_dt : the control period [s] (the composite's sampled-data gain).
+    bandwidth : the joint loops' natural frequency omega_c [rad/s], critically damped.
+    observation_spec : the env's ``observation_spec`` (state observation), for :meth:`predict`.
+    """
+
+    name = "chain controller"
+
+    def __init__(self, target=None, max_torque=None, params=None, control_dt: float | None = None,
+                 bandwidth: float = DEFAULT_BANDWIDTH, observation_spec=None):
+        defaults = REACH_ARMS[DEFAULT_ARM]
+        try:
+            self.params = as_chain(defaults.params if params is None else params)
+        except ValueError:
+            raise ValueError(f"params must be a ChainParameters or an arm description with a chain(), "
+                             f"got {params!r}") from None
+        nj = self.n_joints = self.params.n_links
+        same = nj == defaults.n_joints
+        if (target is None or max_torque is None) and not same:
+            raise ValueError(f"give target and max_torque for a {nj}-link arm (the defaults are the two-link arm's)")
+        target = defaults.target if target is None else target
+        max_torque = defaults.max_torque if max_torque is None else max_torque
+        self.target = np.array([real(f"target[{i}]", v, unit="rad") for i, v in enumerate(np.ravel(target))])
+        self.max_torque = np.array([real(f"max_torque[{i}]", v, 0.0, low_open=True, unit="N m")
+                                    for i, v in enumerate(np.ravel(max_torque))])
+        if self.target.shape != (nj,) or self.max_torque.shape != (nj,):
+            raise ValueError(f"target and max_torque must each hold {nj} values ({', '.join(self.params.joints)})")
+        self.control_dt = time_step(defaults.control_dt if control_dt is None else control_dt, "control_dt")
+        self.omega_c = real("bandwidth", bandwidth, 0.0, low_open=True, unit="rad/s")
+        self.model = ChainLagrangeModel(self.params)
+        self.observation_spec = observation_spec
+        self._names = None
+        self.retarget(self.target)
+
+    @classmethod
+    def for_env(cls, env, **kwargs):
+        """Built for a chain ``env`` (FlexArm2-v0, FlexArm3-v0): its arm, target, torque limits, control period and
+        observation."""
+        u = env.unwrapped
+        if u.config.observation != "state":
+            raise ValueError("the chain controllers act on the state observation (observation='state')")
+        kwargs.setdefault("params", u.config.params)
+        return cls(target=u.config.target, max_torque=u.config.max_torque, control_dt=u.config.control_dt,
+                   observation_spec=u.observation_spec, **kwargs)
+
+    def commanded_acceleration(self, angles, rates) -> np.ndarray:
+        """a = omega_c^2 (theta_d - theta) - 2 omega_c dtheta/dt [rad/s^2]."""
+        w = self.omega_c
+        return w * w * (self.target - angles) - 2.0 * w * rates
+
+    def control(self, t, angles, rates, q_f, q_f_dot) -> np.ndarray:
+        """Joint torques [N m], unsaturated."""
+        raise NotImplementedError
+
+    def torques(self, t, angles, rates, q_f, q_f_dot) -> np.ndarray:
+        """:meth:`control`, saturated at ``max_torque``."""
+        tau = np.asarray(self.control(t, np.asarray(angles), np.asarray(rates), np.asarray(q_f),
+                                      np.asarray(q_f_dot)), dtype=float)
+        return np.clip(tau, -self.max_torque, self.max_torque)
+
+    def _observation_names(self):
+        """(target, error, rate, modal, modal-rate) entries of the state observation, by index."""
+        if self._names is None:
+            names = list(self.observation_spec.names)
+            joints = self.params.joints
+            idx = [[names.index(f"{j}_{kind}") for j in joints] for kind in ("target", "error", "rate")]
+            idx.append([i for i, n in enumerate(names) if ".q" in n and not n.endswith("_rate")])
+            idx.append([i for i, n in enumerate(names) if ".q" in n and n.endswith("_rate")])
+            self._names = [np.array(i, dtype=np.int64) for i in idx]
+        return self._names
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        """SB3's policy interface on the env's state observation: (action in [-1, 1]^n, None).
+
+        The law depends on the observation only (the target is read from it), so no state is kept.
+        """
+        if self.observation_spec is None:
+            raise ValueError("predict needs the env's observation_spec (build the controller with for_env)")
+        obs = np.asarray(observation, dtype=float)
+        batch = obs.ndim == 2
+        rows = obs if batch else obs[None]
+        i_target, i_error, i_rate, i_q, i_qd = self._observation_names()
+        scales = self.observation_spec.scales
+        actions = []
+        for row in rows:
+            v = row * scales
+            target = v[i_target]
+            if not np.allclose(target, self.target, atol=1e-6):
+                self.retarget(target)
+            angles = target + v[i_error]
+            actions.append(self.torques(0.0, angles, v[i_rate], v[i_q], v[i_qd]) / self.max_torque)
+        a = np.array(actions, dtype=np.float32)
+        return (a if batch else a[0]), None
+
+    def retarget(self, target) -> None:
+        """Aim at another target [rad] (the goal-conditioned env draws one per episode)."""
+        self.target = np.asarray(target, dtype=float).copy()
+        z = np.zeros(self.model.n)
+        z[:self.n_joints] = self.target
+        self.joint_inertia = np.diag(self.model.mass_matrix(z))[:self.n_joints].copy()  # rigid, at the target
+
+
+class ChainPD(ChainController):
+    """Joint PD, each loop critically damped at omega_c for the rigid arm's inertia at the target."""
+
+    name = "joint PD"
+
+    def control(self, t, angles, rates, q_f, q_f_dot) -> np.ndarray:
+        return self.joint_inertia * self.commanded_acceleration(angles, rates)
+
+
+class ChainFeedbackLinearization(ChainController):
+    """Multibody feedback linearization: inverse dynamics of the assembled arm at the measured
+    state, the joint accelerations commanded and the modal ones zero (module docstring)."""
+
+    name = "feedback linearization"
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.system = chain_arm(self.params)
+        s = self.system
+        nj = self.n_joints
+        self.flex = s.modal_indices()
+        self.rigid = np.setdiff1d(np.arange(s.n_coordinates), self.flex)
+        self.B_u = np.column_stack([s.generalized_force(np.eye(nj)[j]) for j in range(nj)])
+        self.K = s.stiffness_matrix()
+        self.i_theta = [s.coordinate_index(f"{link}.theta") for link in self.params.links]
+        independent = [*self.i_theta, *self.flex]
+        self.dependent = [i for i in range(s.n_coordinates) if i not in independent]
+        self.independent = independent
+
+    def control(self, t, angles, rates, q_f, q_f_dot) -> np.ndarray:
+        m = self.model
+        x = np.r_[angles, q_f, rates, q_f_dot]
+        q, qd = m.multibody_state(self.system, x)
+        a_z = np.r_[self.commanded_acceleration(angles, rates), np.zeros(m.n - self.n_joints)]
+        e = self.system.evaluate(q, qd, tangents=False)
+        a = self._multibody_accelerations(e, a_z)
+        residual = e.M @ a + self.K @ q - (self.K @ q - e.f)  # M a + K q - Q_v (f = K q - Q_v without lambda, u)
+        rows = self.rigid
+        lhs = np.column_stack([e.phi_q.T[rows], -self.B_u[rows]])
+        solution = np.linalg.solve(lhs, -residual[rows])
+        return solution[-self.n_joints:]
+
+    def _multibody_accelerations(self, e, a_z) -> np.ndarray:
+        """q'' of the arm whose reduced accelerations are ``a_z``: the independent ones set (link k's
+        alpha'' = alpha_{k-1}'' + psi_{k-1}^T q_{k-1}'' + theta_k''), the others from phi_q q'' = gamma."""
+        m = self.model
+        a = np.zeros(self.system.n_coordinates)
+        alpha = 0.0
+        for k, i in enumerate(self.i_theta):
+            alpha = a_z[0] if k == 0 else alpha + a_z[k] + m.links[k - 1].slope @ a_z[m.modal_slices[k - 1]]
+            a[i] = alpha
+        a[self.flex] = a_z[self.n_joints:]
+        dependent, independent = self.dependent, self.independent
+        a[dependent] = np.linalg.solve(e.phi_q[:, dependent], e.gamma - e.phi_q[:, independent] @ a[independent])
+        return a
+
+
+class ChainComposite(ChainController):
+    """Siciliano and Book's composite control: slow rigid computed torque + fast LQR on the elastic
+    forces, scheduled on the joint angles beyond the shoulder (module docstring).
+
+    Parameters (beyond :class:`ChainController`'s)
+    ----------------------------------------------
+    Q, R : weights of the fast LQR, Q I on (eta_1, eta_2), R I on the fast torques (the paper's 35, 8).
+    """
+
+    name = "composite control"
+    SCHEDULE_STEP = 0.01  # [rad] of each scheduled joint angle between recomputed fast gains
+
+    def __init__(self, *args, Q: float = 35.0, R: float = 8.0, **kwargs):
+        super().__init__(*args, **kwargs)
+        m, nj = self.model, self.n_joints
+        nf = m.n - nj
+        self.K_ff = m.K[nj:, nj:]
+        self.k = float(np.min(np.diag(self.K_ff)))
+        self.K_tilde = self.K_ff / self.k
+        self.epsilon = 1.0 / math.sqrt(self.k)
+        self.Q = real("Q", Q, 0.0, low_open=True) * np.eye(2 * nf)
+        self.R = real("R", R, 0.0, low_open=True) * np.eye(nj)
+        self._gains = {}
+        self.last_split = (np.zeros(nj), np.zeros(nj))
+
+    def _blocks(self, scheduled):
+        """The compliance's blocks at the joint angles beyond the shoulder ``scheduled`` (q_f = 0)."""
+        nj = self.n_joints
+        z = np.zeros(self.model.n)
+        z[1:nj] = scheduled
+        P = np.linalg.inv(self.model.mass_matrix(z))
+        return P[:nj, :nj], P[:nj, nj:], P[nj:, :nj], P[nj:, nj:]
+
+    def fast_gain(self, scheduled) -> np.ndarray:
+        """The sampled-data LQR gain of the fast subsystem at these joint angles beyond the shoulder, (n, 2 n_f)."""
+        key = tuple(round(float(a) / self.SCHEDULE_STEP) for a in np.ravel(scheduled))
+        K = self._gains.get(key)
+        if K is None:
+            _, _, P_fr, P_ff = self._blocks(np.array(key) * self.SCHEDULE_STEP)
+            nf = P_ff.shape[0]
+            A = np.zeros((2 * nf, 2 * nf))
+            A[:nf, nf:] = np.eye(nf)
+            A[nf:, :nf] = -self.K_tilde @ P_ff
+            B = np.zeros((2 * nf, self.n_joints))
+            B[nf:] = self.K_tilde @ P_fr
+            K, _, _ = sampled_lqr(A, B, self.Q, self.R, self.control_dt / self.epsilon)
+            self._gains[key] = K
+        return K
+
+    def _rigid_terms(self, angles, rates):
+        """(M_L, h) of the reduced model at the measured joints with q_f = 0: its mass matrix and
+        velocity terms (M_L z'' = tau_z + h there; no elastic force)."""
+        m = self.model
+        nf = m.n - self.n_joints
+        x = np.r_[angles, np.zeros(nf), rates, np.zeros(nf)]
+        M = m.mass_matrix(x[:m.n])
+        return M, M @ m.accelerations(x, np.zeros(self.n_joints))
+
+    def slow_torque(self, angles, rates, terms=None) -> np.ndarray:
+        """The rigid arm's computed torque (q_f = 0) for the commanded joint accelerations [N m];
+        ``terms``: :meth:`_rigid_terms` already evaluated."""
+        nj = self.n_joints
+        M, h = self._rigid_terms(angles, rates) if terms is None else terms
+        return M[:nj, :nj] @ self.commanded_acceleration(angles, rates) - h[:nj]
+
+    def control(self, t, angles, rates, q_f, q_f_dot) -> np.ndarray:
+        nj = self.n_joints
+        M, h = terms = self._rigid_terms(angles, rates)
+        slow = self.slow_torque(angles, rates, terms)
+        P = np.linalg.inv(M)  # the compliance at q_f = 0 (as _blocks, which the fast gain uses)
+        P_fr, P_ff = P[nj:, :nj], P[nj:, nj:]
+        zeta_bar = np.linalg.solve(P_ff, P_fr @ (slow + h[:nj]) + P_ff @ h[nj:])
+        eta = np.r_[self.K_ff @ q_f - zeta_bar, self.epsilon * (self.K_ff @ q_f_dot)]
+        fast = -self.fast_gain(angles[1:]) @ eta
+        self.last_split = (slow, fast)
+        return slow + fast
