@@ -27,6 +27,14 @@ k's relative to link k-1's tip cross-section), their rates and the modal coordin
   :math:`\eta_2 = \varepsilon\dot\zeta`, is stabilised by the sampled-data LQR of the paper's
   weights (Q = 35 I, R = 8 I), and :math:`\tau = \bar\tau + \tau_f`. :math:`P` depends on the
   joint angles beyond the shoulder: the gain is scheduled on them (recomputed per 0.01 rad).
+  ``slow_frame`` says which joint angles the slow law and the schedule read: ``"joint"`` (the
+  measured ones, against the previous link's deformed tip) or ``"root"``, the angles between the
+  links' root frames, :math:`\theta_k + \phi_{k-1}'(L)^T q_{k-1}`: the rigid arm's configuration,
+  without the tip slopes, which are fast. On the three-link arm the measured angles carry those
+  slopes into the slow law's rate feedback and the sampled loop is unstable at the Nyquist rate
+  (the closed loop's spectral radius linearised at the target is 1.53 with ``"joint"``, 0.997 with
+  ``"root"``); on two links both are stable and ``"joint"`` gives the smaller peaks. The default is
+  the arm's (:attr:`~flexarm_env.tasks.reach.ReachArm.composite_slow_frame`).
 
 The reduced model is :class:`~flexarm_env.model.chain_lagrange.ChainLagrangeModel`, whose
 accelerations equal the multibody model's to 1e-12 (tests/model/test_two_link_lagrange.py,
@@ -46,11 +54,14 @@ from flexarm_env.validation import real, time_step
 
 from .lqr import sampled_lqr
 
-__all__ = ["ChainController", "ChainPD", "ChainFeedbackLinearization", "ChainComposite", "DEFAULT_BANDWIDTH"]
+__all__ = ["ChainController", "ChainPD", "ChainFeedbackLinearization", "ChainComposite", "DEFAULT_BANDWIDTH",
+           "SLOW_FRAMES"]
 
 #: The joint loops' natural frequency [rad/s]: below the arm's first (locked-joint) frequency at the
 #: target (the two-link arm's locked first mode is 0.44 Hz, 2.8 rad/s; the three-link arm's 0.30 Hz, 1.9 rad/s).
 DEFAULT_BANDWIDTH = 1.0
+#: The joint angles composite control's slow law may act on (ChainComposite's slow_frame).
+SLOW_FRAMES = ("joint", "root")
 
 
 class ChainController:
@@ -225,14 +236,36 @@ class ChainComposite(ChainController):
 
     Parameters (beyond :class:`ChainController`'s)
     ----------------------------------------------
-    Q, R : weights of the fast LQR, Q I on (eta_1, eta_2), R I on the fast torques (the paper's 35, 8).
+    Q, R : weights of the fast LQR, Q I on (eta_1, eta_2), R I on the fast torques (the paper's 35, 8;
+        R may also be one weight per joint).
+    slow_frame : "joint" or "root", the joint angles of the slow law (module docstring); :meth:`for_env`
+        takes the env's arm's.
     """
 
     name = "composite control"
     SCHEDULE_STEP = 0.01  # [rad] of each scheduled joint angle between recomputed fast gains
 
-    def __init__(self, *args, Q: float = 35.0, R: float = 8.0, **kwargs):
+    @classmethod
+    def for_env(cls, env, **kwargs):
+        """As :meth:`ChainController.for_env`, with the slow law's joint angles of the env's arm."""
+        kwargs.setdefault("slow_frame", REACH_ARMS[env.unwrapped.config.arm].composite_slow_frame)
+        return super().for_env(env, **kwargs)
+
+    def root_angles(self, angles, q_f) -> np.ndarray:
+        """The angles between the links' root frames, theta_k + phi_{k-1}'(L)^T q_{k-1} (or their rates, given
+        the joint rates and the modal rates)."""
+        m, nj = self.model, self.n_joints
+        out = np.array(angles, dtype=float)
+        for k in range(1, nj):
+            sl = m.modal_slices[k - 1]
+            out[k] += m.links[k - 1].slope @ q_f[sl.start - nj:sl.stop - nj]
+        return out
+
+    def __init__(self, *args, Q: float = 35.0, R: float = 8.0, slow_frame: str = "joint", **kwargs):
         super().__init__(*args, **kwargs)
+        if slow_frame not in SLOW_FRAMES:
+            raise ValueError(f"slow_frame must be one of {SLOW_FRAMES}, got {slow_frame!r}")
+        self.slow_frame = slow_frame
         m, nj = self.model, self.n_joints
         nf = m.n - nj
         self.K_ff = m.K[nj:, nj:]
@@ -240,7 +273,12 @@ class ChainComposite(ChainController):
         self.K_tilde = self.K_ff / self.k
         self.epsilon = 1.0 / math.sqrt(self.k)
         self.Q = real("Q", Q, 0.0, low_open=True) * np.eye(2 * nf)
-        self.R = real("R", R, 0.0, low_open=True) * np.eye(nj)
+        weights = np.ravel(np.asarray(R, dtype=object))
+        if weights.size == 1:
+            weights = np.repeat(weights, nj)
+        if weights.size != nj:
+            raise ValueError(f"R must be one weight or {nj} (one per joint), got {R!r}")
+        self.R = np.diag([real(f"R[{j}]", r, 0.0, low_open=True) for j, r in enumerate(weights)])
         self._gains = {}
         self.last_split = (np.zeros(nj), np.zeros(nj))
 
@@ -286,6 +324,8 @@ class ChainComposite(ChainController):
 
     def control(self, t, angles, rates, q_f, q_f_dot) -> np.ndarray:
         nj = self.n_joints
+        if self.slow_frame == "root":
+            angles, rates = self.root_angles(angles, q_f), self.root_angles(rates, q_f_dot)
         M, h = terms = self._rigid_terms(angles, rates)
         slow = self.slow_torque(angles, rates, terms)
         P = np.linalg.inv(M)  # the compliance at q_f = 0 (as _blocks, which the fast gain uses)

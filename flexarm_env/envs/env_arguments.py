@@ -3,7 +3,7 @@ its fields as the env's keyword arguments (signature, argument table in the docs
 episode timing every configuration derives (control period and horizon as whole multiples).
 
 Used by :class:`~flexarm_env.envs.flexarm.FlexArmEnv` (FlexArm-v0) and
-:class:`~flexarm_env.envs.two_link.FlexArm2Env` (FlexArm2-v0).
+:class:`~flexarm_env.envs.chain.ChainEnv` (FlexArm2-v0, FlexArm3-v0).
 """
 
 from __future__ import annotations

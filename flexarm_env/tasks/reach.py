@@ -37,6 +37,10 @@ class ReachArm:
     dt: float  # [s] simulator step
     control_dt: float  # [s]
     horizon: float  # [s]
+    #: the joint angles composite control's slow (rigid-arm) law acts on: "joint" (each measured
+    #: against the previous link's tip cross-section, Siciliano and Book's) or "root" (between the
+    #: links' root frames: the measured angle plus the previous link's tip slope); see controllers.chain
+    composite_slow_frame: str = "joint"
 
     @property
     def n_joints(self) -> int:
@@ -53,7 +57,8 @@ class ReachArm:
 REACH_ARMS = {
     "two-link": ReachArm(TwoLinkParameters(stator_inertia=1e-2, n_modes=(2, 2)).chain(), (0.3, 0.1),
                          (math.pi / 2, math.pi / 4), 2e-3, 0.01, 8.0),
-    "three-link": ReachArm(THREE_LINK, (0.3, 0.15, 0.05), (math.pi / 4, math.pi / 6, math.pi / 6), 2e-3, 0.01, 10.0),
+    "three-link": ReachArm(THREE_LINK, (0.3, 0.15, 0.05), (math.pi / 4, math.pi / 6, math.pi / 6), 2e-3, 0.01, 10.0,
+                           composite_slow_frame="root"),
 }
 DEFAULT_ARM = "two-link"
 _TWO = REACH_ARMS[DEFAULT_ARM]

@@ -145,3 +145,33 @@ def test_the_three_link_composite_fast_design_is_stable_in_its_own_model():
         E = scipy.linalg.expm(np.block([[A, B], [np.zeros((3, 15))]]) * h)
         radius = np.max(np.abs(np.linalg.eigvals(E[:12, :12] - E[:12, 12:] @ K)))
         assert radius < 1.0  # measured 0.9975 straight
+
+
+def test_composite_control_settles_the_three_joint_move_on_root_frame_angles():
+    """FlexArm3-v0's (45, 30, 30) degree move: composite control (its slow law on the links' root-frame
+    angles, the arm's default) settles it, which neither PD nor FL does within the 10 s. Measured: settled
+    from 8.37 s, end errors (-2.3, -0.1, -3.2) mrad; peak tips 52.9 / 25.7 / 4.0 mm, larger than PD's
+    (39.6 / 13.9 / 2.3 mm). On the measured joint angles the same law diverges (joint errors beyond 0.1 rad)."""
+    results = {}
+    for slow_frame in ("root", "joint"):
+        env = gym.make("FlexArm3-v0")
+        controller = ChainComposite.for_env(env, slow_frame=slow_frame)
+        obs, _ = env.reset(seed=0)
+        settled_at, peaks = None, np.zeros(3)
+        for _ in range(env.spec.max_episode_steps):
+            action, _ = controller.predict(obs)
+            obs, _, terminated, truncated, info = env.step(action)
+            peaks = np.maximum(peaks, np.abs(info["tip_deflections"]))
+            settled_at = (settled_at or info["time"]) if info["settled"] else None
+            if terminated or truncated:
+                break
+        results[slow_frame] = (terminated, settled_at, peaks, info)
+    terminated, settled_at, peaks, info = results["root"]
+    assert not terminated and settled_at is not None and settled_at < 9.0
+    assert np.all(np.abs(info["joint_angles"] - info["target"]) < 5e-3) and np.all(peaks < 0.06)
+    assert ChainComposite.for_env(gym.make("FlexArm3-v0")).slow_frame == "root"
+    assert ChainComposite.for_env(gym.make("FlexArm2-v0")).slow_frame == "joint"
+    terminated, settled_at, _, info = results["joint"]
+    assert settled_at is None and (terminated or np.abs(info["joint_angles"] - info["target"]).max() > 0.1)
+    with pytest.raises(ValueError, match="slow_frame must be one of"):
+        ChainComposite.for_env(gym.make("FlexArm3-v0"), slow_frame="tip")
