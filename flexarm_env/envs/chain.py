@@ -21,12 +21,13 @@ from ..simulation import MBDSimulator
 from ..validation import real_array
 from .chain_config import ChainConfig
 from .env_arguments import argument_table, check_render_mode, config_from, env_signature
-from .reach_task import BOUND_NAMES, INFO_KEYS, REWARD_TERMS, TIP_BAND, ReachTask
+from .reach_task import BOUND_NAMES, REWARD_TERMS, ReachTask
 from .rendering import ChainRenderer, Rendered
 
 __all__ = ["ChainEnv"]
 
 RENDER_EXAGGERATION = 5.0  # the drawn transverse deflections, times the true ones
+REWARD_KEYS = tuple(f"reward_{n}" for n in REWARD_TERMS)
 
 
 class ChainEnv(Rendered, gym.Env):
@@ -214,14 +215,19 @@ class ChainEnv(Rendered, gym.Env):
         r = self._readout
         nj = self.n_joints
         sim = self.simulator
-        target = self._target
-        angles, rates, tips = r[0:nj], r[nj:2 * nj], r[2 * nj:3 * nj]
-        settled = bool(np.all(np.abs(angles - target) <= self._bands) and np.all(np.abs(tips) <= TIP_BAND))
         dt_c = self.config.control_dt
-        values = (self._steps * dt_c if not error else sim.t, angles.copy(), rates.copy(), tips.copy(),
-                  r[3 * nj:3 * nj + 2].copy(), self._torques.copy(), target.copy(), sim.lam.copy(),
-                  sim.constraint_residual(), settled, *(-dt_c * self._terms).tolist(), penalty, out_of_bounds, error)
-        return dict(zip(INFO_KEYS, values, strict=True))
+        terms = (-dt_c * self._terms).tolist()
+        info = {"time": self._steps * dt_c if not error else sim.t, "joint_angles": r[0:nj].copy(),
+                "joint_rates": r[nj:2 * nj].copy(), "tip_deflections": r[2 * nj:3 * nj].copy(),
+                "tip_position": r[3 * nj:3 * nj + 2].copy(), "torques": self._torques.copy(),
+                "target": self._target.copy(), "multipliers": sim.lam.copy(),
+                "constraint_residual": sim.constraint_residual(), "settled": bool(r[3 * nj + 2])}
+        for name, value in zip(REWARD_KEYS, terms, strict=True):
+            info[name] = value
+        info["reward_termination"] = penalty
+        info["out_of_bounds"] = out_of_bounds
+        info["simulation_error"] = error
+        return info
 
     # -- rendering --------------------------------------------------------------------
     def render(self):

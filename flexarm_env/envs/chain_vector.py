@@ -32,7 +32,7 @@ from ..simulation.batch import (
 from ..simulation.layout import OK, state_views
 from ..validation import real_array
 from .chain import ChainEnv
-from .reach_task import BOUND_NAMES, INFO_KEYS, REWARD_TERMS, TIP_BAND, evaluate_reach
+from .reach_task import BOUND_NAMES, INFO_KEYS, REWARD_TERMS, evaluate_reach
 from .vector import BatchedVectorEnv
 
 __all__ = ["ChainVectorEnv", "batch_reach_step"]
@@ -136,9 +136,9 @@ class ChainVectorEnv(BatchedVectorEnv):
         times = self._times
         r = self._readout
         nj = self.n_joints
-        targets, bands = self._targets, self._bands
+        targets = self._targets
         angles, rates, tips = r[:, 0:nj], r[:, nj:2 * nj], r[:, 2 * nj:3 * nj]
-        settled = np.all(np.abs(angles - targets) <= bands, axis=1) & np.all(np.abs(tips) <= TIP_BAND, axis=1)
+        settled = r[:, 3 * nj + 2] == 1.0
         dt_c = self.config.control_dt
         values = (times, angles.copy(), rates.copy(), tips.copy(), r[:, 3 * nj:3 * nj + 2].copy(), self._torques.copy(),
                   targets.copy(), self._sim.x[:, self._layout.multipliers].copy(), self._residual.copy(), settled,

@@ -173,6 +173,7 @@ def evaluate_reach(q, qd, arrays, torques, target, bands, obs, terms, readout) -
     terms[2] = w[2] * rate_cost
     terms[3] = w[3] * torque_cost
     terms[4] = 0.0 if settled else w[4]
+    readout[3 * nj + 2] = 1.0 if settled else 0.0
     return code
 
 
@@ -384,6 +385,7 @@ class ReachTask:
 
 
 def readout_names(joints, links) -> tuple[str, ...]:
-    """The read-out row :func:`evaluate_reach` writes: joint angles, joint rates, tip deflections, tip x, y."""
+    """The read-out row :func:`evaluate_reach` writes: joint angles, joint rates, tip deflections, tip x, y, and
+    settled (1: every joint in its band and every tip within TIP_BAND, else 0)."""
     return (tuple(f"{j}_angle" for j in joints) + tuple(f"{j}_rate" for j in joints)
-            + tuple(f"{link}_tip_deflection" for link in links) + ("tip_x", "tip_y"))
+            + tuple(f"{link}_tip_deflection" for link in links) + ("tip_x", "tip_y", "settled"))
