@@ -309,11 +309,8 @@ class ChainComposite(ChainController):
     def _rigid_terms(self, angles, rates):
         """(M_L, h) of the reduced model at the measured joints with q_f = 0: its mass matrix and
         velocity terms (M_L z'' = tau_z + h there; no elastic force)."""
-        m = self.model
-        nf = m.n - self.n_joints
-        x = np.r_[angles, np.zeros(nf), rates, np.zeros(nf)]
-        M = m.mass_matrix(x[:m.n])
-        return M, M @ m.accelerations(x, np.zeros(self.n_joints))
+        nf = self.model.n - self.n_joints
+        return self.model.mass_matrix_and_velocity_terms(np.r_[angles, np.zeros(nf), rates, np.zeros(nf)])
 
     def slow_torque(self, angles, rates, terms=None) -> np.ndarray:
         """The rigid arm's computed torque (q_f = 0) for the commanded joint accelerations [N m];

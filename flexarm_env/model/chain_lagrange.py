@@ -268,6 +268,17 @@ class ChainLagrangeModel:
         zc = np.asarray(z, dtype=complex) + 1j * COMPLEX_STEP * np.eye(self.n)
         return self.mass_matrix(zc).imag / COMPLEX_STEP
 
+    def mass_matrix_and_velocity_terms(self, x) -> tuple[np.ndarray, np.ndarray]:
+        """(M_L(z), h) at state x = [z, z']: h = -dM_L/dt z' + 1/2 d(z'^T M_L z')/dz, the velocity terms
+        of Lagrange's equations (M_L z'' = tau_z + h - K z). One batched complex-step evaluation gives
+        both: its real part is M_L, its imaginary parts the derivatives."""
+        n = self.n
+        z, v = x[:n], x[n:]
+        Mc = self.mass_matrix(np.asarray(z, dtype=complex) + 1j * COMPLEX_STEP * np.eye(n))
+        dM = Mc.imag / COMPLEX_STEP  # dM[k] = dM_L/dz_k
+        h = -np.einsum("kij,k,j->i", dM, v, v) + 0.5 * np.einsum("kij,i,j->k", dM, v, v)
+        return np.ascontiguousarray(Mc[0].real), h
+
     def accelerations(self, x, tau) -> np.ndarray:
         """z'' at state x = [z, z'] under the joint torques tau (shoulder first) [N m]."""
         n = self.n
