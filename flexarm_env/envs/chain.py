@@ -163,7 +163,7 @@ class ChainEnv(Rendered, gym.Env):
             raise RuntimeError("the initial state is outside the state bounds")
         if self.render_mode == "human":
             self.render()
-        return self._observe(), self._info(0.0, "", "")
+        return self._observe(), self._info(0.0, "", "", self.simulator.constraint_residual())
 
     def step(self, action):
         nj = self.n_joints
@@ -178,18 +178,20 @@ class ChainEnv(Rendered, gym.Env):
             tau[j] = min(max(v, -1.0), 1.0) * self._max_torque[j]
         error = ""
         try:
-            self.simulator.step(tau, self._substeps)
+            code, residual = self.task.advance(self.simulator, tau, self._substeps, self._target, self._bands,
+                                               self._obs, self._terms, self._readout)
         except SimulationError as e:
             error = str(e)
+            code, residual = self._evaluate(), self.simulator.constraint_residual()
         self._steps += 1
-        code = self._evaluate()
         terminated = bool(code) or bool(error)
         penalty = self.task.termination_penalty(self._steps, self._bands) if terminated else 0.0
-        reward = -self.config.control_dt * float(self._terms.sum()) + penalty
+        reward = -self.config.control_dt * float(self._readout[-1]) + penalty  # the kernel's sum of the terms
         truncated = (not terminated) and self._steps >= self.config.horizon_steps
         if self.render_mode == "human":
             self.render()
-        return self._observe(), reward, terminated, truncated, self._info(penalty, BOUND_NAMES[code], error)
+        return (self._observe(), reward, terminated, truncated,
+                self._info(penalty, BOUND_NAMES[code], error, residual))
 
     def _evaluate(self) -> int:
         sim = self.simulator
@@ -211,7 +213,7 @@ class ChainEnv(Rendered, gym.Env):
         noise = self.np_random.normal(0.0, 1.0, k) if c.sensor_noise > 0 else np.zeros(k)
         return self.task.sensors(self._readout, sim.q, sim.qd, sim.qdd, self._target, noise).astype(np.float32)
 
-    def _info(self, penalty: float, out_of_bounds: str, error: str) -> dict:
+    def _info(self, penalty: float, out_of_bounds: str, error: str, residual: float) -> dict:
         r = self._readout
         nj = self.n_joints
         sim = self.simulator
@@ -221,7 +223,7 @@ class ChainEnv(Rendered, gym.Env):
                 "joint_rates": r[nj:2 * nj].copy(), "tip_deflections": r[2 * nj:3 * nj].copy(),
                 "tip_position": r[3 * nj:3 * nj + 2].copy(), "torques": self._torques.copy(),
                 "target": self._target.copy(), "multipliers": sim.lam.copy(),
-                "constraint_residual": sim.constraint_residual(), "settled": bool(r[3 * nj + 2])}
+                "constraint_residual": residual, "settled": bool(r[3 * nj + 2])}
         for name, value in zip(REWARD_KEYS, terms, strict=True):
             info[name] = value
         info["reward_termination"] = penalty

@@ -17,6 +17,10 @@ from typing import NamedTuple
 import numpy as np
 
 from .._jit import cached_njit
+from ..model.packing import unpack_model
+from ..simulation.integrators.arrays import StepSettings, workspace_views
+from ..simulation.layout import BAD_INPUT, OK, state_views
+from ..simulation.simulator import advance_model, residual_model
 from ..tasks.observation import ObservationSpec2, check_bounds
 from ..tasks.reach import (
     ANGLE_BAND_FRACTION,
@@ -117,7 +121,9 @@ def _joints(q, qd, arrays, readout) -> None:
 def evaluate_reach(q, qd, arrays, torques, target, bands, obs, terms, readout) -> int:
     """From the arm's (q, qd): the state observation ``obs`` (observation units, clipped to its bounds), the reward-term
     rates ``terms`` [1/s] (weights applied), the ``readout`` row (:func:`readout_names`); returns the
-    bound code (index in :data:`BOUND_NAMES`, 0: inside every bound)."""
+    bound code (index in :data:`BOUND_NAMES`, 0: inside every bound). ``arrays``: a :class:`ReachArrays`
+    or the plain tuple of its fields (what Python callers pass: numba dispatches a plain tuple faster)."""
+    arrays = ReachArrays(*arrays)
     _joints(q, qd, arrays, readout)
     nj = arrays.theta_index.shape[0]
     mi = arrays.modal_index
@@ -174,7 +180,32 @@ def evaluate_reach(q, qd, arrays, torques, target, bands, obs, terms, readout) -
     terms[3] = w[3] * torque_cost
     terms[4] = 0.0 if settled else w[4]
     readout[3 * nj + 2] = 1.0 if settled else 0.0
+    rate = 0.0
+    for k in range(terms.shape[0]):
+        rate += terms[k]
+    readout[3 * nj + 3] = rate
     return code
+
+
+@cached_njit
+def reach_advance(fb, ib, settings, n_steps, u, restart, drives, x, wf, piv, info, arrays, target, bands, obs, terms,
+                  readout):
+    """One env step in one call (for :meth:`MBDSimulator.step_with`): advance the arm as
+    :func:`~flexarm_env.simulation.simulator.advance_core` does, then, if that succeeded, evaluate the task
+    (:func:`evaluate_reach`, ``u`` the torques) and the constraint residual. Returns (status, steps done,
+    bound code, residual)."""
+    for k in range(u.shape[0]):
+        if not np.isfinite(u[k]):
+            return BAD_INPUT, 0, 0, 0.0
+    model = unpack_model(fb, ib)
+    ws = workspace_views(wf, piv, model.n, model.m, model.phibar.shape[1])
+    status, done = advance_model(model, ws, StepSettings(*settings), n_steps, u.reshape((1, u.shape[0])), restart,
+                                 drives, x, info, None, 0, False)
+    if status != OK:
+        return status, done, 0, 0.0
+    state = state_views(x, model.n, model.m)
+    code = evaluate_reach(state.q, state.qd, arrays, u, target, bands, obs, terms, readout)
+    return status, done, code, residual_model(model, x, drives[n_steps])
 
 
 class ReachTask:
@@ -221,6 +252,7 @@ class ReachTask:
         self._inv_torque = 1.0 / np.asarray(config.max_torque)
         self.readout_names = readout_names(self.joints, self.links)
         self.arrays = self._arrays(points)
+        self._arrays_tuple = tuple(self.arrays)  # what evaluate_reach is called with (dispatched faster)
 
     def _state_spec(self, system, ratio, omega, inputs: str) -> ObservationSpec2:
         nj = self.n_joints
@@ -341,7 +373,14 @@ class ReachTask:
     # -- observation, reward, bounds (compiled: evaluate_reach), sensors ---------------
     def evaluate(self, q, qd, torques, target, bands, obs, terms, readout) -> int:
         """Fill ``obs``, ``terms`` and ``readout`` (see :func:`evaluate_reach`); returns the bound code."""
-        return evaluate_reach(q, qd, self.arrays, torques, target, bands, obs, terms, readout)
+        return evaluate_reach(q, qd, self._arrays_tuple, torques, target, bands, obs, terms, readout)
+
+    def advance(self, simulator, torques, n_steps, target, bands, obs, terms, readout) -> tuple[int, float]:
+        """Step ``simulator`` ``n_steps`` with ``torques`` held and evaluate as :meth:`evaluate` does, in one
+        compiled call (:func:`reach_advance`); returns (bound code, constraint residual). Errors as
+        :meth:`MBDSimulator.step` (then nothing is evaluated)."""
+        return simulator.step_with(reach_advance, torques, n_steps, self._arrays_tuple, target, bands, obs, terms,
+                                   readout)
 
     def _tip_acceleration(self, k, q, qd, qdd) -> float:
         """Link k's tip acceleration across the link, in its frame [m/s^2] (exact for the model's kinematics)."""
@@ -385,7 +424,8 @@ class ReachTask:
 
 
 def readout_names(joints, links) -> tuple[str, ...]:
-    """The read-out row :func:`evaluate_reach` writes: joint angles, joint rates, tip deflections, tip x, y, and
-    settled (1: every joint in its band and every tip within TIP_BAND, else 0)."""
+    """The read-out row :func:`evaluate_reach` writes: joint angles, joint rates, tip deflections, tip x, y,
+    settled (1: every joint in its band and every tip within TIP_BAND, else 0) and the cost rate (the sum of
+    the reward terms [1/s], the reward being -control_dt times it)."""
     return (tuple(f"{j}_angle" for j in joints) + tuple(f"{j}_rate" for j in joints)
-            + tuple(f"{link}_tip_deflection" for link in links) + ("tip_x", "tip_y", "settled"))
+            + tuple(f"{link}_tip_deflection" for link in links) + ("tip_x", "tip_y", "settled", "cost_rate"))

@@ -352,6 +352,31 @@ class MBDSimulator:
             self._fb, self._ib, self._settings, n_steps, u, self._restart, drives,
             self._x, self._wf, self._piv, self._info,
         )
+        self._finish(status, done, u)
+
+    def step_with(self, kernel, u, n_steps: int, *args):
+        """:meth:`step` through a compiled ``kernel`` that advances the arm as :func:`advance_core` does
+        and computes more in the same call (an env's task: one dispatch per env step instead of three).
+
+        ``kernel(fb, ib, settings, n_steps, u, restart, drives, x, wf, piv, info, *args)`` returns
+        ``(status, steps done, *results)`` and must advance with :func:`advance_model`, so that it
+        computes :meth:`step`'s numbers; ``u`` must be a float64 array of ``n_inputs`` torques.
+        Returns ``results``; errors as :meth:`step` (after a failure nothing of ``results`` is returned).
+        """
+        if type(n_steps) is not int or n_steps < 0:
+            n_steps = integer("n_steps", n_steps, 0)
+        if u.shape != (self.system.n_inputs,) or u.dtype != np.float64:
+            raise ValueError(f"expected {self.system.n_inputs} joint torque(s) as float64, got {u!r}")
+        drives = self._drives(n_steps)
+        np.copyto(self._last_good, self._x)
+        result = kernel(self._fb, self._ib, self._settings, n_steps, u, self._restart, drives, self._x, self._wf,
+                        self._piv, self._info, *args)
+        self._finish(result[0], result[1], u)
+        return result[2:]
+
+    def _finish(self, status: int, done: int, u: np.ndarray) -> None:
+        """The bookkeeping after a compiled step: steps done, restart flag, Newton count; a bad input or a
+        failure raises (the state put back to the last good step)."""
         if status == BAD_INPUT:
             raise ValueError(f"joint torque must be finite, got {u.tolist()}")
         self._steps += done
