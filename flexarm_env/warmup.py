@@ -27,7 +27,9 @@ from __future__ import annotations
 import argparse
 import time
 
-__all__ = ["main", "warm", "TARGETS", "DEFAULT_TARGETS"]
+from ._jit import silence_compile_notice
+
+__all__ = ["main", "warm", "TARGETS", "DEFAULT_TARGETS", "silence_compile_notice"]
 
 INTEGRATORS = ("hht", "newmark", "generalized-alpha")
 
@@ -183,7 +185,6 @@ def main(argv=None) -> int:
         return 0
     names = list(TARGETS) if args.all else (list(dict.fromkeys(args.targets)) or list(DEFAULT_TARGETS))
 
-    from ._jit import silence_compile_notice
     from ._numba_cache import cache_folder
 
     silence_compile_notice()  # the lines below say what compiles

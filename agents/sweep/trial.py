@@ -43,9 +43,8 @@ import numpy as np
 
 import agents  # noqa: F401  (registers FlexArmResidual-v0 in the worker)
 import flexarm_env  # noqa: F401  (registers FlexArm-v0 in the worker)
-from flexarm_env._jit import silence_compile_notice
 from flexarm_env.file_lock import exclusive_lock
-from flexarm_env.warmup import warm
+from flexarm_env.warmup import silence_compile_notice, warm
 
 from ..config import ConfigError
 from ..env_ids import ONE_LINK, horizon_of

@@ -37,7 +37,7 @@ def linearize(system: MultibodySystem, q, qd, u, independent=None, drive=None):
     qd = np.asarray(qd, dtype=float)
     u = np.atleast_1d(np.asarray(u, dtype=float))
     n, m, na = system.n_coordinates, system.n_constraints, system.n_inputs
-    idx = system._indices(independent, q)
+    idx = system.coordinate_indices(independent, q)
     dep = [i for i in range(n) if i not in idx]
     if len(idx) != n - m:
         raise ValueError(f"need {n - m} independent coordinates, got {len(idx)}")

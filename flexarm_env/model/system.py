@@ -200,7 +200,8 @@ class MultibodySystem:
         dependent = set(piv[:m].tolist())
         return [i for i in range(self.n_coordinates) if i not in dependent]
 
-    def _indices(self, independent, q) -> list[int]:
+    def coordinate_indices(self, independent, q) -> list[int]:
+        """The indices of ``independent`` (names or indices; None: :meth:`independent_coordinates` at ``q``)."""
         if independent is None:
             return self.independent_coordinates(q)
         return [self.coordinate_index(c) if isinstance(c, str) else int(c) for c in independent]
@@ -215,7 +216,7 @@ class MultibodySystem:
         qd = np.array(qd, dtype=float)
         if self.n_constraints == 0:
             return q, qd
-        idx = self._indices(independent, q)
+        idx = self.coordinate_indices(independent, q)
         dep = [i for i in range(self.n_coordinates) if i not in idx]
         drive = np.zeros((self.n_drivers, 3)) if drive is None else np.asarray(drive, dtype=float).reshape(-1, 3)
         residual = np.inf

@@ -127,27 +127,27 @@ def _run_recorded(sim: MBDSimulator, torque, kind: str, n_steps: int, hold: int,
     inputs = np.empty((n_steps + 1, na))
     if kind == "constant":
         inputs[:] = _input_value(torque, 0.0, na, "the constant torque")
-        sim._advance_recorded(inputs[:n_steps], recording, 0)
+        sim.advance_recorded_checked(inputs[:n_steps], recording, 0)
     elif kind == "time" and hold == 1:
         for k in range(n_steps + 1):
             t = k * dt
             inputs[k] = _input_value(torque(t), t, na, "the torque function")
         if linear:
-            sim._advance_recorded(inputs, recording, 0, linear=True)
+            sim.advance_recorded_checked(inputs, recording, 0, linear=True)
         else:
-            sim._advance_recorded(inputs[:n_steps], recording, 0)
+            sim.advance_recorded_checked(inputs[:n_steps], recording, 0)
     elif kind == "time":  # sampled every control period, held
         for k0 in range(0, n_steps, hold):
             t = k0 * dt
             inputs[k0:k0 + hold] = _input_value(torque(t), t, na, "the torque function")
-        sim._advance_recorded(inputs[:n_steps], recording, 0)
+        sim.advance_recorded_checked(inputs[:n_steps], recording, 0)
         inputs[n_steps] = _input_value(torque(n_steps * dt), n_steps * dt, na, "the torque function")  # the last row
     else:
         for k0 in range(0, n_steps, hold):
             t = k0 * dt
             k1 = min(k0 + hold, n_steps)
             inputs[k0:k1] = _input_value(torque(t, state_of()), t, na, "the torque callable")
-            sim._advance_recorded(inputs[k0:k1], recording, k0)
+            sim.advance_recorded_checked(inputs[k0:k1], recording, k0)
         t = n_steps * dt
         inputs[n_steps] = _input_value(torque(t, state_of()), t, na, "the torque callable")
     _record_last(sim, recording, n_steps)

@@ -403,10 +403,10 @@ class MBDSimulator:
         n_steps = inputs.shape[0]
         if first_row < 0 or first_row + n_steps > recording.q.shape[0]:
             raise ValueError(f"rows {first_row}..{first_row + n_steps - 1} are outside the recording")
-        self._advance_recorded(inputs, recording, first_row)
+        self.advance_recorded_checked(inputs, recording, first_row)
 
-    def _advance_recorded(self, inputs: np.ndarray, recording: Recording, first_row: int,
-                          linear: bool = False) -> None:
+    def advance_recorded_checked(self, inputs: np.ndarray, recording: Recording, first_row: int,
+                                 linear: bool = False) -> None:
         """:meth:`advance_recorded` on inputs already checked (finite, (steps, n_inputs) floats);
         ``linear``: the inputs are samples at the step boundaries (one row more than steps)."""
         n_steps = inputs.shape[0] - 1 if linear else inputs.shape[0]
