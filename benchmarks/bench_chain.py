@@ -11,7 +11,8 @@ skipped. One FlexArm2-v0 step is 5 simulator steps of 2 ms of the 10-coordinate,
 multibody DAE (HHT, Newton) and the compiled task; one FlexArm3-v0 step the same on 15
 coordinates and 6 constraints. The goals: FlexArm2-v0 at least 1x Acrobot-v1, FlexArm3-v0 at
 least 0.5x, composite control at most 20 % of its env's step (the last table: the median time
-of the controller's ``predict`` over an episode against the env's ``step``).
+of the controller's ``predict`` over the first 300 steps of the move against the env's ``step``,
+and the ratio of their totals, which counts the fast gains the schedule computes on the way).
 """
 
 from __future__ import annotations
@@ -46,8 +47,9 @@ def batched_rate(env_id: str, num_envs: int, seconds: float = 1.0) -> float:
     return steps * num_envs / (time.perf_counter() - t0)
 
 
-def controller_cost(env_id: str, name: str = "composite", steps: int = 300) -> tuple[float, float]:
-    """(median seconds of the controller's predict, median seconds of the env's step) over ``steps`` steps."""
+def controller_cost(env_id: str, name: str = "composite", steps: int = 300) -> tuple[float, float, float]:
+    """(median seconds of the controller's predict, median seconds of the env's step, ratio of their totals)
+    over ``steps`` steps from a fresh controller (the total counts the fast gains scheduled on the way)."""
     env = gym.make(env_id)
     controller = make_controller(name, env)
     obs, _ = env.reset(seed=0)
@@ -62,7 +64,7 @@ def controller_cost(env_id: str, name: str = "composite", steps: int = 300) -> t
         step.append(t2 - t1)
         if terminated or truncated:
             obs, _ = env.reset()
-    return float(np.median(control)), float(np.median(step))
+    return float(np.median(control)), float(np.median(step)), float(np.sum(control) / np.sum(step))
 
 
 def main(argv=None):
@@ -87,10 +89,11 @@ def main(argv=None):
         single = rates[:, [c for c, _ in cases].index(env_id)]
         print(f"{env_id + ' batched, N = 256 (env-steps/s)':42s} {np.median(batched[:, j]):9.0f} "
               f"{np.median(batched[:, j] / acrobot):14.2f}   ({np.median(batched[:, j] / single):.1f}x the single env)")
-    print(f"\n{'composite control':42s} {'predict [ms]':>12s} {'env step [ms]':>14s} {'ratio':>7s}")
+    print(f"\n{'composite control, first 300 steps':42s} {'predict [ms]':>12s} {'env step [ms]':>14s} {'ratio':>7s} "
+          f"{'ratio of totals':>16s}")
     for env_id in CHAINS:
-        control, step = controller_cost(env_id)
-        print(f"{env_id:42s} {1e3 * control:12.3f} {1e3 * step:14.3f} {control / step:7.2f}")
+        control, step, totals = controller_cost(env_id)
+        print(f"{env_id:42s} {1e3 * control:12.3f} {1e3 * step:14.3f} {control / step:7.2f} {totals:16.2f}")
     return rates
 
 

@@ -49,6 +49,7 @@ import numpy as np
 
 from flexarm_env.model.chain import as_chain, chain_arm
 from flexarm_env.model.chain_lagrange import ChainLagrangeModel
+from flexarm_env.model.chain_projection import RigidChainTerms
 from flexarm_env.tasks.reach import DEFAULT_ARM, REACH_ARMS
 from flexarm_env.validation import real, time_step
 
@@ -281,13 +282,14 @@ class ChainComposite(ChainController):
         self.R = np.diag([real(f"R[{j}]", r, 0.0, low_open=True) for j, r in enumerate(weights)])
         self._gains = {}
         self.last_split = (np.zeros(nj), np.zeros(nj))
+        self.rigid = RigidChainTerms(self.params)  # M_L and h at q_f = 0, from the compiled multibody kernel
 
     def _blocks(self, scheduled):
         """The compliance's blocks at the joint angles beyond the shoulder ``scheduled`` (q_f = 0)."""
         nj = self.n_joints
-        z = np.zeros(self.model.n)
-        z[1:nj] = scheduled
-        P = np.linalg.inv(self.model.mass_matrix(z))
+        angles = np.zeros(nj)
+        angles[1:] = scheduled
+        P = np.linalg.inv(self.rigid.terms(angles, np.zeros(nj))[0])
         return P[:nj, :nj], P[:nj, nj:], P[nj:, :nj], P[nj:, nj:]
 
     def fast_gain(self, scheduled) -> np.ndarray:
@@ -308,9 +310,9 @@ class ChainComposite(ChainController):
 
     def _rigid_terms(self, angles, rates):
         """(M_L, h) of the reduced model at the measured joints with q_f = 0: its mass matrix and
-        velocity terms (M_L z'' = tau_z + h there; no elastic force)."""
-        nf = self.model.n - self.n_joints
-        return self.model.mass_matrix_and_velocity_terms(np.r_[angles, np.zeros(nf), rates, np.zeros(nf)])
+        velocity terms (M_L z'' = tau_z + h there; no elastic force), projected from the multibody
+        model (:class:`~flexarm_env.model.chain_projection.RigidChainTerms`: the reduced model's to 1e-14)."""
+        return self.rigid.terms(angles, rates)
 
     def slow_torque(self, angles, rates, terms=None) -> np.ndarray:
         """The rigid arm's computed torque (q_f = 0) for the commanded joint accelerations [N m];
