@@ -22,7 +22,7 @@ $(STAMP): $(PY) pyproject.toml
 
 # Compile (or load) the simulator kernels once, with a message, before the jobs that use them.
 warmup: $(STAMP)
-	$(VENV)/bin/flexarm warmup
+	$(VENV)/bin/flexarm warmup --jobs 2
 
 # The paper's example, the two-link arm's controllers, then the shipped agents next to the
 # classical baselines (no training).

@@ -25,6 +25,9 @@ model       the model's read-outs the controllers use: mass matrix, generalized 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import subprocess
+import sys
 import time
 
 from ._jit import silence_compile_notice
@@ -119,14 +122,30 @@ TARGETS = {
 DEFAULT_TARGETS = ("env", "vector", "simulate", "chain")
 
 
-def warm(names=DEFAULT_TARGETS, report=None) -> dict:
+#: Rough cold compile time of each target [s] (this machine), to split them between parallel jobs.
+COLD_SECONDS = {"env": 30, "vector": 32, "simulate": 12, "sensors": 10, "model": 8, "chain": 46}
+
+
+def split_targets(names, jobs: int) -> list[list[str]]:
+    """``names`` in at most ``jobs`` groups of about equal cold compile time (longest first, each to the
+    lightest group), each group in the order given; empty groups are dropped."""
+    groups = [[] for _ in range(max(1, jobs))]
+    load = [0.0] * len(groups)
+    for name in sorted(names, key=lambda n: -COLD_SECONDS.get(n, 10)):
+        k = load.index(min(load))
+        groups[k].append(name)
+        load[k] += COLD_SECONDS.get(name, 10)
+    return [[n for n in names if n in g] for g in groups if g]
+
+
+def warm(names=DEFAULT_TARGETS, report=None, lock: bool = True) -> dict:
     """Run the warm-up targets ``names`` under the cache folder's compile lock.
 
     Concurrent processes on one machine (sweep workers, parallel test runs) compile once: the
     first holds :func:`flexarm_env._numba_cache.compile_lock` while it compiles and saves, the
     others wait and then load the saved kernels. ``report(name, description, seconds,
     compiled, loaded, note)`` is called after each target. Returns ``{"waited_s", "compiled",
-    "loaded"}``.
+    "loaded"}``. ``lock=False``: the caller holds the lock (the parent of parallel jobs).
     """
     from ._jit import compile_counts
     from ._numba_cache import compile_lock
@@ -135,7 +154,7 @@ def warm(names=DEFAULT_TARGETS, report=None) -> dict:
     if unknown:
         raise ValueError(f"unknown warm-up target(s) {', '.join(map(repr, unknown))}; choose from {', '.join(TARGETS)}")
     compiled_total = loaded_total = 0
-    with compile_lock() as waited:
+    with compile_lock() if lock else contextlib.nullcontext(0.0) as waited:
         for name in names:
             runner, description = TARGETS[name]
             compiled0, loaded0 = compile_counts()
@@ -159,7 +178,25 @@ def _parser() -> argparse.ArgumentParser:
                         help=f"what to warm up: {', '.join(TARGETS)} (default: {', '.join(DEFAULT_TARGETS)})")
     parser.add_argument("--all", action="store_true", help="every target (default: off)")
     parser.add_argument("--list", action="store_true", help="list the targets and exit (default: off)")
+    parser.add_argument("--jobs", type=int, default=1, metavar="N",
+                        help="compile the targets in N processes at once, one per core (default: 1)")
+    parser.add_argument("--unlocked", action="store_true",
+                        help="do not take the cache's compile lock: its holder runs this process (what --jobs "
+                             "starts; default: off)")
     return parser
+
+
+def _parallel(names, jobs: int) -> int:
+    """Run ``names`` split between ``jobs`` child processes under this process's compile lock; the
+    children print their own lines. Returns the worst exit code."""
+    from ._numba_cache import compile_lock
+
+    groups = split_targets(names, jobs)
+    print(f"flexarm warmup: {len(groups)} processes: {' | '.join(' '.join(g) for g in groups)}", flush=True)
+    with compile_lock():
+        children = [subprocess.Popen([sys.executable, "-m", "flexarm_env.warmup", "--unlocked", *group])
+                    for group in groups]
+        return max(child.wait() for child in children)
 
 
 def main(argv=None) -> int:
@@ -184,19 +221,25 @@ def main(argv=None) -> int:
             print(f"{name:10s} {description}{'' if name in DEFAULT_TARGETS else '  (--all)'}")
         return 0
     names = list(TARGETS) if args.all else (list(dict.fromkeys(args.targets)) or list(DEFAULT_TARGETS))
+    if args.jobs < 1:
+        parser.error(f"--jobs must be at least 1, got {args.jobs}")
+    start = time.perf_counter()
+    if args.jobs > 1 and len(names) > 1:
+        code = _parallel(names, args.jobs)
+        print(f"flexarm warmup: done in {time.perf_counter() - start:.1f} s")
+        return code
 
     from ._numba_cache import cache_folder
 
     silence_compile_notice()  # the lines below say what compiles
     folder = cache_folder()
     print(f"flexarm warmup: numba cache {folder or '(none: no writable folder, compiling in memory)'}")
-    start = time.perf_counter()
 
     def report(name, description, seconds, compiled, loaded, note):
         print(f"  {name:10s} {description} {seconds:6.1f} s  compiled {compiled}, loaded {loaded} ({note})",
               flush=True)
 
-    done = warm(names, report)
+    done = warm(names, report, lock=not args.unlocked)
     waited = f" (waited {done['waited_s']:.1f} s for another process compiling)" if done["waited_s"] > 0.5 else ""
     print(f"flexarm warmup: done in {time.perf_counter() - start:.1f} s{waited}")
     return 0

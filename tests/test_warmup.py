@@ -25,3 +25,24 @@ def test_warmup_rejects_an_unknown_target(capsys):
         main(["no-such-target"])
     assert exit_info.value.code == 2
     assert "no-such-target" in capsys.readouterr().err
+
+
+def test_the_targets_split_into_groups_of_about_equal_compile_time():
+    from flexarm_env.warmup import COLD_SECONDS, split_targets
+
+    groups = split_targets(list(DEFAULT_TARGETS), 2)
+    assert sorted(n for g in groups for n in g) == sorted(DEFAULT_TARGETS) and len(groups) == 2
+    loads = [sum(COLD_SECONDS[n] for n in g) for g in groups]
+    assert max(loads) - min(loads) <= max(COLD_SECONDS[n] for n in DEFAULT_TARGETS)
+    assert split_targets(["simulate"], 4) == [["simulate"]]
+    assert set(TARGETS) == set(COLD_SECONDS)
+
+
+def test_warmup_in_two_processes_runs_every_target_once(capfd):
+    assert main(["--jobs", "2", "simulate", "model"]) == 0
+    out = capfd.readouterr().out
+    assert "2 processes: " in out
+    assert sum(line.strip().startswith(("simulate", "model")) for line in out.splitlines()) == 2
+    with pytest.raises(SystemExit) as exit_info:
+        main(["--jobs", "0"])
+    assert exit_info.value.code == 2
