@@ -160,6 +160,7 @@ def link_tip_bodies(params) -> tuple[tuple[float, float], ...]:
         for j in range(k + 1, n):
             m, L = masses[j], p.lengths[j]
             mass += m
+            # (at d = 0 written as m L^2 / 3: the two-link arm's basis, to the last bit)
             inertia += m * (d * d + d * L + L**2 / 3) if d else m * L**2 / 3
             d += L
             if j < n - 1:

@@ -263,11 +263,6 @@ class ChainLagrangeModel:
             M += np.swapaxes(J, -1, -2) @ link.frame_mass_matrix(alpha, q) @ J
         return M
 
-    def _mass_matrix_derivatives(self, z) -> np.ndarray:
-        """dM_L/dz_k, (n, n, n), by complex steps (all n in one batched evaluation)."""
-        zc = np.asarray(z, dtype=complex) + 1j * COMPLEX_STEP * np.eye(self.n)
-        return self.mass_matrix(zc).imag / COMPLEX_STEP
-
     def mass_matrix_and_velocity_terms(self, x) -> tuple[np.ndarray, np.ndarray]:
         """(M_L(z), h) at state x = [z, z']: h = -dM_L/dt z' + 1/2 d(z'^T M_L z')/dz, the velocity terms
         of Lagrange's equations (M_L z'' = tau_z + h - K z). One batched complex-step evaluation gives
@@ -281,13 +276,8 @@ class ChainLagrangeModel:
 
     def accelerations(self, x, tau) -> np.ndarray:
         """z'' at state x = [z, z'] under the joint torques tau (shoulder first) [N m]."""
-        n = self.n
-        z, v = x[:n], x[n:]
-        M = self.mass_matrix(z)
-        dM = self._mass_matrix_derivatives(z)  # dM[k] = dM_L/dz_k
-        Mdot_v = np.einsum("kij,k,j->i", dM, v, v)
-        dT = 0.5 * np.einsum("kij,i,j->k", dM, v, v)
-        f = -Mdot_v + dT - self.K @ z
+        M, f = self.mass_matrix_and_velocity_terms(x)
+        f = f - self.K @ x[:self.n]
         f[:self.n_links] += tau
         return np.linalg.solve(M, f)
 

@@ -23,6 +23,7 @@ from flexarm_env.model.chain import chain_arm, chain_readouts, joint_names, link
 from flexarm_env.model.chain_lagrange import ChainLagrangeModel
 from flexarm_env.model.parameters import MAX_MODES
 
+from .chain_checks import check_accelerations_at_random_states, random_state
 from .frame_fe import chain_frequencies
 from .linearised import multibody_frequencies
 
@@ -140,34 +141,9 @@ CASES = [
 ]
 
 
-def _random_state(model, rng):
-    nm = model.n - model.n_links
-    return np.r_[rng.uniform(-np.pi, np.pi, model.n_links), rng.normal(size=nm) * 0.02,
-                 rng.normal(size=model.n_links) * 2.0, rng.normal(size=nm) * 0.3]
-
-
 @pytest.mark.parametrize("params", CASES, ids=["three-link", "no-stiffening", "modes-3-1-2", "other-arm"])
 def test_accelerations_equal_the_multibody_models_at_random_states(params, rng):
-    model, system = ChainLagrangeModel(params), chain_arm(params)
-    modal = [system.coordinate_index(c) for c in model._modal_names()]
-    thetas = [system.coordinate_index(f"link{k + 1}.theta") for k in range(3)]
-    slices = [np.array(modal)[sl.start - 3:sl.stop - 3] for sl in model.modal_slices]
-    for _ in range(4):
-        x = _random_state(model, rng)
-        tau = rng.normal(size=3)
-        q, qd = model.multibody_state(system, x)
-        assert system.constraints(q) == pytest.approx(0.0, abs=1e-12)
-        np.testing.assert_allclose(model.reduced_state(system, q, qd), x, atol=1e-13)
-        a, _ = system.consistent_accelerations(q, qd, tau)
-        # joint k's angle is theta_k - theta_{k-1} - psi_{k-1}^T q_{k-1} (linear in the coordinates)
-        joints = [a[thetas[0]]] + [a[thetas[k]] - a[thetas[k - 1]] - model.links[k - 1].slope @ a[slices[k - 1]]
-                                   for k in (1, 2)]
-        z_dd = np.r_[joints, a[modal]]
-        expected = model.accelerations(x, tau)
-        np.testing.assert_allclose(z_dd, expected, rtol=0, atol=1e-12 * np.abs(expected).max())
-        momentum, kinetic, strain = system.momentum_and_energy(q, qd)
-        assert model.angular_momentum(x) == pytest.approx(momentum, rel=1e-12)
-        assert model.energy(x) == pytest.approx((kinetic, strain), rel=1e-12)
+    check_accelerations_at_random_states(params, rng)
 
 
 def test_the_frame_maps_their_jacobians_and_the_read_outs_agree(rng):
@@ -175,7 +151,7 @@ def test_the_frame_maps_their_jacobians_and_the_read_outs_agree(rng):
     readouts = chain_readouts(system)
     n = model.n
     for _ in range(3):
-        x = _random_state(model, rng)
+        x = random_state(model, rng)
         z = x[:n]
         for k, J in enumerate(model.frame_jacobians(z)):
             np.testing.assert_allclose(J, model.frame_jacobian_by_complex_step(z, k), atol=1e-15)

@@ -12,6 +12,8 @@ from flexarm_env.model.arms import TwoLinkParameters
 from flexarm_env.model.chain import chain_arm, chain_readouts
 from flexarm_env.model.chain_lagrange import ChainLagrangeModel
 
+from .chain_checks import check_accelerations_at_random_states, random_state
+
 # the paper's arm has no stator inertia: its basis warning is tested once, in test_two_link.py
 pytestmark = pytest.mark.filterwarnings("ignore::flexarm_env.errors.ModeBasisWarning")
 
@@ -23,33 +25,9 @@ CASES = [
 ]
 
 
-def _random_state(model, rng):
-    n1, n2 = model.n_modes
-    return np.r_[rng.uniform(-np.pi, np.pi, 2), rng.normal(size=n1 + n2) * 0.02,
-                 rng.normal(size=2) * 2.0, rng.normal(size=n1 + n2) * 0.3]
-
-
 @pytest.mark.parametrize("params", CASES, ids=["paper", "no-stiffening", "stator", "other-arm"])
 def test_accelerations_equal_the_multibody_models_at_random_states(params, rng):
-    model, system = ChainLagrangeModel(params), chain_arm(params)
-    modal = [system.coordinate_index(c) for c in model._modal_names()]
-    i1, i2 = system.coordinate_index("link1.theta"), system.coordinate_index("link2.theta")
-    for _ in range(4):
-        x = _random_state(model, rng)
-        tau = rng.normal(size=2)
-        q, qd = model.multibody_state(system, x)
-        assert system.constraints(q) == pytest.approx(0.0, abs=1e-12)
-        np.testing.assert_allclose(model.reduced_state(system, q, qd), x, atol=1e-13)
-        a, _ = system.consistent_accelerations(q, qd, tau)
-        # z'' of the multibody accelerations: the elbow angle is theta_2 - theta_1 - psi_1^T q_1 (linear in q)
-        elbow = a[i2] - a[i1] - model.links[0].slope @ a[modal[:model.n_modes[0]]]
-        z_dd = np.r_[a[i1], elbow, a[modal]]
-        expected = model.accelerations(x, tau)
-        np.testing.assert_allclose(z_dd, expected, rtol=0, atol=1e-12 * np.abs(expected).max())
-        # the same energy and angular momentum
-        momentum, kinetic, strain = system.momentum_and_energy(q, qd)
-        assert model.angular_momentum(x) == pytest.approx(momentum, rel=1e-12)
-        assert model.energy(x) == pytest.approx((kinetic, strain), rel=1e-12)
+    check_accelerations_at_random_states(params, rng)
 
 
 def test_the_frame_map_its_jacobian_and_the_read_outs_agree(rng):
@@ -57,7 +35,7 @@ def test_the_frame_map_its_jacobian_and_the_read_outs_agree(rng):
     model, system = ChainLagrangeModel(params), chain_arm(params)
     readouts = chain_readouts(system)
     for _ in range(3):
-        x = _random_state(model, rng)
+        x = random_state(model, rng)
         z = x[:model.n]
         np.testing.assert_allclose(model.frame_jacobians(z)[1], model.frame_jacobian_by_complex_step(z, 1),
                                    atol=1e-15)

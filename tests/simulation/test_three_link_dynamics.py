@@ -15,7 +15,9 @@ from scipy.integrate import solve_ivp
 from flexarm_env.model import THREE_LINK
 from flexarm_env.model.chain import chain_arm, chain_readouts
 from flexarm_env.model.chain_lagrange import ChainLagrangeModel
-from flexarm_env.simulation import MBDSimulator, simulate
+from flexarm_env.simulation import simulate
+
+from .free_motion import free_motion_errors
 
 PERIOD, T_FINAL = 1.5, 2.0
 JOINTS = THREE_LINK.joints
@@ -88,20 +90,6 @@ def test_multibody_matches_the_lagrange_ode_at_second_order(stiffening):
         _second_order(errors, integrator, steps, 3.5 if stiffening or integrator == "newmark" else 3.2)
 
 
-def _free_motion_errors(system, q0, qd0, integrator, dt, t_final=2.0):
-    """The relative errors of angular momentum and energy every 10 ms of a free motion."""
-    sim = MBDSimulator(system, integrator, dt=dt)
-    sim.reset(q0, qd0)
-    h0, k0, s0 = system.momentum_and_energy(sim.q, sim.qd)
-    momentum, energy = [], []
-    for _ in range(round(t_final / 0.01)):
-        sim.step([0.0, 0.0, 0.0], round(0.01 / dt))
-        h, k, s = system.momentum_and_energy(sim.q, sim.qd)
-        momentum.append(h / h0 - 1)
-        energy.append((k + s) / (k0 + s0) - 1)
-    return np.array(momentum), np.array(energy)
-
-
 #: a tumbling free motion: the joints at (0, 0.8, -0.6) rad turning at (1.5, -2, 1) rad/s, every link bent
 FREE_START = np.r_[0.0, 0.8, -0.6, 0.01, -0.001, 0.004, 0.0005, 0.002, -0.0003,
                    1.5, -2.0, 1.0, 0.0, 0.0, 0.05, 0.0, -0.1, 0.0]
@@ -113,13 +101,13 @@ def test_free_motion_conserves_angular_momentum_and_energy():
     1.8e-7 at 1 / 0.5 ms; HHT dissipates (energy -1.2e-5 at 1 ms)."""
     model, system = ChainLagrangeModel(THREE_LINK), chain_arm(THREE_LINK)
     q0, qd0 = model.multibody_state(system, FREE_START)
-    (h1, e1), (h2, e2) = (_free_motion_errors(system, q0, qd0, "newmark", dt) for dt in (1e-3, 5e-4))
+    (h1, e1), (h2, e2) = (free_motion_errors(system, q0, qd0, "newmark", dt) for dt in (1e-3, 5e-4))
     assert np.abs(h1).max() < 3e-7 and np.abs(e1).max() < 9e-7
     assert np.abs(h1).max() / np.abs(h2).max() > 3.5 and np.abs(e1).max() / np.abs(e2).max() > 3.5  # second order
     assert e1[-1] / e2[-1] == pytest.approx(4.0, rel=0.05)  # at the end too: an O(dt^2) offset, nothing else
     half = len(e1) // 2
     assert np.abs(e1[half:]).max() <= np.abs(e1[:half]).max()  # no drift: the second second's no worse
-    h, e = _free_motion_errors(system, q0, qd0, "hht", 1e-3)
+    h, e = free_motion_errors(system, q0, qd0, "hht", 1e-3)
     assert np.abs(h).max() < 1e-5 and np.abs(e).max() < 2e-5 and e[-1] < 0  # HHT dissipates, a little
     assert np.abs(e[half:]).max() > np.abs(e[:half]).max()  # and keeps on
     # the Lagrange ODE itself, over the first second

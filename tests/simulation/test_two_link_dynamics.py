@@ -13,7 +13,9 @@ import pytest
 from flexarm_env.model.arms import TwoLinkParameters
 from flexarm_env.model.chain import chain_arm, chain_readouts
 from flexarm_env.model.chain_lagrange import ChainLagrangeModel
-from flexarm_env.simulation import MBDSimulator, simulate
+from flexarm_env.simulation import simulate
+
+from .free_motion import free_motion_errors
 
 # the paper's arm has no stator inertia: its basis warning is tested once, in test_two_link.py
 pytestmark = pytest.mark.filterwarnings("ignore::flexarm_env.errors.ModeBasisWarning")
@@ -63,15 +65,7 @@ def test_multibody_matches_the_lagrange_ode_at_second_order(stiffening):
 
 def _free_motion_errors(system, q0, qd0, integrator, dt, t_final=2.0):
     """Largest relative errors of angular momentum and energy over a free motion, and the final energy error."""
-    sim = MBDSimulator(system, integrator, dt=dt)
-    sim.reset(q0, qd0)
-    h0, k0, s0 = system.momentum_and_energy(sim.q, sim.qd)
-    momentum, energy = [], []
-    for _ in range(round(t_final / 0.01)):
-        sim.step([0.0, 0.0], round(0.01 / dt))
-        h, k, s = system.momentum_and_energy(sim.q, sim.qd)
-        momentum.append(h / h0 - 1)
-        energy.append((k + s) / (k0 + s0) - 1)
+    momentum, energy = free_motion_errors(system, q0, qd0, integrator, dt, t_final)
     return np.abs(momentum).max(), np.abs(energy).max(), energy[-1]
 
 
