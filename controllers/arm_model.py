@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from flexarm_env.model import JOINT, ArmParameters, one_link_arm
+from flexarm_env.model import ArmParameters, chain_arm
+from flexarm_env.model.chain import joint_names
 
 __all__ = ["ArmModel"]
 
@@ -22,9 +23,9 @@ class ArmModel:
     are all modal coordinates of the system.
     """
 
-    def __init__(self, params: ArmParameters = ArmParameters(), system=None, joint: str = JOINT):
+    def __init__(self, params: ArmParameters = ArmParameters(), system=None, joint: str = joint_names(1)[0]):
         self.params = params
-        self.system = one_link_arm(params) if system is None else system
+        self.system = chain_arm(params) if system is None else system
         s = self.system
         self.n = s.n_coordinates
         self.i_theta = s.rotation_index(s.joint_bodies(joint)[1])

@@ -81,15 +81,15 @@ def _model() -> str:
     import numpy as np
 
     from .model import ArmParameters
-    from .model.arm import BEAM, one_link_arm
+    from .model.chain import chain_arm
     from .model.linearize import linearize
 
     params = ArmParameters()
-    system = one_link_arm(params)
+    system = chain_arm(params)
     q, qd = system.assemble(np.zeros(system.n_coordinates), np.zeros(system.n_coordinates))
     system.mass_matrix(q)
     system.generalized_force(np.ones(system.n_inputs))
-    system.point_position(BEAM, params.length, q)
+    system.point_position(params.chain().links[0], params.length, q)
     system.momentum_and_energy(q, qd)
     linearize(system, q, qd, np.zeros(system.n_inputs))
     return "read-outs, linearize"

@@ -15,7 +15,8 @@ import math
 
 import numpy as np
 
-from ..model.parameters import PARAMETER_RANGES, ArmParameters
+from ..model.arms import ArmParameters
+from ..model.parameters import PARAMETER_RANGES
 from ..simulation import ODE_METHODS, make_integrator
 from ..tasks.limits import TORQUE_RANGE
 from ..tasks.slew import ANGLE_ERROR_BOUND, DEFAULT_CONTROL_DT, DEFAULT_HORIZON, DEFAULT_MAX_TORQUE

@@ -1,5 +1,11 @@
 """The published arms, each one description of :class:`~flexarm_env.model.chain.ChainParameters`.
 
+* :class:`ArmParameters`: the one-link arm of Elbadawy and Mehrez (section 4), the numerical
+  example of the paper: a hub of inertia ``J_h`` pinned to the ground and driven by the joint
+  torque, a uniform Euler-Bernoulli beam clamped to the hub, a payload (mass ``M_p``, rotary
+  inertia ``J_p``) fixed to the beam tip, in the horizontal plane (no gravity);
+  :meth:`ArmParameters.chain` gives its one-link chain. Variants are made with
+  :func:`dataclasses.replace`: ``dataclasses.replace(ArmParameters(), payload_mass=0.3)``.
 * :class:`TwoLinkParameters`: the two-link arm of De Luca and Siciliano (IEEE Trans. SMC 21(4),
   1991), in its paper's named fields; :meth:`TwoLinkParameters.chain` gives its chain. Its link
   frequencies, with the paper's bases, are 0.48 and 1.80 Hz (link 1), 2.18 and 15.91 Hz (link 2).
@@ -15,10 +21,66 @@ from __future__ import annotations
 import dataclasses
 import math
 
+from ..validation import flag, integer, real
 from .chain import ChainParameters
-from .parameters import MAX_MODES
+from .parameters import MAX_MODES, PARAMETER_RANGES
 
-__all__ = ["TwoLinkParameters", "THREE_LINK"]
+__all__ = ["ArmParameters", "TwoLinkParameters", "THREE_LINK"]
+
+
+@dataclasses.dataclass(frozen=True)
+class ArmParameters:
+    """Parameters of the one-link flexible arm; defaults are the paper's example.
+
+    Attributes are in SI units. ``n_modes`` clamped-mass assumed modes describe the beam
+    deflection; ``damping_ratio`` adds modal viscous damping
+    ``C_ff = diag(2 zeta omega_i m_i)`` in the clamped-mass modes (omega_i, m_i: natural
+    frequency and modal mass of the beam clamped at the hub).
+    ``geometric_stiffening`` keeps the axial foreshortening of the bent beam in the
+    kinetic energy (centrifugal stiffening); ``False`` gives the paper's linear-elastic
+    floating-frame model. Each number must lie in its :data:`PARAMETER_RANGES` entry
+    (``ValueError`` naming the field and the value otherwise); numpy scalars are accepted
+    and stored as Python numbers.
+    """
+
+    beam_mass: float = 0.2  # [kg] M, uniform beam
+    length: float = 1.2  # [m] L
+    flexural_rigidity: float = 60.0  # [N m^2] EI
+    payload_mass: float = 0.1  # [kg] M_p, at the tip
+    payload_inertia: float = 0.001  # [kg m^2] J_p, about the tip
+    hub_inertia: float = 0.5  # [kg m^2] J_h, about the joint axis
+    n_modes: int = 2  # [-] assumed modes, 1..MAX_MODES
+    damping_ratio: float = 0.0  # [-] modal damping ratio zeta
+    geometric_stiffening: bool = True  # foreshortening (centrifugal stiffening) on
+
+    def __post_init__(self) -> None:
+        # Store plain Python numbers (np.float32 or np.int64 inputs are accepted).
+        for name, (low, high, unit) in PARAMETER_RANGES.items():
+            object.__setattr__(self, name, real(f"ArmParameters.{name}", getattr(self, name), low, high, unit=unit))
+        object.__setattr__(self, "n_modes", integer("ArmParameters.n_modes", self.n_modes, 1, MAX_MODES))
+        object.__setattr__(
+            self, "geometric_stiffening", flag("ArmParameters.geometric_stiffening", self.geometric_stiffening)
+        )
+
+    @property
+    def linear_density(self) -> float:
+        """Mass per unit length rho*A [kg/m]."""
+        return self.beam_mass / self.length
+
+    @property
+    def rigid_inertia(self) -> float:
+        """Inertia about the joint of the rigid arm, J_h + M L^2/3 + M_p L^2 + J_p [kg m^2]."""
+        L = self.length
+        return self.hub_inertia + self.beam_mass * L**2 / 3 + self.payload_mass * L**2 + self.payload_inertia
+
+    def chain(self) -> ChainParameters:
+        """The same arm as a one-link :class:`~flexarm_env.model.chain.ChainParameters` (the beam is
+        link 1: its density ``beam_mass / length``)."""
+        return ChainParameters(
+            lengths=(self.length,), densities=(self.linear_density,), flexural_rigidities=(self.flexural_rigidity,),
+            hub_inertia=self.hub_inertia, joint_masses=(), rotor_inertias=(), stator_inertias=(),
+            payload_mass=self.payload_mass, payload_inertia=self.payload_inertia, n_modes=(self.n_modes,),
+            geometric_stiffening=self.geometric_stiffening, damping_ratios=(self.damping_ratio,))
 
 
 @dataclasses.dataclass(frozen=True)

@@ -31,7 +31,7 @@ from .assembly import Assembly
 from .beam import BeamModes, clamped_mass_modes
 from .bodies import FlexibleBeam, RigidBody
 from .joints import GROUND, Revolute, Weld
-from .parameters import MAX_MODES
+from .parameters import MAX_MODES, PARAMETER_RANGES
 from .system import MultibodySystem
 
 __all__ = ["ChainParameters", "MAX_LINKS", "joint_names", "link_names", "link_tip_bodies", "link_mode_bases",
@@ -41,6 +41,8 @@ __all__ = ["ChainParameters", "MAX_LINKS", "joint_names", "link_names", "link_ti
 MAX_LINKS = 6
 #: The revolute joints' names, from the ground out (``joint{k}`` beyond the third).
 JOINT_NAMES = ("shoulder", "elbow", "wrist")
+#: Largest modal damping ratio: ten times critical, as :data:`~flexarm_env.model.parameters.PARAMETER_RANGES`.
+MAX_DAMPING_RATIO = PARAMETER_RANGES["damping_ratio"][1]
 #: Ranges of the per-link and per-joint numbers: lengths, densities and rigidities positive.
 _POSITIVE = ("lengths", "densities", "flexural_rigidities")
 _PER_JOINT = ("joint_masses", "rotor_inertias", "stator_inertias")
@@ -90,6 +92,7 @@ class ChainParameters:
     payload_inertia: float  # [kg m^2] about its centre, at the last link's tip
     n_modes: tuple[int, ...]  # clamped-mass modes per link
     geometric_stiffening: bool = True
+    damping_ratios: tuple[float, ...] | None = None  # [-] modal damping ratio zeta per link; None: undamped
 
     def __post_init__(self):
         lengths = self.lengths
@@ -110,6 +113,10 @@ class ChainParameters:
         if not isinstance(self.geometric_stiffening, (bool, np.bool_)):
             raise ValueError(f"geometric_stiffening must be True or False, got {self.geometric_stiffening!r}")
         object.__setattr__(self, "geometric_stiffening", bool(self.geometric_stiffening))
+        zeta = (0.0,) * n if self.damping_ratios is None else _numbers("damping_ratios", self.damping_ratios, n, False)
+        if any(z > MAX_DAMPING_RATIO for z in zeta):
+            raise ValueError(f"damping_ratios must each be at most {MAX_DAMPING_RATIO:g}, got {zeta!r}")
+        object.__setattr__(self, "damping_ratios", zeta)
 
     @property
     def n_links(self) -> int:
@@ -194,17 +201,26 @@ def link_mode_bases(params) -> tuple[BeamModes, ...]:
         p.lengths, p.densities, p.flexural_rigidities, p.n_modes, link_tip_bodies(p), strict=True))
 
 
-def chain_assembly(params) -> Assembly:
+def chain_assembly(params, basis=None, drivers: tuple[str, ...] = ()) -> Assembly:
     """Hub 1 - link 1 - (stator | rotor - link k)... - payload (see the module docstring).
 
-    Warns as :func:`link_mode_bases` does for a joint without a stator inertia.
+    Each link's clamped-mass modes take as tip body :func:`link_tip_bodies` of ``basis`` (an
+    arm description with as many links; default: ``params``): keeping one basis while the
+    payload varies (domain randomisation, payload sweeps) keeps the modal coordinates
+    comparable between payloads, and any admissible basis converges to the same physics as
+    modes are added. ``drivers``: joints (of :func:`joint_names`) whose angle is prescribed (a
+    driving constraint) instead of actuated. Warns as :func:`link_mode_bases` does for a joint
+    without a stator inertia.
     """
     p = as_chain(params)
+    b = p if basis is None else as_chain(basis)
+    if b.n_links != p.n_links:
+        raise ValueError(f"basis has {b.n_links} links; the arm has {p.n_links}")
     _warn_if_poor_basis(p)
     links, joints = p.links, p.joints
     bodies = [RigidBody("hub1", 0.0, p.hub_inertia)]
     connections = [Revolute(joints[0], GROUND, "hub1"), Weld("clamp1", "hub1", links[0], (0.0, 0.0), 0.0)]
-    tip_bodies = link_tip_bodies(p)
+    tip_bodies = link_tip_bodies(b)
     for k, link in enumerate(links):
         if k:
             stator, rotor = f"stator{k + 1}", f"rotor{k + 1}"
@@ -215,16 +231,19 @@ def chain_assembly(params) -> Assembly:
                             Weld(f"clamp{k + 1}", rotor, link, (0.0, 0.0), 0.0)]
         M, J = tip_bodies[k]
         bodies.append(FlexibleBeam(link, p.lengths[k], p.link_masses[k], p.flexural_rigidities[k],
-                                   n_modes=p.n_modes[k], mode_tip_mass=M, mode_tip_inertia=J))
+                                   n_modes=p.n_modes[k], damping_ratio=p.damping_ratios[k], mode_tip_mass=M,
+                                   mode_tip_inertia=J))
     bodies.append(RigidBody("payload", p.payload_mass, p.payload_inertia))
     connections.append(Weld("tip", links[-1], "payload", p.lengths[-1], (0.0, 0.0)))
-    return Assembly(bodies, connections)
+    return Assembly(bodies, connections, drivers=tuple(drivers))
 
 
-def chain_arm(params, merge_welds: bool = True) -> MultibodySystem:
-    """The assembled chain (welded parts merged into their links by default)."""
+def chain_arm(params, merge_welds: bool = True, basis=None, drivers: tuple[str, ...] = ()) -> MultibodySystem:
+    """The assembled chain (welded parts merged into their links by default); ``basis`` and
+    ``drivers`` as :func:`chain_assembly`'s. The paper's one-link arm is ``chain_arm(ArmParameters())``:
+    one body of 5 coordinates once merged (hub and payload lumped into the link)."""
     p = as_chain(params)
-    return chain_assembly(p).build(p.geometric_stiffening, merge_welds)
+    return chain_assembly(p, basis, drivers).build(p.geometric_stiffening, merge_welds)
 
 
 def readout_units(n_links: int) -> dict:

@@ -28,8 +28,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .arms import ArmParameters
 from .bodies import BodyInvariants, FlexibleBeam, Lumped
-from .parameters import ArmParameters
 
 __all__ = ["LagrangeModel"]
 

@@ -14,10 +14,10 @@ import dataclasses
 
 import numpy as np
 
-from .arm import one_link_arm
+from .arms import ArmParameters
 from .assembly import KernelModel
+from .chain import chain_arm
 from .packing import pack_model
-from .parameters import ArmParameters
 
 __all__ = ["PayloadFamily"]
 
@@ -25,7 +25,7 @@ __all__ = ["PayloadFamily"]
 class PayloadFamily:
     def __init__(self, params: ArmParameters = ArmParameters()):
         self.params = params
-        at = lambda m, J: one_link_arm(dataclasses.replace(params, payload_mass=m, payload_inertia=J), basis=params)  # noqa: E731
+        at = lambda m, J: chain_arm(dataclasses.replace(params, payload_mass=m, payload_inertia=J), basis=params)  # noqa: E731
         self.system = at(params.payload_mass, params.payload_inertia)
         base, unit_m, unit_J = (at(m, J).model for m, J in ((0.0, 0.0), (1.0, 0.0), (0.0, 1.0)))
         self._base = base

@@ -16,9 +16,9 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from ..errors import SimulationError
-from ..model.arm import BEAM, one_link_arm
+from ..model.arms import ArmParameters
+from ..model.chain import chain_arm
 from ..model.lagrange import LagrangeModel
-from ..model.parameters import ArmParameters
 from ..validation import flag, integer, real, time_step
 from .simulator import MBDSimulator
 
@@ -100,12 +100,13 @@ class MBDArm:
         basis: ArmParameters | None = None,
     ):
         self.params = params
-        self.system = one_link_arm(params, merge_welds=flag("merge_welds", merge_welds), basis=basis)
+        self.system = chain_arm(params, merge_welds=flag("merge_welds", merge_welds), basis=basis)
         self.sim = MBDSimulator(self.system, integrator, dt, newton_tol)
         self.dt = self.sim.dt
-        self._theta = self.system.rotation_index(BEAM)
-        self._modes = self.system.modal_slice(BEAM)
-        self._tip = self.system.point_data(BEAM, params.length)
+        (self._link,) = params.chain().links
+        self._theta = self.system.rotation_index(self._link)
+        self._modes = self.system.modal_slice(self._link)
+        self._tip = self.system.point_data(self._link, params.length)
         self._independent = [self._theta] + list(range(self._modes.start, self._modes.stop))
         self._u = np.zeros(1)
         self.coordinates = ArmCoordinates(self._theta, self._modes.start, params.n_modes, self._tip.S, self._tip.H)
@@ -116,7 +117,7 @@ class MBDArm:
 
     @property
     def modes(self):
-        return self.system.beams[BEAM].modes
+        return self.system.beams[self._link].modes
 
     def state_arrays(self):
         return self.sim.q, self.sim.qd
@@ -171,7 +172,7 @@ class MBDArm:
         return float(self._tip.S @ self.sim.q[self._modes])
 
     def tip_position(self) -> np.ndarray:
-        return self.system.point_position(BEAM, self.params.length, self.sim.q)
+        return self.system.point_position(self._link, self.params.length, self.sim.q)
 
     def multipliers(self) -> np.ndarray:
         """lambda: force of the ground on the hub at the joint, inertial frame [N]."""

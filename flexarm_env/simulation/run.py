@@ -20,7 +20,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..model.parameters import ArmParameters
+from ..model.arms import ArmParameters
 from ..model.system import MultibodySystem
 from ..validation import MAX_SUBSTEPS, duration, real, steps_in, time_step
 from .arm import ArmState, make_arm

@@ -13,8 +13,8 @@ import dataclasses
 
 import numpy as np
 
+from ..model.arms import ArmParameters
 from ..model.lagrange import LagrangeModel
-from ..model.parameters import ArmParameters
 from .slew import ANGLE_ERROR_BOUND, ANGLE_SCALE, RATE_BOUND, RATE_SCALE, TIP_BOUND, TIP_SCALE
 
 __all__ = ["ObservationSpec", "ObservationSpec2", "check_bounds"]

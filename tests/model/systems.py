@@ -1,6 +1,6 @@
 """A small zoo of assembled systems for property tests."""
 
-from flexarm_env.model import GROUND, ArmParameters, Assembly, FlexibleBeam, Revolute, RigidBody, Weld, one_link_arm
+from flexarm_env.model import GROUND, ArmParameters, Assembly, FlexibleBeam, Revolute, RigidBody, Weld, chain_arm
 
 
 def two_link_flexible(geometric_stiffening=True, merge_welds=True):
@@ -26,10 +26,10 @@ def two_link_flexible(geometric_stiffening=True, merge_welds=True):
 
 def zoo():
     return {
-        "one_link": one_link_arm(),
-        "one_link_linear": one_link_arm(ArmParameters(geometric_stiffening=False)),
-        "one_link_unmerged": one_link_arm(merge_welds=False),
-        "one_link_4modes_damped": one_link_arm(ArmParameters(n_modes=4, damping_ratio=0.02)),
+        "one_link": chain_arm(ArmParameters()),
+        "one_link_linear": chain_arm(ArmParameters(geometric_stiffening=False)),
+        "one_link_unmerged": chain_arm(ArmParameters(), merge_welds=False),
+        "one_link_4modes_damped": chain_arm(ArmParameters(n_modes=4, damping_ratio=0.02)),
         "two_link": two_link_flexible(),
         "two_link_unmerged": two_link_flexible(merge_welds=False),
     }

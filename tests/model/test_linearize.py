@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import scipy.linalg
 
-from flexarm_env.model import ArmParameters, one_link_arm
+from flexarm_env.model import ArmParameters, chain_arm
 from flexarm_env.model.lagrange import LagrangeModel
 from flexarm_env.model.linearize import linearize
 
@@ -44,11 +44,11 @@ def fd_linearization(system, idx, q, qd, u, h=1e-6):
 
 
 def test_one_link_linearization_matches_finite_differences_and_the_lagrange_model():
-    system = one_link_arm()
+    system = chain_arm(ArmParameters())
     q = np.array([0.0, 0.0, 0.7, 0.02, -0.003])
     qd = np.array([0.0, 0.0, 4.0, 0.3, -0.2])
-    A, B, names = linearize(system, q, qd, [1.5], independent=["beam.theta", "beam.q1", "beam.q2"])
-    assert names[:3] == ["beam.theta", "beam.q1", "beam.q2"] and A.shape == (6, 6) and B.shape == (6, 1)
+    A, B, names = linearize(system, q, qd, [1.5], independent=["link1.theta", "link1.q1", "link1.q2"])
+    assert names[:3] == ["link1.theta", "link1.q1", "link1.q2"] and A.shape == (6, 6) and B.shape == (6, 1)
     Afd, Bfd = fd_linearization(system, [2, 3, 4], q, qd, np.array([1.5]))
     np.testing.assert_allclose(A, Afd, rtol=1e-6, atol=1e-6 * np.abs(A).max())
     np.testing.assert_allclose(B, Bfd, rtol=1e-6)
@@ -91,7 +91,7 @@ def test_two_link_flexible_linearization_with_nonlinear_constraints(rng):
 
 
 def test_linear_model_has_the_shape_riccati_solvers_expect():
-    system = one_link_arm()
+    system = chain_arm(ArmParameters())
     A, B, _ = linearize(system, np.zeros(5), np.zeros(5), [0.0], independent=[2, 3, 4])
     P = scipy.linalg.solve_continuous_are(A, B, np.eye(6), np.eye(1))
     K = np.linalg.solve(np.eye(1), B.T @ P)

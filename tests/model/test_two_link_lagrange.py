@@ -52,10 +52,11 @@ def test_the_frame_map_its_jacobian_and_the_read_outs_agree(rng):
 
 
 def test_read_outs_refuse_a_system_that_is_not_a_chain():
-    from flexarm_env.model import GROUND, Assembly, FlexibleBeam, Revolute, one_link_arm
+    from flexarm_env.model import GROUND, Assembly, FlexibleBeam, Revolute
 
+    lone = Assembly([FlexibleBeam("beam", 0.5, 0.1, 1.0)], [Revolute("shoulder", GROUND, "beam")]).build()
     with pytest.raises(ValueError, match="not the links of a chain"):  # its beam is "beam", not "link1"
-        chain_readouts(one_link_arm())
+        chain_readouts(lone)
     # a link named as a chain's but turned by a joint that is not the shoulder: the missing joint is named
     odd = Assembly([FlexibleBeam("link1", 0.5, 0.1, 1.0)], [Revolute("hub", GROUND, "link1")]).build()
     with pytest.raises(KeyError, match="shoulder"):

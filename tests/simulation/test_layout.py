@@ -3,14 +3,14 @@
 import numpy as np
 import pytest
 
-from flexarm_env.model import ArmParameters, one_link_arm
+from flexarm_env.model import ArmParameters, chain_arm
 from flexarm_env.simulation import MBDArm, MBDSimulator, StateLayout
 from flexarm_env.simulation.layout import BAD_INPUT, OK, STATUS_MESSAGES
 
 from ..model.systems import two_link_flexible
 
 
-@pytest.mark.parametrize("system", [one_link_arm(ArmParameters()), two_link_flexible()], ids=["one-link", "two-link"])
+@pytest.mark.parametrize("system", [chain_arm(ArmParameters()), two_link_flexible()], ids=["one-link", "two-link"])
 def test_layout_slices_are_the_simulator_s_state(system):
     sim = MBDSimulator(system)
     sim.reset()
@@ -35,7 +35,7 @@ def test_layout_slices_are_the_simulator_s_state(system):
 
 
 def test_status_codes_and_settings_are_public():
-    sim = MBDSimulator(one_link_arm(ArmParameters()), "newmark", dt=2e-3, newton_tol=1e-9, max_iterations=7)
+    sim = MBDSimulator(chain_arm(ArmParameters()), "newmark", dt=2e-3, newton_tol=1e-9, max_iterations=7)
     assert STATUS_MESSAGES[OK] == "ok" and BAD_INPUT in STATUS_MESSAGES
     s = sim.settings
     assert (s.h, s.tol, s.max_iterations) == (2e-3, 1e-9, 7)
@@ -46,8 +46,8 @@ def test_arm_coordinates_name_the_joint_and_the_modes():
     arm = MBDArm()
     c = arm.coordinates
     names = arm.system.coordinate_names
-    assert names[c.theta] == "beam.theta"
-    assert [names[c.modes + i] for i in range(c.n_modes)] == ["beam.q1", "beam.q2"]
+    assert names[c.theta] == "link1.theta"
+    assert [names[c.modes + i] for i in range(c.n_modes)] == ["link1.q1", "link1.q2"]
     arm.reset(theta=0.3, q=[0.01, -0.002])
     q, _ = arm.state_arrays()
     assert q[c.theta] == 0.3 and arm.tip_deflection() == pytest.approx(c.tip_shape @ q[c.modes:c.modes + 2])

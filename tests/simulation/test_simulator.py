@@ -7,7 +7,7 @@ import pytest
 import scipy.linalg
 
 from flexarm_env import SimulationError
-from flexarm_env.model import ArmParameters, one_link_arm
+from flexarm_env.model import ArmParameters, chain_arm
 from flexarm_env.model.lagrange import LagrangeModel
 from flexarm_env.simulation import MBDArm, MBDSimulator, simulate
 
@@ -148,7 +148,7 @@ def test_newton_tolerance_is_reached_in_few_iterations():
 
 
 def test_newton_failure_raises_simulation_error_and_keeps_the_last_good_state():
-    sim = MBDSimulator(one_link_arm(), dt=1e-3, max_iterations=1, newton_tol=1e-300)
+    sim = MBDSimulator(chain_arm(ArmParameters()), dt=1e-3, max_iterations=1, newton_tol=1e-300)
     with pytest.raises(SimulationError) as err:
         sim.step([1.0], 5)
     e = err.value
@@ -158,7 +158,7 @@ def test_newton_failure_raises_simulation_error_and_keeps_the_last_good_state():
 
 
 def test_non_finite_state_raises_simulation_error():
-    sim = MBDSimulator(one_link_arm(), dt=1e-3)
+    sim = MBDSimulator(chain_arm(ArmParameters()), dt=1e-3)
     with pytest.raises(SimulationError):
         sim.step([1e300], 10)
     assert np.all(np.isfinite(sim.q))
@@ -183,7 +183,7 @@ def test_bad_input():
         simulate(0.0, 0.1, model="lagrange", integrator="hht")
     with pytest.raises(ValueError, match="alpha"):
         MBDArm(integrator=__import__("flexarm_env.simulation.integrators", fromlist=["hht"]).hht(-0.5))
-    sim = MBDSimulator(one_link_arm())
+    sim = MBDSimulator(chain_arm(ArmParameters()))
     with pytest.raises(ValueError, match="joint torque"):
         sim.step([float("inf")])
     with pytest.raises(ValueError, match="joint torque"):
@@ -252,7 +252,7 @@ def test_geometric_stiffening_matters_on_the_slew():
 
 
 def test_a_failed_first_step_leaves_accelerations_multipliers_and_input_at_the_last_good_step():
-    sim = MBDSimulator(one_link_arm(), dt=1e-3)
+    sim = MBDSimulator(chain_arm(ArmParameters()), dt=1e-3)
     sim.step([1.0], 3)
     before = [a.copy() for a in (sim.q, sim.qd, sim.qdd, sim.lam, sim.input)] + [sim.t]
     with pytest.raises(SimulationError):
@@ -297,7 +297,7 @@ def test_lagrange_failure_keeps_the_accelerations_and_an_over_stiff_solution_fai
 
 
 def test_simulator_arguments_take_numpy_numbers_and_refuse_bad_step_counts():
-    sim = MBDSimulator(one_link_arm(), dt=np.float64(1e-3), newton_tol=np.float32(1e-10),
+    sim = MBDSimulator(chain_arm(ArmParameters()), dt=np.float64(1e-3), newton_tol=np.float32(1e-10),
                        max_iterations=np.int64(25))
     sim.step([1.0], np.int64(2))
     for bad in (-1, 2.5, True):
@@ -307,7 +307,7 @@ def test_simulator_arguments_take_numpy_numbers_and_refuse_bad_step_counts():
     for kwargs, name in [({"dt": 1e-300}, "dt"), ({"newton_tol": 1.0}, "newton_tol"),
                          ({"max_iterations": 10**6}, "max_iterations")]:
         with pytest.raises(ValueError, match=name):
-            MBDSimulator(one_link_arm(), **kwargs)
+            MBDSimulator(chain_arm(ArmParameters()), **kwargs)
 
 
 @pytest.mark.parametrize(

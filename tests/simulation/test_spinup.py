@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from flexarm_env import SimulationError
-from flexarm_env.model import ArmParameters, one_link_arm
+from flexarm_env.model import ArmParameters, chain_arm
 from flexarm_env.simulation import MBDSimulator
 
 OMEGA, T_SPIN = 30.0, 5.0
@@ -26,10 +26,10 @@ def spin_up(t):
 
 
 def run(stiffening, seconds=10.0, dt=1e-3):
-    system = one_link_arm(ArmParameters(geometric_stiffening=stiffening), drive_joint=True)
-    assert system.n_inputs == 0 and system.driver_names == ["joint"]
+    system = chain_arm(ArmParameters(geometric_stiffening=stiffening), drivers=("shoulder",))
+    assert system.n_inputs == 0 and system.driver_names == ["shoulder"]
     sim = MBDSimulator(system, dt=dt, drive=spin_up)
-    S = system.point_data("beam", 1.2).S
+    S = system.point_data("link1", 1.2).S
     tip, rate, residual = [], [], []
     try:
         for _ in range(int(seconds / dt)):
