@@ -1,36 +1,25 @@
 """The reach on a flexible chain: FlexArm2-v0 (De Luca and Siciliano's two-link arm) and FlexArm3-v0 (three links).
 
-One env class for every chain: its configuration is a
-:class:`~flexarm_env.envs.chain_config.ChainConfig` (``arm`` names the arm), its physics an
+:class:`~flexarm_env.envs.arm_env.ArmEnv` with the reach task, for every chain: its
+configuration is a :class:`~flexarm_env.envs.chain_config.ChainConfig` (``arm`` names the arm),
+its task a :class:`~flexarm_env.envs.reach_task.ReachTask`, which holds the physics, an
 :class:`~flexarm_env.simulation.MBDSimulator` on the assembled arm
-(:func:`~flexarm_env.model.chain.chain_arm`), its task a
-:class:`~flexarm_env.envs.reach_task.ReachTask`. Thin, as FlexArm-v0 is.
+(:func:`~flexarm_env.model.chain.chain_arm`).
 """
 
 from __future__ import annotations
 
-import math
-
-import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 
-from ..errors import SimulationError
-from ..model.chain import chain_arm
-from ..simulation import MBDSimulator
-from ..validation import real_array
+from .arm_env import ArmEnv
 from .chain_config import ChainConfig
-from .env_arguments import argument_table, check_render_mode, config_from, env_signature
-from .reach_task import BOUND_NAMES, REWARD_TERMS, ReachTask
-from .rendering import ChainRenderer, Rendered
+from .env_arguments import argument_table, env_signature
+from .reach_task import ReachTask
 
 __all__ = ["ChainEnv"]
 
-RENDER_EXAGGERATION = 5.0  # the drawn transverse deflections, times the true ones
-REWARD_KEYS = tuple(f"reward_{n}" for n in REWARD_TERMS)
 
-
-class ChainEnv(Rendered, gym.Env):
+class ChainEnv(ArmEnv):
     """
     ## Description
 
@@ -124,152 +113,22 @@ class ChainEnv(Rendered, gym.Env):
     task_class = ReachTask
 
     def __init__(self, render_mode: str | None = None, *, config: ChainConfig | None = None, **kwargs):
-        check_render_mode(render_mode, self.metadata["render_modes"])
-        self.render_mode = render_mode
-        self._renderer = None
-        config = config_from(ChainConfig, config, kwargs)
-        self.config = config
-        self.metadata = dict(self.metadata, render_fps=int(round(1.0 / config.control_dt)))
-        self.system = chain_arm(config.params)
-        self.simulator = MBDSimulator(self.system, config.integrator, config.dt)
-        self.task = self.task_class(config, self.system)
-        self.observation_spec = self.task.observation_spec
-        bounds = self.observation_spec.bounds.astype(np.float32)
-        self.observation_space = spaces.Box(-bounds, bounds, dtype=np.float32)
-        nj = self.n_joints = self.task.n_joints
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(nj,), dtype=np.float32)
-        self._max_torque = tuple(config.max_torque)
-        self._substeps = config.substeps
-        self._target = np.array(config.target)
-        self._bands = self.task.angle_bands(config.target, config.initial)
-        self._torques = np.zeros(nj)
-        self._steps = 0
-        self._obs = np.zeros(self.task.state_spec.dim)
-        self._terms = np.zeros(len(REWARD_TERMS))
-        self._readout = np.zeros(len(self.task.readout_names))
+        super().__init__(render_mode, task=self.task_class, config=config, **kwargs)
 
-    # -- gym API -----------------------------------------------------------------------
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
-        options = self.task.episode_options(options)
-        super().reset(seed=seed)
-        target, initial = self.task.episode_settings(options, self.np_random)
-        self.simulator.reset(*self.task.initial_state(initial))
-        self._target = target
-        self._bands = self.task.angle_bands(target, initial)
-        self._torques = np.zeros(self.n_joints)
-        self._steps = 0
-        code = self._evaluate()
-        if code:  # pragma: no cover - the start is at rest inside every bound
-            raise RuntimeError("the initial state is outside the state bounds")
-        if self.render_mode == "human":
-            self.render()
-        return self._observe(), self._info(0.0, "", "", self.simulator.constraint_residual())
+    @property
+    def system(self):
+        """The assembled arm (:class:`~flexarm_env.model.MultibodySystem`)."""
+        return self.task.system
 
-    def step(self, action):
-        nj = self.n_joints
-        a = real_array("action", action, f"an array of shape ({nj},)")
-        if a.shape != (nj,):
-            raise ValueError(f"action must have shape ({nj},), got shape {a.shape}")
-        values = a.tolist()
-        if not all(math.isfinite(v) for v in values):
-            raise ValueError(f"action must be finite, got {values!r}")
-        tau = self._torques
-        for j, v in enumerate(values):
-            tau[j] = min(max(v, -1.0), 1.0) * self._max_torque[j]
-        error = ""
-        try:
-            code, residual = self.task.advance(self.simulator, tau, self._substeps, self._target, self._bands,
-                                               self._obs, self._terms, self._readout)
-        except SimulationError as e:
-            error = str(e)
-            code, residual = self._evaluate(), self.simulator.constraint_residual()
-        self._steps += 1
-        terminated = bool(code) or bool(error)
-        penalty = self.task.termination_penalty(self._steps, self._bands) if terminated else 0.0
-        reward = -self.config.control_dt * float(self._readout[-1]) + penalty  # the kernel's sum of the terms
-        truncated = (not terminated) and self._steps >= self.config.horizon_steps
-        if self.render_mode == "human":
-            self.render()
-        return (self._observe(), reward, terminated, truncated,
-                self._info(penalty, BOUND_NAMES[code], error, residual))
-
-    def _evaluate(self) -> int:
-        sim = self.simulator
-        return self.task.evaluate(sim.q, sim.qd, self._torques, self._target, self._bands, self._obs, self._terms,
-                                  self._readout)
-
-    def _observe(self) -> np.ndarray:
-        c = self.config
-        nj = self.n_joints
-        if c.observation == "state":  # clipped to its bounds by evaluate_reach
-            if c.observation_noise > 0:
-                b = self.task.state_spec.bounds
-                obs = self._obs.copy()
-                obs[:-nj] += self.np_random.normal(0.0, c.observation_noise, obs.size - nj)
-                return np.clip(obs, -b, b).astype(np.float32)
-            return self._obs.astype(np.float32)
-        sim = self.simulator
-        k = self.task.sensor_spec.dim
-        noise = self.np_random.normal(0.0, 1.0, k) if c.sensor_noise > 0 else np.zeros(k)
-        return self.task.sensors(self._readout, sim.q, sim.qd, sim.qdd, self._target, noise).astype(np.float32)
-
-    def _info(self, penalty: float, out_of_bounds: str, error: str, residual: float) -> dict:
-        r = self._readout
-        nj = self.n_joints
-        sim = self.simulator
-        dt_c = self.config.control_dt
-        terms = (-dt_c * self._terms).tolist()
-        info = {"time": self._steps * dt_c if not error else sim.t, "joint_angles": r[0:nj].copy(),
-                "joint_rates": r[nj:2 * nj].copy(), "tip_deflections": r[2 * nj:3 * nj].copy(),
-                "tip_position": r[3 * nj:3 * nj + 2].copy(), "torques": self._torques.copy(),
-                "target": self._target.copy(), "multipliers": sim.lam.copy(),
-                "constraint_residual": residual, "settled": bool(r[3 * nj + 2])}
-        for name, value in zip(REWARD_KEYS, terms, strict=True):
-            info[name] = value
-        info["reward_termination"] = penalty
-        info["out_of_bounds"] = out_of_bounds
-        info["simulation_error"] = error
-        return info
-
-    # -- rendering --------------------------------------------------------------------
-    def render(self):
-        """``rgb_array``: a uint8 (500, 500, 3) frame (transverse deflections drawn 5x); ``human``: a window."""
-        if self.render_mode is None:
-            env_id = getattr(self.spec, "id", None) or "FlexArm2-v0"
-            gym.logger.warn(f'call render with a render mode: gym.make("{env_id}", render_mode="rgb_array")')
-            return None
-        p = self.config.params
-        if self._renderer is None:
-            self._renderer = ChainRenderer(sum(p.lengths))
-        return self._present(self._renderer.chain_frame(self._drawn_links(), self._target_points()))
-
-    def _drawn_links(self) -> list[np.ndarray]:
-        """Each link's axis points in the plane [m] (deflections exaggerated), each drawn from the last drawn tip."""
-        q = self.simulator.q
-        links = []
-        for k, (link, length) in enumerate(zip(self.task.links, self.config.params.lengths, strict=True)):
-            xs = np.linspace(0.0, length, 21)
-            i = self.task.i_theta[k]
-            R = np.zeros(2) if k == 0 else q[list(self.task.i_origin[k])]
-            v = RENDER_EXAGGERATION * (self.system.beams[link].modes.shape(xs).T @ q[self.system.modal_slice(link)])
-            c, s = np.cos(q[i]), np.sin(q[i])
-            points = R + np.column_stack([c * xs - s * v, s * xs + c * v])
-            links.append(points if k == 0 else points - points[0] + links[-1][-1])
-        return links
-
-    def _target_points(self) -> np.ndarray:
-        """The target configuration's joints and tip, rigid, (n_j + 1, 2) [m]."""
-        points = [np.zeros(2)]
-        angle = 0.0
-        for length, target in zip(self.config.params.lengths, self._target, strict=True):
-            angle += target
-            points.append(points[-1] + length * np.array([np.cos(angle), np.sin(angle)]))
-        return np.array(points)
+    @property
+    def simulator(self):
+        """The arm's :class:`~flexarm_env.simulation.MBDSimulator` (the task's ``physics``)."""
+        return self.task.physics
 
     def tip_position(self) -> np.ndarray:
         """The payload's position in the plane [m] (the last link's deformed tip)."""
         nj = self.n_joints
-        return self._readout[3 * nj:3 * nj + 2].copy()
+        return self.task.readout[3 * nj:3 * nj + 2].copy()
 
 
 ChainEnv.__init__.__signature__ = env_signature(ChainConfig)

@@ -4,7 +4,7 @@
 :class:`ChainVectorEnv`, a :class:`gymnasium.vector.VectorEnv`, with the numbers of N
 single envs of the same id: the substeps run the single simulator's compiled step
 (:mod:`flexarm_env.simulation.batch`) and the task the single env's compiled kernel
-(:func:`~flexarm_env.envs.reach_task.evaluate_reach`); each sub-environment has its own random
+(:func:`~flexarm_env.envs.reach_kernel.evaluate_reach`); each sub-environment has its own random
 generator (seeded ``seed + i``, as :class:`gymnasium.vector.SyncVectorEnv` does), so its
 drawn targets are a single env's. Autoreset ``NEXT_STEP`` (default) or ``SAME_STEP`` (with
 ``info["final_obs"]`` / ``info["final_info"]``), ``info`` a dict of arrays with Gymnasium's
@@ -32,7 +32,7 @@ from ..simulation.batch import (
 from ..simulation.layout import OK, state_views
 from ..validation import real_array
 from .chain import ChainEnv
-from .reach_task import BOUND_NAMES, INFO_KEYS, REWARD_TERMS, evaluate_reach
+from .reach_kernel import BOUND_NAMES, INFO_KEYS, REWARD_TERMS, evaluate_reach
 from .vector import BatchedVectorEnv
 
 __all__ = ["ChainVectorEnv", "batch_reach_step"]

@@ -1,38 +1,25 @@
 """FlexArm-v0: slew a one-link flexible arm to a target angle without exciting its beam.
 
-The env is thin (dm_control's physics / task / env split): its configuration is a
-:class:`~flexarm_env.envs.config.FlexArmConfig`, its physics an
-:class:`~flexarm_env.simulation.MBDArm` or :class:`~flexarm_env.simulation.LagrangeArm`,
-and its task a :class:`~flexarm_env.envs.slew_task.SlewTask`.
+The env is :class:`~flexarm_env.envs.arm_env.ArmEnv` with the slew task (dm_control's
+physics / task / env split): its configuration is a
+:class:`~flexarm_env.envs.config.FlexArmConfig`, its task a
+:class:`~flexarm_env.envs.slew_task.SlewTask`, which holds the physics, an
+:class:`~flexarm_env.simulation.MBDArm` or :class:`~flexarm_env.simulation.LagrangeArm`.
 """
 
 from __future__ import annotations
 
-import collections
 import dataclasses
-import math
 
-import gymnasium as gym
-import numpy as np
-from gymnasium import spaces
-
-from ..errors import SimulationError
-from ..simulation import LagrangeArm, MBDArm
-from ..validation import real_array
+from .arm_env import ArmEnv
 from .config import FlexArmConfig
-from .env_arguments import argument_table, check_render_mode, config_from, env_signature
-from .rendering import ArmRenderer, Rendered
-from .sensors import sensor_readings
+from .env_arguments import argument_table, env_signature
 from .slew_task import SlewTask
-from .task import BOUND_NAMES, REWARD_TERMS
 
 __all__ = ["FlexArmEnv"]
 
-#: Physics objects kept per env, one per payload (a randomised payload makes new ones).
-PHYSICS_CACHE_SIZE = 8
 
-
-class FlexArmEnv(Rendered, gym.Env):
+class FlexArmEnv(ArmEnv):
     """
     ## Description
 
@@ -162,167 +149,17 @@ class FlexArmEnv(Rendered, gym.Env):
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 200}
-    #: The task (episode start, observation, reward, termination, info): a subclass with another
-    #: task class is another env on the same physics (the batched env follows its ``env_class``).
+    #: The task (episode start, observation, reward, termination, info, the simulated arm): a subclass
+    #: with another task class is another env on the same loop (the batched env follows its ``env_class``).
     task_class = SlewTask
 
     def __init__(self, render_mode: str | None = None, *, config: FlexArmConfig | None = None, **kwargs):
-        check_render_mode(render_mode, self.metadata["render_modes"])
-        self.render_mode = render_mode
-        config = config_from(FlexArmConfig, config, kwargs)
-        self.config = config
-        # the numbers every step reads, as plain attributes (the config stays the one source)
-        self._max_torque, self._substeps = config.max_torque, config.substeps
-        self._horizon_steps, self._control_dt = config.horizon_steps, config.control_dt
-        self.metadata = dict(self.metadata, render_fps=int(round(1.0 / config.control_dt)))
-        self._physics_cache = collections.OrderedDict()
-        self.physics = self._physics_for(config.params.payload_mass, config.params.payload_inertia)
-        self._coordinates = tuple(self.physics.coordinates)  # plain tuples: numba dispatches them faster
-        self.task = self.task_class(config, self.physics.modes)
-        self._sensor_model = tuple(self.task.sensors) if self.task.sensors is not None else None
-        self.observation_spec = self.task.observation_spec
-        bounds = self.task.observation_bounds
-        self._obs_bounds = bounds
-        self.observation_space = spaces.Box(-bounds.astype(np.float32), bounds.astype(np.float32), dtype=np.float32)
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
-        self._obs = np.zeros(self.task.observation_size)
-        self._terms = np.zeros(len(REWARD_TERMS))
-        self._readout = np.zeros(3)
-        self._sensor_out = np.zeros(6)
-        self._no_noise = np.zeros(5)
-        self._renderer = None
-        self._render_xs = np.linspace(0.0, config.params.length, 41)
-        self._render_shapes = self.physics.modes.shape(self._render_xs)
-        self._episode_target = config.target
-        self._episode_initial = config.initial_angle
-        self._band = self.task.angle_band(config.target, config.initial_angle)
-        self._steps = 0
-        self._torque = 0.0
+        super().__init__(render_mode, task=self.task_class, config=config, **kwargs)
 
-    # -- configuration, read-only -------------------------------------------------------
     @property
     def params(self):
         """The arm's :class:`~flexarm_env.model.ArmParameters` (n_modes, stiffening applied)."""
         return self.config.params
-
-    @property
-    def substeps(self) -> int:
-        return self.config.substeps
-
-    @property
-    def horizon_steps(self) -> int:
-        return self.config.horizon_steps
-
-    # -- physics ----------------------------------------------------------------------
-    def _physics_for(self, payload_mass: float, payload_inertia: float):
-        key = (payload_mass, payload_inertia)
-        physics = self._physics_cache.get(key)
-        c = self.config
-        if physics is None:
-            p = dataclasses.replace(c.params, payload_mass=payload_mass, payload_inertia=payload_inertia)
-            arm = MBDArm if c.model == "mbd" else LagrangeArm
-            physics = arm(p, c.integrator, c.dt, basis=c.params)
-            self._physics_cache[key] = physics
-            if len(self._physics_cache) > PHYSICS_CACHE_SIZE:
-                self._physics_cache.popitem(last=False)
-        else:
-            self._physics_cache.move_to_end(key)
-        return physics
-
-    # -- gym API -----------------------------------------------------------------------
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
-        options = self.task.episode_options(options)  # before anything changes, the generator included
-        super().reset(seed=seed)
-        target, initial, mass, inertia = self.task.episode_settings(options, self.np_random)
-        self.physics = self._physics_for(mass, inertia)
-        self._coordinates = tuple(self.physics.coordinates)
-        self.physics.reset(theta=initial)
-        self._episode_target = target
-        self._episode_initial = initial
-        self._band = self.task.angle_band(target, initial)
-        self._steps = 0
-        self._torque = 0.0
-        code = self._evaluate()
-        if code:  # pragma: no cover - the start is at rest inside every bound
-            raise RuntimeError("the initial state is outside the state bounds")
-        info = self._info(0.0, "", "")
-        if self.render_mode == "human":
-            self.render()
-        return self._observe(), info
-
-    def step(self, action):
-        a = real_array("action", action, "a number or an array of shape (1,)")
-        if a.shape not in ((1,), ()):
-            raise ValueError(f"action must have shape (1,), got shape {a.shape}")
-        a = float(a.reshape(()))
-        if not math.isfinite(a):
-            raise ValueError(f"action must be finite, got {a!r}")
-        a = min(max(a, -1.0), 1.0)
-        self._torque = torque = a * self._max_torque
-        error = ""
-        try:
-            self.physics.step(torque, self._substeps)
-        except SimulationError as e:
-            error = str(e)
-        self._steps += 1
-        code = self._evaluate()
-        terminated = bool(code) or bool(error)
-        penalty = self.task.termination_penalty(self._steps, self._band) if terminated else 0.0
-        reward = float(self._terms.sum()) + penalty
-        truncated = (not terminated) and self._steps >= self._horizon_steps
-        info = self._info(penalty, BOUND_NAMES[code], error)
-        if error:  # the state is that of the last good simulator step
-            info["time"] = self.physics.t
-        if self.render_mode == "human":
-            self.render()
-        return self._observe(), reward, terminated, truncated, info
-
-    def _evaluate(self) -> int:
-        q, qd = self.physics.state_arrays()
-        return self.task.evaluate(q, qd, self._coordinates, self._torque, self._episode_target, self._band,
-                                  self._obs, self._terms, self._readout)
-
-    def _observe(self) -> np.ndarray:
-        c = self.config
-        if c.observation == "state":
-            obs = self.task.observed(self._obs)
-            if c.observation_noise > 0:
-                obs = obs.copy()
-                obs[:-1] += self.np_random.normal(0.0, c.observation_noise, obs.size - 1)
-                np.clip(obs, -self._obs_bounds, self._obs_bounds, out=obs)
-            return obs.astype(np.float32)
-        return self._sensors().astype(np.float32)
-
-    def _sensors(self) -> np.ndarray:
-        ph = self.physics
-        q, qd = ph.state_arrays()
-        noise = self.np_random.normal(0.0, 1.0, 5) if self.config.sensor_noise > 0 else self._no_noise
-        sensor_readings(q, qd, ph.acceleration_array(), self._coordinates, self._sensor_model, self._episode_target,
-                        noise, self._sensor_out)
-        return self._sensor_out
-
-    def _info(self, penalty: float, out_of_bounds: str, error: str) -> dict:
-        ph = self.physics
-        return self.task.info(
-            time=self._steps * self._control_dt, readout=self._readout, torque=self._torque,
-            target=self._episode_target, payload_mass=ph.params.payload_mass, multipliers=ph.multipliers(),
-            constraint_residual=ph.constraint_residual(), band=self._band, terms=self._terms, penalty=penalty,
-            out_of_bounds=out_of_bounds, simulation_error=error,
-        )
-
-    # -- rendering --------------------------------------------------------------------
-    def render(self):
-        if self.render_mode is None:
-            gym.logger.warn(
-                "You are calling render method without specifying any render mode. "
-                'Set render_mode at initialization, e.g. gym.make("FlexArm-v0", render_mode="rgb_array")'
-            )
-            return None
-        if self._renderer is None:
-            self._renderer = ArmRenderer(self.params.length, exaggeration=self.render_exaggeration)
-        deflection = self.physics.modal_coordinates() @ self._render_shapes
-        frame = self._renderer.frame(self.physics.joint_angle(), deflection, self._episode_target, self._render_xs)
-        return self._present(frame)
 
 
 def _config_property(name: str):

@@ -4,23 +4,22 @@ to its target angle and hold the arm there.
 :class:`ReachTask` is built from a :class:`~flexarm_env.envs.chain_config.ChainConfig` and the
 assembled arm, for any number of joints. It says how an episode starts
 (:meth:`ReachTask.episode_settings`), computes from the arm's state (compiled,
-:func:`evaluate_reach`) the read-outs, the observation, the reward terms and the state bounds
-(:meth:`ReachTask.evaluate`), what the terminal step pays and what ``info`` holds. The tables
-are in :class:`~flexarm_env.envs.chain.ChainEnv`'s docstring.
+:func:`~flexarm_env.envs.reach_kernel.evaluate_reach`) the read-outs, the observation, the reward
+terms and the state bounds (:meth:`ReachTask.evaluate_state`), what the terminal step pays and
+what ``info`` holds; it holds the simulated arm and implements the
+:class:`~flexarm_env.envs.arm_env.Task` protocol the env runs. The tables are in
+:class:`~flexarm_env.envs.chain.ChainEnv`'s docstring.
 """
 
 from __future__ import annotations
 
 import collections.abc
-from typing import NamedTuple
 
 import numpy as np
 
-from .._jit import cached_njit
-from ..model.packing import unpack_model
-from ..simulation.integrators.arrays import StepSettings, workspace_views
-from ..simulation.layout import BAD_INPUT, OK, state_views
-from ..simulation.simulator import advance_model, residual_model
+from ..errors import SimulationError
+from ..model.chain import chain_arm
+from ..simulation import MBDSimulator
 from ..tasks.observation import ObservationSpec2, check_bounds
 from ..tasks.reach import (
     ANGLE_BAND_FRACTION,
@@ -35,6 +34,16 @@ from ..tasks.reach import (
     TIP_SCALE,
 )
 from .chain_config import RESET_OPTIONS, ChainConfig, check_joint_steps, joint_angles
+from .reach_kernel import (
+    BOUND_NAMES,
+    INFO_KEYS,
+    REWARD_TERMS,
+    ReachArrays,
+    evaluate_reach,
+    reach_advance,
+    readout_names,
+)
+from .rendering import ChainRenderer
 from .sensors import (
     ACCEL_BOUND,
     ACCEL_NOISE,
@@ -47,165 +56,13 @@ from .sensors import (
 )
 
 __all__ = ["ReachTask", "ObservationSpec2", "ReachArrays", "evaluate_reach", "readout_names", "REWARD_TERMS",
-           "BOUND_NAMES", "INFO_KEYS"]
+           "BOUND_NAMES", "INFO_KEYS", "RENDER_EXAGGERATION"]
 
-REWARD_TERMS = ("angle", "tip", "rate", "torque", "settle")
-BOUND_NAMES = ("", "angle error", "joint rate", "modal coordinate", "modal rate", "tip deflection")
 # The scales, bounds and bands of the reach (RATE_SCALE, RATE_BOUND, TIP_BOUND, MODAL_RATE_FACTOR, ...) are
 # defined in flexarm_env.tasks.reach; the observation's layout (ObservationSpec2) in flexarm_env.tasks.observation.
 # The sensor channels and the read-out row are named per arm (ReachTask.sensor_spec.names, ReachTask.readout_names).
-INFO_KEYS = ("time", "joint_angles", "joint_rates", "tip_deflections", "tip_position", "torques", "target",
-             "multipliers", "constraint_residual", "settled", *(f"reward_{n}" for n in REWARD_TERMS),
-             "reward_termination", "out_of_bounds", "simulation_error")
-
-
-class ReachArrays(NamedTuple):
-    """The constants :func:`evaluate_reach` reads (one arm of n_j joints; per-link rows padded to the most modes)."""
-
-    theta_index: np.ndarray  # (n_j,) int: link k's theta in q
-    last_origin: np.ndarray  # (2,) int: the last link's R_x, R_y in q
-    modal_index: np.ndarray  # (n,) int: the modal coordinates in q, link by link
-    link_first: np.ndarray  # (n_j + 1,) int: where each link's modes start in modal_index
-    tip_shape: np.ndarray  # (n_j, nm) phi_k(L_k)
-    tip_slope: np.ndarray  # (n_j, nm) phi_k'(L_k)
-    last_tip_H: np.ndarray  # (nm, nm) H(L) of the last link (zero without stiffening)
-    last_length: float  # [m]
-    scales: np.ndarray  # (dim,) the state observation's
-    bounds: np.ndarray  # (dim,) its bounds [observation units]
-    q_bound: np.ndarray  # (n,) [m]
-    qd_bound: np.ndarray  # (n,) [m/s]
-    inv_torque: np.ndarray  # (n_j,) 1 / max_torque [1/(N m)]
-    weights: np.ndarray  # (5,) the REWARD_TERMS' weights
-
-
-@cached_njit
-def _joints(q, qd, arrays, readout) -> None:
-    """The read-out row: joint angles and rates (joint k's against link k-1's tip cross-section), the
-    links' tip deflections, the last tip's position [m]."""
-    nj = arrays.theta_index.shape[0]
-    mi, first = arrays.modal_index, arrays.link_first
-    for j in range(nj):
-        tip = 0.0
-        for k in range(first[j + 1] - first[j]):
-            tip += arrays.tip_shape[j, k] * q[mi[first[j] + k]]
-        readout[2 * nj + j] = tip
-        th = arrays.theta_index[j]
-        if j == 0:
-            readout[0] = q[th]
-            readout[nj] = qd[th]
-            continue
-        slope = 0.0
-        slope_rate = 0.0
-        for k in range(first[j] - first[j - 1]):
-            slope += arrays.tip_slope[j - 1, k] * q[mi[first[j - 1] + k]]
-            slope_rate += arrays.tip_slope[j - 1, k] * qd[mi[first[j - 1] + k]]
-        prev = arrays.theta_index[j - 1]
-        readout[j] = q[th] - q[prev] - slope
-        readout[nj + j] = qd[th] - qd[prev] - slope_rate
-    last = first[nj - 1]
-    fore = 0.0
-    for k in range(first[nj] - last):
-        qk = q[mi[last + k]]
-        for i in range(first[nj] - last):
-            fore += arrays.last_tip_H[k, i] * qk * q[mi[last + i]]
-    ux = arrays.last_length - 0.5 * fore
-    tip = readout[3 * nj - 1]
-    th = q[arrays.theta_index[nj - 1]]
-    c = np.cos(th)
-    s = np.sin(th)
-    readout[3 * nj] = q[arrays.last_origin[0]] + c * ux - s * tip
-    readout[3 * nj + 1] = q[arrays.last_origin[1]] + s * ux + c * tip
-
-
-@cached_njit
-def evaluate_reach(q, qd, arrays, torques, target, bands, obs, terms, readout) -> int:
-    """From the arm's (q, qd): the state observation ``obs`` (observation units, clipped to its bounds), the reward-term
-    rates ``terms`` [1/s] (weights applied), the ``readout`` row (:func:`readout_names`); returns the
-    bound code (index in :data:`BOUND_NAMES`, 0: inside every bound). ``arrays``: a :class:`ReachArrays`
-    or the plain tuple of its fields (what Python callers pass: numba dispatches a plain tuple faster)."""
-    arrays = ReachArrays(*arrays)
-    _joints(q, qd, arrays, readout)
-    nj = arrays.theta_index.shape[0]
-    mi = arrays.modal_index
-    n = mi.shape[0]
-    sc = arrays.scales
-    code = 0
-    angle_cost = 0.0
-    rate_cost = 0.0
-    tip_cost = 0.0
-    torque_cost = 0.0
-    settled = True
-    for j in range(nj):
-        e = readout[j] - target[j]
-        rate = readout[nj + j]
-        tip = readout[2 * nj + j]
-        obs[j] = e / sc[j]
-        obs[nj + j] = rate / sc[nj + j]
-        obs[2 * nj + 2 * n + j] = tip / sc[2 * nj + 2 * n + j]
-        obs[3 * nj + 2 * n + j] = target[j] / sc[3 * nj + 2 * n + j]
-        angle_cost += abs(e) / bands[j]
-        rate_cost += (rate / RATE_SCALE) ** 2
-        tip_cost += abs(tip)
-        u = torques[j] * arrays.inv_torque[j]
-        torque_cost += u * u
-        if abs(e) > bands[j] or abs(tip) > TIP_BAND:
-            settled = False
-        if code == 0 and abs(e) > JOINT_ANGLE_BOUND:
-            code = 1
-    for j in range(nj):
-        if code == 0 and abs(readout[nj + j]) > RATE_BOUND:
-            code = 2
-    for k in range(n):
-        x = q[mi[k]]
-        obs[2 * nj + k] = x / sc[2 * nj + k]
-        obs[2 * nj + n + k] = qd[mi[k]] / sc[2 * nj + n + k]
-        if code == 0 and abs(x) > arrays.q_bound[k]:
-            code = 3
-    for k in range(n):
-        if code == 0 and abs(qd[mi[k]]) > arrays.qd_bound[k]:
-            code = 4
-    for j in range(nj):
-        if code == 0 and abs(readout[2 * nj + j]) > TIP_BOUND:
-            code = 5
-    bounds = arrays.bounds
-    for k in range(obs.shape[0]):
-        if obs[k] > bounds[k]:
-            obs[k] = bounds[k]
-        elif obs[k] < -bounds[k]:
-            obs[k] = -bounds[k]
-    w = arrays.weights
-    terms[0] = w[0] * angle_cost
-    terms[1] = w[1] * tip_cost / TIP_BAND
-    terms[2] = w[2] * rate_cost
-    terms[3] = w[3] * torque_cost
-    terms[4] = 0.0 if settled else w[4]
-    readout[3 * nj + 2] = 1.0 if settled else 0.0
-    rate = 0.0
-    for k in range(terms.shape[0]):
-        rate += terms[k]
-    readout[3 * nj + 3] = rate
-    return code
-
-
-@cached_njit
-def reach_advance(fb, ib, settings, n_steps, u, restart, drives, x, wf, piv, info, arrays, target, bands, obs, terms,
-                  readout):
-    """One env step in one call (for :meth:`MBDSimulator.step_with`): advance the arm as
-    :func:`~flexarm_env.simulation.simulator.advance_core` does, then, if that succeeded, evaluate the task
-    (:func:`evaluate_reach`, ``u`` the torques) and the constraint residual. Returns (status, steps done,
-    bound code, residual)."""
-    for k in range(u.shape[0]):
-        if not np.isfinite(u[k]):
-            return BAD_INPUT, 0, 0, 0.0
-    model = unpack_model(fb, ib)
-    ws = workspace_views(wf, piv, model.n, model.m, model.phibar.shape[1])
-    status, done = advance_model(model, ws, StepSettings(*settings), n_steps, u.reshape((1, u.shape[0])), restart,
-                                 drives, x, info, None, 0, False)
-    if status != OK:
-        return status, done, 0, 0.0
-    state = state_views(x, model.n, model.m)
-    code = evaluate_reach(state.q, state.qd, arrays, u, target, bands, obs, terms, readout)
-    return status, done, code, residual_model(model, x, drives[n_steps])
+RENDER_EXAGGERATION = 5.0  # the drawn transverse deflections, times the true ones
+REWARD_KEYS = tuple(f"reward_{n}" for n in REWARD_TERMS)
 
 
 class ReachTask:
@@ -214,12 +71,22 @@ class ReachTask:
     Parameters
     ----------
     config : the env's configuration.
-    system : the assembled arm (:func:`~flexarm_env.model.chain.chain_arm` of ``config.params``).
+    system : the assembled arm (default: :func:`~flexarm_env.model.chain.chain_arm` of ``config.params``).
+
+    Attributes
+    ----------
+    physics : the :class:`~flexarm_env.simulation.MBDSimulator` of the arm.
+    target, bands : the episode's target joint angles and settling bands [rad].
+    torques : the last step's joint torques [N m].
+    obs, terms, readout : what :func:`~flexarm_env.envs.reach_kernel.evaluate_reach` wrote last.
     """
 
-    def __init__(self, config: ChainConfig, system):
+    config_class = ChainConfig
+
+    def __init__(self, config: ChainConfig, system=None):
         self.config = config
-        self.system = system
+        self.system = system = chain_arm(config.params) if system is None else system
+        self.physics = MBDSimulator(system, config.integrator, config.dt)
         p = config.params
         self.joints, self.links = p.joints, p.links
         self.n_joints = p.n_links
@@ -253,6 +120,15 @@ class ReachTask:
         self.readout_names = readout_names(self.joints, self.links)
         self.arrays = self._arrays(points)
         self._arrays_tuple = tuple(self.arrays)  # what evaluate_reach is called with (dispatched faster)
+        self.max_torque = tuple(config.max_torque)
+        self.observation_bounds = self.observation_spec.bounds
+        self.target = np.array(config.target)
+        self.bands = self.angle_bands(config.target, config.initial)
+        self.torques = np.zeros(self.n_joints)
+        self.obs = np.zeros(self.state_spec.dim)
+        self.terms = np.zeros(len(REWARD_TERMS))
+        self.readout = np.zeros(len(self.readout_names))
+        self._residual = 0.0
 
     def _state_spec(self, system, ratio, omega, inputs: str) -> ObservationSpec2:
         nj = self.n_joints
@@ -371,16 +247,9 @@ class ReachTask:
         return np.maximum(ANGLE_BAND_FRACTION * np.abs(np.asarray(target) - initial), MIN_ANGLE_BAND)
 
     # -- observation, reward, bounds (compiled: evaluate_reach), sensors ---------------
-    def evaluate(self, q, qd, torques, target, bands, obs, terms, readout) -> int:
+    def evaluate_state(self, q, qd, torques, target, bands, obs, terms, readout) -> int:
         """Fill ``obs``, ``terms`` and ``readout`` (see :func:`evaluate_reach`); returns the bound code."""
         return evaluate_reach(q, qd, self._arrays_tuple, torques, target, bands, obs, terms, readout)
-
-    def advance(self, simulator, torques, n_steps, target, bands, obs, terms, readout) -> tuple[int, float]:
-        """Step ``simulator`` ``n_steps`` with ``torques`` held and evaluate as :meth:`evaluate` does, in one
-        compiled call (:func:`reach_advance`); returns (bound code, constraint residual). Errors as
-        :meth:`MBDSimulator.step` (then nothing is evaluated)."""
-        return simulator.step_with(reach_advance, torques, n_steps, self._arrays_tuple, target, bands, obs, terms,
-                                   readout)
 
     def _tip_acceleration(self, k, q, qd, qdd) -> float:
         """Link k's tip acceleration across the link, in its frame [m/s^2] (exact for the model's kinematics)."""
@@ -417,15 +286,111 @@ class ReachTask:
         return float(w[0] * np.sum(JOINT_ANGLE_BOUND / bands) + w[1] * nj * TIP_BOUND / TIP_BAND
                      + w[2] * nj * (RATE_BOUND / RATE_SCALE) ** 2 + w[3] * float(nj) + w[4])
 
-    def termination_penalty(self, steps: int, bands) -> float:
-        """-(time left) x (the cost rate at the state bounds): ending early never pays."""
+    def termination_penalty(self, steps: int, bands=None) -> float:
+        """-(time left) x (the cost rate at the state bounds): ending early never pays (``bands``: the
+        episode's settling bands, by default this episode's)."""
         left = max(self.config.horizon_steps - steps, 0) * self.config.control_dt
-        return -left * self.cost_rate_at_bounds(bands)
+        return -left * self.cost_rate_at_bounds(self.bands if bands is None else bands)
 
+    # -- the env's protocol (flexarm_env.envs.arm_env.Task) ------------------------------
+    def start(self, options: dict, rng) -> None:
+        """Begin an episode (:meth:`episode_settings`): the arm at rest, undeformed, at its start."""
+        target, initial = self.episode_settings(options, rng)
+        sim = self.physics
+        sim.reset(*self.initial_state(initial))
+        self.target = target
+        self.bands = self.angle_bands(target, initial)
+        self.torques = np.zeros(self.n_joints)
+        if self._evaluate():  # pragma: no cover - the start is at rest inside every bound
+            raise RuntimeError("the initial state is outside the state bounds")
+        self._residual = sim.constraint_residual()
 
-def readout_names(joints, links) -> tuple[str, ...]:
-    """The read-out row :func:`evaluate_reach` writes: joint angles, joint rates, tip deflections, tip x, y,
-    settled (1: every joint in its band and every tip within TIP_BAND, else 0) and the cost rate (the sum of
-    the reward terms [1/s], the reward being -control_dt times it)."""
-    return (tuple(f"{j}_angle" for j in joints) + tuple(f"{j}_rate" for j in joints)
-            + tuple(f"{link}_tip_deflection" for link in links) + ("tip_x", "tip_y", "settled", "cost_rate"))
+    def _evaluate(self) -> int:
+        sim = self.physics
+        return self.evaluate_state(sim.q, sim.qd, self.torques, self.target, self.bands, self.obs, self.terms,
+                                   self.readout)
+
+    def advance(self, torques, n_steps: int) -> tuple[int, str]:
+        """Hold ``torques`` [N m] over ``n_steps`` steps and evaluate, in one compiled call
+        (:func:`~flexarm_env.envs.reach_kernel.reach_advance`): (bound code, error). After a
+        SimulationError the state is the last good step's, evaluated."""
+        tau = self.torques
+        for j, v in enumerate(torques):
+            tau[j] = v
+        error = ""
+        try:
+            code, self._residual = self.physics.step_with(reach_advance, tau, n_steps, self._arrays_tuple,
+                                                          self.target, self.bands, self.obs, self.terms, self.readout)
+        except SimulationError as e:
+            error = str(e)
+            code, self._residual = self._evaluate(), self.physics.constraint_residual()
+        return code, error
+
+    def reward(self) -> float:
+        """-control_dt times the kernel's sum of the reward terms."""
+        return -self.config.control_dt * float(self.readout[-1])
+
+    def observation(self, rng) -> np.ndarray:
+        """The state (``observation_noise`` from ``rng``, clipped to its bounds) or the sensors, float32."""
+        c = self.config
+        nj = self.n_joints
+        if c.observation == "state":  # clipped to its bounds by evaluate_reach
+            if c.observation_noise > 0:
+                b = self.state_spec.bounds
+                obs = self.obs.copy()
+                obs[:-nj] += rng.normal(0.0, c.observation_noise, obs.size - nj)
+                return np.clip(obs, -b, b).astype(np.float32)
+            return self.obs.astype(np.float32)
+        sim = self.physics
+        k = self.sensor_spec.dim
+        noise = rng.normal(0.0, 1.0, k) if c.sensor_noise > 0 else np.zeros(k)
+        return self.sensors(self.readout, sim.q, sim.qd, sim.qdd, self.target, noise).astype(np.float32)
+
+    def episode_info(self, steps: int, penalty: float, code: int, error: str) -> dict:
+        """The step's ``info`` (:data:`~flexarm_env.envs.reach_kernel.INFO_KEYS`)."""
+        r = self.readout
+        nj = self.n_joints
+        sim = self.physics
+        dt_c = self.config.control_dt
+        terms = (-dt_c * self.terms).tolist()
+        info = {"time": steps * dt_c if not error else sim.t, "joint_angles": r[0:nj].copy(),
+                "joint_rates": r[nj:2 * nj].copy(), "tip_deflections": r[2 * nj:3 * nj].copy(),
+                "tip_position": r[3 * nj:3 * nj + 2].copy(), "torques": self.torques.copy(),
+                "target": self.target.copy(), "multipliers": sim.lam.copy(),
+                "constraint_residual": self._residual, "settled": bool(r[3 * nj + 2])}
+        for name, value in zip(REWARD_KEYS, terms, strict=True):
+            info[name] = value
+        info["reward_termination"] = penalty
+        info["out_of_bounds"] = BOUND_NAMES[code]
+        info["simulation_error"] = error
+        return info
+
+    def make_renderer(self) -> ChainRenderer:
+        return ChainRenderer(sum(self.lengths))
+
+    def frame(self, renderer: ChainRenderer) -> np.ndarray:
+        """The links (deflections drawn 5x) and the target configuration, rigid."""
+        return renderer.chain_frame(self._drawn_links(), self._target_points())
+
+    def _drawn_links(self) -> list[np.ndarray]:
+        """Each link's axis points in the plane [m] (deflections exaggerated), each drawn from the last drawn tip."""
+        q = self.physics.q
+        links = []
+        for k, (link, length) in enumerate(zip(self.links, self.lengths, strict=True)):
+            xs = np.linspace(0.0, length, 21)
+            i = self.i_theta[k]
+            R = np.zeros(2) if k == 0 else q[list(self.i_origin[k])]
+            v = RENDER_EXAGGERATION * (self.system.beams[link].modes.shape(xs).T @ q[self.system.modal_slice(link)])
+            c, s = np.cos(q[i]), np.sin(q[i])
+            points = R + np.column_stack([c * xs - s * v, s * xs + c * v])
+            links.append(points if k == 0 else points - points[0] + links[-1][-1])
+        return links
+
+    def _target_points(self) -> np.ndarray:
+        """The target configuration's joints and tip, rigid, (n_j + 1, 2) [m]."""
+        points = [np.zeros(2)]
+        angle = 0.0
+        for length, target in zip(self.lengths, self.target, strict=True):
+            angle += target
+            points.append(points[-1] + length * np.array([np.cos(angle), np.sin(angle)]))
+        return np.array(points)

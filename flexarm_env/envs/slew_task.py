@@ -1,7 +1,10 @@
 """The task of FlexArm-v0, as dm_control's ``Task``: episode start, observation, reward, info.
 
-:class:`SlewTask` is built from a :class:`~flexarm_env.envs.config.FlexArmConfig` and the
-arm's modes; the single env and the batched one ask it how an episode starts
+:class:`SlewTask` is built from a :class:`~flexarm_env.envs.config.FlexArmConfig`; it holds
+the simulated arm (one per payload) and implements the
+:class:`~flexarm_env.envs.arm_env.Task` protocol the env runs
+(:class:`~flexarm_env.envs.arm_env.ArmEnv`). The single env and the batched one ask it how an
+episode starts
 (:meth:`SlewTask.episode_settings`), what is observed (:attr:`SlewTask.observation_bounds`,
 the compiled :func:`~flexarm_env.envs.task.evaluate_task` with :attr:`SlewTask.vector`,
 the sensors of :attr:`SlewTask.sensors`), what the terminal step pays
@@ -11,15 +14,23 @@ task (another target distribution, a two-link reach) is another class with these
 
 from __future__ import annotations
 
+import collections
 import collections.abc
+import dataclasses
 
 import numpy as np
 
+from ..errors import SimulationError
+from ..simulation import LagrangeArm, MBDArm
 from .config import RESET_OPTIONS, FlexArmConfig, angle, check_step_size, payload
-from .sensors import SensorModel, sensor_model
-from .task import REWARD_TERMS, TIP_BAND, ObservationSpec, RewardWeights, angle_band, evaluate_task
+from .rendering import ArmRenderer
+from .sensors import SensorModel, sensor_model, sensor_readings
+from .task import BOUND_NAMES, REWARD_TERMS, TIP_BAND, ObservationSpec, RewardWeights, angle_band, evaluate_task
 
-__all__ = ["SlewTask", "build_info", "INFO_KEYS"]
+__all__ = ["SlewTask", "build_info", "INFO_KEYS", "PHYSICS_CACHE_SIZE"]
+
+#: Simulated arms kept per task, one per payload (a randomised payload makes new ones).
+PHYSICS_CACHE_SIZE = 8
 
 #: The keys of every ``info`` (both envs; the batched one adds Gymnasium's ``_key`` masks), in
 #: the order :func:`build_info` writes them; the reward terms are those of ``REWARD_TERMS``.
@@ -59,10 +70,15 @@ class SlewTask:
     Parameters
     ----------
     config : the env's configuration (targets, payload randomisation, weights, noise).
-    modes : the clamped-mass modes of the arm (for the sensors' strain gauge).
 
     Attributes
     ----------
+    physics : the simulated arm of the episode (an :class:`~flexarm_env.simulation.MBDArm` or
+        :class:`~flexarm_env.simulation.LagrangeArm`, of its payload).
+    target, initial_angle, band : the episode's target and start [rad] and its angle band [rad].
+    torque : the last step's joint torque [N m].
+    obs, terms, readout : what the compiled :func:`~flexarm_env.envs.task.evaluate_task` wrote last:
+        the full-state observation, the reward terms, (theta, dtheta/dt, tip deflection).
     weights : :class:`~flexarm_env.envs.task.RewardWeights`.
     full_observation_spec : scales and bounds of the state of every simulated mode.
     observation_spec : the same of the observed modes (``observed_modes``; the observation).
@@ -72,8 +88,15 @@ class SlewTask:
     observation_bounds : (dim,) bounds of the observation space [observation units].
     """
 
-    def __init__(self, config: FlexArmConfig, modes):
+    config_class = FlexArmConfig
+    n_joints = 1
+
+    def __init__(self, config: FlexArmConfig):
         self.config = config
+        self._physics_cache = collections.OrderedDict()
+        self.physics = self.physics_for(config.params.payload_mass, config.params.payload_inertia)
+        modes = self.physics.modes
+        self.max_torque = (config.max_torque,)
         self.weights = RewardWeights(**config.weights)
         #: the state of every simulated mode, as evaluate_task writes it
         self.full_observation_spec = ObservationSpec.for_arm(config.params, config.max_torque)
@@ -86,6 +109,35 @@ class SlewTask:
             self.observation_bounds = self.sensors.bounds
         else:
             self.observation_bounds = self.observation_spec.bounds
+        self._coordinates = tuple(self.physics.coordinates)  # plain tuples: numba dispatches them faster
+        self._sensor_model = tuple(self.sensors) if self.sensors is not None else None
+        self.obs = np.zeros(self.observation_size)
+        self.terms = np.zeros(len(REWARD_TERMS))
+        self.readout = np.zeros(3)
+        self._sensor_out = np.zeros(6)
+        self._no_noise = np.zeros(5)
+        self._render_xs = np.linspace(0.0, config.params.length, 41)
+        self._render_shapes = modes.shape(self._render_xs)
+        self.target, self.initial_angle = config.target, config.initial_angle
+        self.band = self.angle_band(config.target, config.initial_angle)
+        self.torque = 0.0
+
+    def physics_for(self, payload_mass: float, payload_inertia: float):
+        """The simulated arm with this payload (kept among the last :data:`PHYSICS_CACHE_SIZE`), on the
+        nominal payload's mode basis."""
+        key = (payload_mass, payload_inertia)
+        cache = self._physics_cache
+        physics = cache.get(key)
+        c = self.config
+        if physics is None:
+            p = dataclasses.replace(c.params, payload_mass=payload_mass, payload_inertia=payload_inertia)
+            arm = MBDArm if c.model == "mbd" else LagrangeArm
+            physics = cache[key] = arm(p, c.integrator, c.dt, basis=c.params)
+            if len(cache) > PHYSICS_CACHE_SIZE:
+                cache.popitem(last=False)
+        else:
+            cache.move_to_end(key)
+        return physics
 
     @property
     def observation_size(self) -> int:
@@ -176,10 +228,80 @@ class SlewTask:
         """Observation, reward terms and read-outs of the state (q, qd); the bound code (0: inside)."""
         return evaluate_task(q, qd, arm, torque, target, band, self.vector, obs, terms, readout)
 
-    def termination_penalty(self, steps_done: int, band: float) -> float:
-        """reward_termination of a step ending the episode after ``steps_done`` steps."""
+    def termination_penalty(self, steps_done: int, band: float | None = None) -> float:
+        """reward_termination of a step ending the episode after ``steps_done`` steps (``band``: the
+        episode's angle band, by default this episode's)."""
         c = self.config
         remaining = max(c.horizon_steps - steps_done, 1) * c.control_dt
-        return -remaining * self.max_cost_rate(band)
+        return -remaining * self.max_cost_rate(self.band if band is None else band)
 
     info = staticmethod(build_info)
+
+    # -- the env's protocol (flexarm_env.envs.arm_env.Task) ------------------------------
+    def start(self, options: dict, rng) -> None:
+        """Begin an episode (:meth:`episode_settings`): the arm of its payload at rest at its start."""
+        target, initial, mass, inertia = self.episode_settings(options, rng)
+        self.physics = self.physics_for(mass, inertia)
+        self._coordinates = tuple(self.physics.coordinates)
+        self.physics.reset(theta=initial)
+        self.target, self.initial_angle = target, initial
+        self.band = self.angle_band(target, initial)
+        self.torque = 0.0
+        if self._evaluate():  # pragma: no cover - the start is at rest inside every bound
+            raise RuntimeError("the initial state is outside the state bounds")
+
+    def advance(self, torques, n_steps: int) -> tuple[int, str]:
+        """Hold the joint torque ``torques[0]`` [N m] over ``n_steps`` steps, then evaluate: (bound code, error)."""
+        self.torque = torque = torques[0]
+        error = ""
+        try:
+            self.physics.step(torque, n_steps)
+        except SimulationError as e:
+            error = str(e)
+        return self._evaluate(), error
+
+    def _evaluate(self) -> int:
+        q, qd = self.physics.state_arrays()
+        return evaluate_task(q, qd, self._coordinates, self.torque, self.target, self.band, self.vector, self.obs,
+                             self.terms, self.readout)
+
+    def reward(self) -> float:
+        """The sum of the last step's reward terms."""
+        return float(self.terms.sum())
+
+    def observation(self, rng) -> np.ndarray:
+        """The state (``observed_modes``; ``observation_noise`` from ``rng``, clipped) or the sensors, float32."""
+        c = self.config
+        if c.observation == "state":
+            obs = self.observed(self.obs)
+            if c.observation_noise > 0:
+                obs = obs.copy()
+                obs[:-1] += rng.normal(0.0, c.observation_noise, obs.size - 1)
+                np.clip(obs, -self.observation_bounds, self.observation_bounds, out=obs)
+            return obs.astype(np.float32)
+        ph = self.physics
+        q, qd = ph.state_arrays()
+        noise = rng.normal(0.0, 1.0, 5) if c.sensor_noise > 0 else self._no_noise
+        sensor_readings(q, qd, ph.acceleration_array(), self._coordinates, self._sensor_model, self.target, noise,
+                        self._sensor_out)
+        return self._sensor_out.astype(np.float32)
+
+    def episode_info(self, steps: int, penalty: float, code: int, error: str) -> dict:
+        """:func:`build_info` of the current state (``time`` the last good simulator step's after an error)."""
+        ph = self.physics
+        info = build_info(
+            time=steps * self.config.control_dt, readout=self.readout, torque=self.torque, target=self.target,
+            payload_mass=ph.params.payload_mass, multipliers=ph.multipliers(),
+            constraint_residual=ph.constraint_residual(), band=self.band, terms=self.terms, penalty=penalty,
+            out_of_bounds=BOUND_NAMES[code], simulation_error=error)
+        if error:
+            info["time"] = ph.t
+        return info
+
+    def make_renderer(self) -> ArmRenderer:
+        return ArmRenderer(self.config.params.length, exaggeration=self.config.render_exaggeration)
+
+    def frame(self, renderer: ArmRenderer) -> np.ndarray:
+        """The arm (its deflection exaggerated) and the target line."""
+        deflection = self.physics.modal_coordinates() @ self._render_shapes
+        return renderer.frame(self.physics.joint_angle(), deflection, self.target, self._render_xs)

@@ -145,7 +145,7 @@ def test_termination_on_state_bounds_with_penalty():
             break
     assert term and not trunc and info["out_of_bounds"] == "joint rate"
     remaining = (600 - (k + 1)) * 0.005
-    rate = env.unwrapped.task.max_cost_rate(env.unwrapped._band)
+    rate = env.unwrapped.task.max_cost_rate(env.unwrapped.task.band)
     assert info["reward_termination"] == pytest.approx(-remaining * rate)
     # ending early never pays: the penalty exceeds anything the remaining steps could cost
     assert r < -remaining * 100

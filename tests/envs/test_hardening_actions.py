@@ -41,10 +41,10 @@ def _snapshot(env) -> list:
     u = env.unwrapped
     if isinstance(u, FlexArmEnv):
         q, qd = u.physics.state_arrays()
-        return [q.copy(), qd.copy(), u.physics.t, u._steps, u._torque, u.np_random.bit_generator.state]
+        return [q.copy(), qd.copy(), u.physics.t, u._steps, u.task.torque, u.np_random.bit_generator.state]
     if isinstance(u, ChainEnv):
         s = u.simulator
-        return [s.q.copy(), s.qd.copy(), s.t, u._steps, u._torques.copy(), u.np_random.bit_generator.state]
+        return [s.q.copy(), s.qd.copy(), s.t, u._steps, u.task.torques.copy(), u.np_random.bit_generator.state]
     return [u._sim.x.copy(), u._steps.copy(), u._autoreset.copy()]  # the batched envs
 
 
@@ -168,11 +168,11 @@ def test_two_link_reset_refuses_a_joint_step_over_two_pi_before_anything_changes
     env.reset(seed=0)
     env.step(np.ones(2, dtype=np.float32))
     before = _snapshot(env)
-    target = env.unwrapped._target.copy()
+    target = env.unwrapped.task.target.copy()
     with pytest.raises(ValueError, match="exceeds 2 pi"):
         env.reset(seed=5, options=options)
     _assert_same(before, _snapshot(env))
-    np.testing.assert_array_equal(env.unwrapped._target, target)
+    np.testing.assert_array_equal(env.unwrapped.task.target, target)
     env.step(np.zeros(2, dtype=np.float32))  # still usable
     env.close()
 

@@ -19,7 +19,7 @@ DEG = math.pi / 180
 def _episode_start(env, seed, options=None):
     _, info = env.reset(seed=seed, options=options)
     u = env.unwrapped
-    return info["target"], u.physics.joint_angle(), info["payload_mass"], u._episode_initial
+    return info["target"], u.physics.joint_angle(), info["payload_mass"], u.task.initial_angle
 
 
 def test_flexarm_v0_keeps_its_defaults():
@@ -138,7 +138,7 @@ def test_the_batched_env_matches_the_single_env_on_the_family():
     obs_v, info_v = venv.reset(seed=[4, 5, 6])
     obs_s = np.stack([e.reset(seed=s)[0] for e, s in zip(single, (4, 5, 6))])
     assert np.allclose(obs_v, obs_s)
-    assert np.allclose(info_v["target"], [e.unwrapped._episode_target for e in single])
+    assert np.allclose(info_v["target"], [e.unwrapped.task.target for e in single])
     for k in range(25):
         a = np.array([[0.9], [-0.5], [0.3]], dtype=np.float32) * (1 if k < 12 else -1)
         obs_v, r_v, *_ = venv.step(a)

@@ -79,3 +79,45 @@ def test_the_env_is_built_from_a_frozen_validated_config():
         a.max_torque = 1.0  # read-only: the configuration is the config's
     variant = FlexArmEnv(config=dataclasses.replace(config, observation="sensors"))
     assert variant.task.sensors is not None and variant.observation_space.shape == (6,)
+
+
+def _protocol_members():
+    from flexarm_env.envs.arm_env import Task
+
+    methods = {name for name, value in vars(Task).items() if callable(value) and not name.startswith("_")}
+    return methods, set(Task.__annotations__)
+
+
+@pytest.mark.parametrize("task_class", ["slew", "reach"])
+def test_both_tasks_implement_the_env_protocol(task_class):
+    from flexarm_env.envs.reach_task import ReachTask
+
+    cls = {"slew": SlewTask, "reach": ReachTask}[task_class]
+    methods, attributes = _protocol_members()
+    assert {"start", "advance", "reward", "observation", "episode_info", "frame"} <= methods
+    task = cls(cls.config_class())
+    for name in methods:
+        assert callable(getattr(task, name)), name
+    for name in attributes:
+        assert hasattr(task, name) or hasattr(cls, name), name
+
+
+@pytest.mark.parametrize("task_name, kwargs, env_id", [("slew", {}, "FlexArm-v0"),
+                                                      ("reach", {"arm": "three-link"}, "FlexArm3-v0")])
+def test_the_one_env_class_runs_either_task_as_the_named_envs_do(task_name, kwargs, env_id):
+    import gymnasium as gym
+
+    from flexarm_env.envs.arm_env import ArmEnv
+    from flexarm_env.envs.reach_task import ReachTask
+
+    task = {"slew": SlewTask, "reach": ReachTask}[task_name]
+    generic, named = ArmEnv(task=task, **kwargs), gym.make(env_id).unwrapped
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, (15,) + generic.action_space.shape).astype(np.float32)
+    for env in (generic, named):
+        env.reset(seed=4)
+    for a in actions:
+        one, two = generic.step(a), named.step(a)
+        np.testing.assert_array_equal(one[0], two[0])
+        assert one[1] == two[1] and one[2:4] == two[2:4]
+        assert one[4].keys() == two[4].keys()

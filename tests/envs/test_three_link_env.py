@@ -51,8 +51,8 @@ def test_info_reads_the_arm_as_the_multibody_system_does():
         assert reward == pytest.approx(sum(terms) + info["reward_termination"], rel=1e-12)
         np.testing.assert_allclose(info["torques"], np.clip(a, -1, 1) * np.array([0.3, 0.15, 0.05]))
     decoded = env.observation_spec.decode(env.step(np.zeros(3, dtype=np.float32))[0])
-    assert decoded["wrist_error"] == pytest.approx(env._readout[2] - math.pi / 6, abs=1e-6)
-    assert decoded["link3_tip_deflection"] == pytest.approx(env._readout[8], abs=1e-8)
+    assert decoded["wrist_error"] == pytest.approx(env.task.readout[2] - math.pi / 6, abs=1e-6)
+    assert decoded["link3_tip_deflection"] == pytest.approx(env.task.readout[8], abs=1e-8)
 
 
 def test_the_reset_puts_the_arm_at_rest_at_its_joint_angles():

@@ -70,8 +70,8 @@ def test_info_reads_the_arm_as_the_multibody_system_does_and_the_reward_is_its_t
         total += reward
     assert info["time"] == pytest.approx(1.2) and total < 0
     decoded = env.observation_spec.decode(env.step(np.zeros(2))[0])
-    assert decoded["shoulder_error"] == pytest.approx(env._readout[0] - math.pi / 2, abs=1e-6)
-    assert decoded["link2_tip_deflection"] == pytest.approx(env._readout[5], abs=1e-8)
+    assert decoded["shoulder_error"] == pytest.approx(env.task.readout[0] - math.pi / 2, abs=1e-6)
+    assert decoded["link2_tip_deflection"] == pytest.approx(env.task.readout[5], abs=1e-8)
 
 
 def test_the_sensors_read_encoders_strain_gauges_and_tip_accelerometers():
@@ -81,7 +81,7 @@ def test_the_sensors_read_encoders_strain_gauges_and_tip_accelerometers():
     for a in [np.array([1.0, 0.5])] * 30:
         obs = spec.decode(env.step(a)[0])
     np.testing.assert_allclose([obs["shoulder_error"] + math.pi / 2, obs["elbow_error"] + math.pi / 4],
-                               env._readout[0:2], atol=1e-6)
+                               env.task.readout[0:2], atol=1e-6)
     # each accelerometer: the tip's inertial acceleration across its link, against a complex-step
     # second derivative of the tip position along the current motion (q + s qd + s^2/2 qdd)
     sim, system = env.simulator, env.system
@@ -141,7 +141,7 @@ def test_leaving_the_state_bounds_terminates_with_the_cost_of_the_time_left():
             break
     assert terminated and info["out_of_bounds"] in ("joint rate", "tip deflection", "modal coordinate", "modal rate")
     left = (800 - (k + 1)) * 0.01
-    assert info["reward_termination"] == pytest.approx(-left * env.task.cost_rate_at_bounds(env._bands))
+    assert info["reward_termination"] == pytest.approx(-left * env.task.cost_rate_at_bounds(env.task.bands))
     assert np.all(np.isfinite(env.step(np.zeros(2))[0]))
 
 
