@@ -33,7 +33,7 @@ import yaml
 import flexarm_env
 
 from .config import ALGOS, ConfigError, algo_class, sb3_arguments
-from .env_ids import ENV_IDS
+from .env_ids import ENV_IDS, ONE_LINK_ENV_ID
 from .manifest import PRETRAINED_DIR, load_manifest
 
 __all__ = ["ModelFileError", "LoadedAgent", "load_agent", "read_metadata", "write_metadata", "model_summary",
@@ -277,7 +277,7 @@ def describe(path, algo: str | None = None, env_id: str | None = None, trust_mod
             warnings.warn(f"{str(path)!r} does not say which env it was trained on (no {METADATA_MEMBER}, no run "
                           "config.yml next to it): assuming FlexArm-v0; give @ENV_ID if it was another",
                           UserWarning, stacklevel=3)
-        saved_env, source = env_id or "FlexArm-v0", "assumed"
+        saved_env, source = env_id or ONE_LINK_ENV_ID, "assumed"
     return algo, saved_env, meta, source
 
 

@@ -19,7 +19,7 @@ from controllers import make_controller
 from controllers.registry import controllers_for
 
 from .config import ALGOS, ConfigError
-from .env_ids import ARM_ENV_IDS, ENV_IDS, ONE_LINK, arm_slug, controller_family, is_residual
+from .env_ids import ARM_ENV_IDS, ENV_IDS, ONE_LINK, ONE_LINK_ENV_ID, arm_slug, controller_family, is_residual
 from .manifest import PRETRAINED_DIR, load_manifest
 from .model_files import describe, load_agent, read_metadata, write_metadata
 
@@ -75,7 +75,7 @@ def case_env_kwargs(interface: dict, case_kwargs: dict) -> dict:
 class PolicySpec:
     name: str
     kind: str  # "agent" or "controller"
-    env_id: str = "FlexArm-v0"
+    env_id: str = ONE_LINK_ENV_ID
     algo: str | None = None
     path: str | None = None
     trust_model_file: bool = False  # load with SB3's full (code-running) loader

@@ -44,7 +44,7 @@ from .config import (
     positive_int,
     sb3_arguments,
 )
-from .env_ids import ENV_IDS, is_residual, residual_id_of
+from .env_ids import ENV_IDS, ONE_LINK_ENV_ID, is_residual, residual_id_of
 from .model_files import load_agent, model_summary
 from .run_folder import (
     CHECKPOINT_RE,
@@ -58,7 +58,7 @@ from .run_folder import (
 
 __all__ = ["main", "train", "TrainingInterrupted", "ENV_IDS_BY_FLAG", "env_id_of"]
 
-ENV_ID = "FlexArm-v0"
+ENV_ID = ONE_LINK_ENV_ID
 RESIDUAL_ID = "FlexArmResidual-v0"
 #: FlexArm-v0's env by --residual (:func:`env_id_of` for any arm).
 ENV_IDS_BY_FLAG = {False: ENV_ID, True: RESIDUAL_ID}
@@ -356,13 +356,14 @@ def _make_envs(plan: _Plan, trainer: dict):
     venv_seed = (plan.seed + plan.start) % 2**32  # a resumed session draws new random numbers
     n_envs = int(trainer["n_envs"])
     if trainer["vec_env"] == "batched":
-        if plan.env_id != ENV_ID:
-            raise ConfigError(f"vec_env: batched is for {ENV_ID} (the residual env wraps a Python controller)")
+        if gym.spec(plan.env_id).vector_entry_point is None:
+            raise ConfigError(f"vec_env: batched needs an env with a batched version, not {plan.env_id} (a residual "
+                              "env wraps a Python controller)")
         from stable_baselines3.common.vec_env import VecMonitor
 
         from flexarm_env.envs.sb3 import FlexArmSB3VecEnv  # lazy: pulls in stable_baselines3 and torch (the rl extra)
 
-        venv = VecMonitor(FlexArmSB3VecEnv(n_envs, **plan.env_kwargs))
+        venv = VecMonitor(FlexArmSB3VecEnv(n_envs, env_id=plan.env_id, **plan.env_kwargs))
         venv.seed(venv_seed)
     else:
         venv = make_vec_env(gym_id, n_envs=n_envs, seed=venv_seed, env_kwargs=plan.env_kwargs)

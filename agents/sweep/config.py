@@ -51,7 +51,7 @@ import numbers
 import pathlib
 
 from ..config import ALGOS, TRAINER_KEYS, ConfigError, algo_class
-from ..env_ids import ARMS, ENV_IDS, ONE_LINK, arm_of_id, arm_slug, is_residual
+from ..env_ids import ARMS, ENV_IDS, ONE_LINK, ONE_LINK_ENV_ID, arm_of_id, arm_slug, is_residual
 from ..evaluate import ARM_CASES, CASES
 from ..policies import CONTROLLER_ARMS, CONTROLLER_NAMES
 from ..run_folder import validate_run_name
@@ -415,7 +415,7 @@ def _algos_seeds_envs(raw: dict) -> tuple[list, list, list]:
     for s in seeds:
         if isinstance(s, bool) or not isinstance(s, numbers.Integral) or not 0 <= s < 2**32:
             raise ConfigError(f"seeds must be integers in [0, 2**32), got {s!r}")
-    env_ids = _list(raw, "env_ids", ["FlexArm-v0"], names=True)
+    env_ids = _list(raw, "env_ids", [ONE_LINK_ENV_ID], names=True)
     for e in env_ids:
         if e not in ENV_IDS:
             raise _unknown("env id", e, ENV_IDS)

@@ -56,8 +56,9 @@ def preflight(config: SweepConfig) -> None:
             for hyper in expand(config.hyperparams.get(algo, {})):
                 merged = {**base, **hyper}
                 trainer, kwargs = sb3_arguments(algo, merged)
-                if trainer.get("vec_env") == "batched" and env_id != "FlexArm-v0":
-                    raise ConfigError(f"vec_env: batched is for FlexArm-v0, not {env_id}")
+                batched = gym.spec(env_id).vector_entry_point is not None
+                if trainer.get("vec_env") == "batched" and not batched:
+                    raise ConfigError(f"vec_env: batched needs an env with a batched version, not {env_id}")
                 if "buffer_size" in kwargs:
                     kwargs["buffer_size"] = min(int(kwargs["buffer_size"]), 1000)  # the check needs no memory
                 try:

@@ -47,7 +47,7 @@ from flexarm_env.file_lock import exclusive_lock
 from flexarm_env.warmup import silence_compile_notice, warm
 
 from ..config import ConfigError
-from ..env_ids import ONE_LINK, horizon_of
+from ..env_ids import ONE_LINK, ONE_LINK_ENV_ID, horizon_of
 from ..evaluate import ARM_CASES, CASE_ARMS, evaluate
 from ..policies import agent_spec
 from ..run_folder import RunFolder, atomic_write
@@ -75,7 +75,7 @@ UNSETTLED_SCORE = unsettled_score(ONE_LINK)
 NOMINAL_CASES = tuple(a.nominal for a in ARM_CASES.values())
 
 
-def prepare_worker(env_ids=("FlexArm-v0",), threads: int = 1) -> dict:
+def prepare_worker(env_ids=(ONE_LINK_ENV_ID,), threads: int = 1) -> dict:
     """Register the envs, pin torch to ``threads`` and compile or load the kernels (locked)."""
     os.environ.setdefault("OMP_NUM_THREADS", str(threads))
     import torch

@@ -29,7 +29,7 @@ from ..simulation.batch import (
     member_model,
     member_residual,
 )
-from ..simulation.layout import OK, state_views
+from ..simulation.layout import state_views
 from ..validation import real_array
 from .chain import ChainEnv
 from .reach_kernel import BOUND_NAMES, INFO_KEYS, REWARD_TERMS, evaluate_reach
@@ -109,13 +109,30 @@ class ChainVectorEnv(BatchedVectorEnv):
         self._targets[i] = target
         self._bands[i] = self.task.angle_bands(target, initial)
 
-    def _evaluate(self, active: np.ndarray, n_steps: int) -> None:
+    def _checked_actions(self, actions) -> np.ndarray:
+        N, nj = self.num_envs, self.n_joints
+        a = real_array("actions", actions, f"an array of numbers of shape ({N}, {nj})")
+        if a.shape != (N, nj):
+            raise ValueError(f"actions must have shape ({N}, {nj}), got shape {a.shape}")
+        if not np.all(np.isfinite(a)):
+            bad = np.flatnonzero(~np.all(np.isfinite(a), axis=1)).tolist()
+            raise ValueError(f"actions must be finite; sub-environments {bad} are not")
+        return a
+
+    def _hold(self, actions: np.ndarray, active: np.ndarray) -> None:
+        self._torques[active] = (np.clip(actions, -1.0, 1.0) * np.asarray(self.config.max_torque))[active]
+
+    def _band(self, i: int) -> np.ndarray:
+        return self._bands[i]
+
+    def _step_rewards(self) -> np.ndarray:
+        return -self.config.control_dt * self._terms.sum(axis=1)
+
+    def _evaluate(self, active: np.ndarray, n_steps: int, observed: np.ndarray | None = None) -> None:
+        """Step the ``active`` arms, evaluate all (``observed``: no sensor noise to draw here)."""
         batch_reach_step(self._sim, self._settings, n_steps, self._restart, active, self._drives, self.task.arrays,
                          self._torques, self._targets, self._bands, self._obs, self._terms, self._readout,
                          self._codes, self._status, self._residual)
-
-    def _evaluate_reset(self, mask: np.ndarray) -> None:
-        self._evaluate(np.zeros(self.num_envs, dtype=bool), 0)
 
     def _observation(self, i: int) -> np.ndarray:
         """Sub-environment i's observation (its noise from its own generator, as a single env's)."""
@@ -149,70 +166,7 @@ class ChainVectorEnv(BatchedVectorEnv):
             out["_" + k] = mask.copy()
         return out
 
-    # -- VectorEnv API ------------------------------------------------------------------------
     @staticmethod
     def _per_env_option(value, n: int) -> bool:
         """Options are joint angles: one set per sub-environment is an (n, n_j) array."""
         return not isinstance(value, (str, bytes)) and np.ndim(value) == 2 and np.shape(value)[0] == n
-
-    def reset(self, *, seed=None, options=None):
-        N = self.num_envs
-        mask, seeds, checked = self._reset_selection(seed, options)
-        for i in np.flatnonzero(mask):
-            self._reset_one(i, seeds[i], checked[i])
-        self._autoreset[mask] = False
-        self._evaluate_reset(mask)
-        for i in np.flatnonzero(mask):
-            self._last_obs[i] = self._observation(i)
-        self._times = self._steps * self.config.control_dt
-        return self._last_obs.copy(), self._infos(mask, np.zeros(N), np.array([""] * N, dtype=object))
-
-    def step(self, actions):
-        N = self.num_envs
-        nj = self.n_joints
-        a = real_array("actions", actions, f"an array of numbers of shape ({N}, {nj})")
-        if a.shape != (N, nj):
-            raise ValueError(f"actions must have shape ({N}, {nj}), got shape {a.shape}")
-        if not np.all(np.isfinite(a)):
-            bad = np.flatnonzero(~np.all(np.isfinite(a), axis=1)).tolist()
-            raise ValueError(f"actions must be finite; sub-environments {bad} are not")
-        c = self.config
-        sim = self._sim
-        next_step = self.autoreset_mode == AutoresetMode.NEXT_STEP
-        resetting = self._autoreset.copy() if next_step else np.zeros(N, dtype=bool)
-        for i in np.flatnonzero(resetting):
-            self._reset_one(i, None, None)
-        active = ~resetting
-        self._torques[active] = (np.clip(a, -1.0, 1.0) * np.asarray(c.max_torque))[active]
-        np.copyto(self._x_saved, sim.x)
-        self._evaluate(active, c.substeps)
-        ok = self._status == OK
-        failed = active & ~ok
-        self._times = times = self._steps * c.control_dt + np.where(active, c.control_dt, 0.0)
-        errors, good_time = self._put_back_failed(failed, self._status)
-        for i, t_good in good_time.items():
-            times[i] = t_good
-        if failed.any():
-            self._evaluate(np.zeros(N, dtype=bool), 0)
-        self._restart[active] = ~ok[active]
-        self._steps[active] += 1
-        terminated = active & ((self._codes != 0) | failed)
-        truncated = active & ~terminated & (self._steps >= self.max_steps)
-        penalty = np.zeros(N)
-        for i in np.flatnonzero(terminated):
-            penalty[i] = self.task.termination_penalty(int(self._steps[i]), self._bands[i])
-        rewards = np.where(active, -c.control_dt * self._terms.sum(axis=1) + penalty, 0.0)
-        obs = self._observations()
-        infos = self._infos(np.ones(N, dtype=bool), penalty, errors)
-        self._status[:] = OK
-        done = terminated | truncated
-        if next_step:
-            self._autoreset = done
-        elif done.any():
-            self._times = np.where(done, 0.0, self._times)  # the reset sub-environments start again
-            self._same_step_autoreset(obs, infos, done)
-        self._last_obs = obs
-        return obs.copy(), rewards, terminated, truncated, infos
-
-    def close_extras(self, **kwargs):
-        self.template.close()

@@ -123,11 +123,15 @@ def batch_step(sim, settings, n_steps, restart, active, drives, arm, task_vector
 
 
 class BatchedVectorEnv(VectorEnv):
-    """What the batched envs share: seeds and reset options checked for every sub-environment
-    before any changes, and ``SAME_STEP`` autoreset. A subclass has ``num_envs``, ``task``
-    (with ``episode_options``), ``_reset_one(i, seed, options)``, ``_observation(i)``,
-    ``_evaluate_reset(mask)`` (evaluate the reset sub-environments without stepping) and
-    ``_infos(mask, penalty, errors)``."""
+    """The batched env of every arm and task: ``reset`` and ``step`` (autoreset, failed
+    sub-environments put back, termination, truncation, the terminal penalty), seeds and reset
+    options checked for every sub-environment before any changes. A subclass holds the arm's
+    arrays and implements, per task: ``_checked_actions(actions)`` ((N, n_j) checked values),
+    ``_hold(actions, active)`` (the torques of the ``active`` ones), ``_reset_one(i, seed,
+    options)``, ``_evaluate(active, n_steps, observed)`` (step the active arms, evaluate all,
+    writing ``_status`` and ``_codes``), ``_band(i)`` (sub-environment i's settling band(s)),
+    ``_step_rewards()`` ((N,) rewards without the penalty), ``_observation(i)``,
+    ``_observations()`` and ``_infos(mask, penalty, errors)`` (reading ``_times``)."""
 
     def _setup(self, num_envs, autoreset_mode, render_mode, max_episode_steps, kwargs: dict):
         """The checks and attributes every batched env starts with: ``template`` (a single env of
@@ -217,6 +221,69 @@ class BatchedVectorEnv(VectorEnv):
                                             int(sim.info[i, ITERATIONS]), float(sim.info[i, CORRECTION])))
         return errors, good_time
 
+    def _evaluate_reset(self, mask: np.ndarray) -> None:
+        """Evaluate every sub-environment without stepping (the ``mask`` ones just reset)."""
+        self._evaluate(np.zeros(self.num_envs, dtype=bool), 0, mask)
+
+    # -- VectorEnv API ------------------------------------------------------------------------
+    def reset(self, *, seed=None, options=None):
+        N = self.num_envs
+        mask, seeds, checked = self._reset_selection(seed, options)
+        for i in np.flatnonzero(mask):
+            self._reset_one(i, seeds[i], checked[i])
+        self._autoreset[mask] = False
+        self._evaluate_reset(mask)
+        for i in np.flatnonzero(mask):
+            self._last_obs[i] = self._observation(i)
+        self._times = self._steps * self.config.control_dt
+        return self._last_obs.copy(), self._infos(mask, np.zeros(N), np.array([""] * N, dtype=object))
+
+    def step(self, actions):
+        N = self.num_envs
+        a = self._checked_actions(actions)
+        c = self.config
+        sim = self._sim
+        next_step = self.autoreset_mode == AutoresetMode.NEXT_STEP
+        resetting = self._autoreset.copy() if next_step else np.zeros(N, dtype=bool)
+        for i in np.flatnonzero(resetting):
+            self._reset_one(i, None, None)
+        active = ~resetting
+        self._hold(a, active)
+        np.copyto(self._x_saved, sim.x)
+        self._evaluate(active, c.substeps, np.ones(N, dtype=bool))
+        ok = self._status == OK
+        failed = active & ~ok
+        # the failed ones put back, and every one evaluated at its last good step
+        errors, good_time = self._put_back_failed(failed, self._status)
+        if failed.any():
+            self._evaluate(np.zeros(N, dtype=bool), 0, np.zeros(N, dtype=bool))
+        self._restart[active] = ~ok[active]
+        self._steps[active] += 1
+        self._times = times = self._steps * c.control_dt  # as the single env's info["time"]
+        for i, t_good in good_time.items():
+            times[i] = t_good
+        terminated = active & ((self._codes != 0) | failed)
+        truncated = active & ~terminated & (self._steps >= self.max_steps)
+        penalty = np.zeros(N)
+        for i in np.flatnonzero(terminated):
+            penalty[i] = self.task.termination_penalty(int(self._steps[i]), self._band(i))
+        rewards = np.where(active, self._step_rewards() + penalty, 0.0)
+        obs = self._observations()
+        infos = self._infos(np.ones(N, dtype=bool), penalty, errors)
+        rewards[resetting] = 0.0
+        self._status[:] = OK
+        done = terminated | truncated
+        if next_step:
+            self._autoreset = done
+        elif done.any():
+            self._times = np.where(done, 0.0, self._times)  # the reset sub-environments start again
+            self._same_step_autoreset(obs, infos, done)
+        self._last_obs = obs
+        return obs.copy(), rewards, terminated, truncated, infos
+
+    def close_extras(self, **kwargs):
+        self.template.close()
+
     def _same_step_autoreset(self, obs, infos: dict, done: np.ndarray) -> None:
         """Reset the ``done`` sub-environments in this step: their first observation and info go
         into ``obs`` and ``infos``, what the ending step returned into ``final_obs`` / ``final_info``."""
@@ -271,9 +338,11 @@ class FlexArmVectorEnv(BatchedVectorEnv):
         # batch_step's argument when there are no sensors: a model of the right types
         self._sensors = self.task.sensors or SensorModel(np.zeros(c.params.n_modes), 1.0, np.zeros(5), np.ones(6),
                                                           np.ones(6))
+        self._status, self._codes = self._out.status, self._out.codes  # the arrays batch_step writes
         self._autoreset = np.zeros(N, dtype=bool)
         self._last_obs = np.zeros((N, t.observation_space.shape[0]), dtype=np.float32)
         self._rngs = [seeding.np_random()[0] for _ in range(N)]
+        self._times = np.zeros(N)  # each sub-environment's info["time"] [s]
 
     # -- per sub-environment ------------------------------------------------------------
     def _buffer(self, mass: float, inertia: float) -> np.ndarray:
@@ -309,8 +378,27 @@ class FlexArmVectorEnv(BatchedVectorEnv):
         batch_step(self._sim, self._settings, n_steps, self._restart, active, self._drives, self._arm,
                    self.task.vector, self._sensors, self._use_sensors, self._out)
 
-    def _evaluate_reset(self, mask: np.ndarray) -> None:
-        self._evaluate(np.zeros(self.num_envs, dtype=bool), 0, mask)
+    def _checked_actions(self, actions) -> np.ndarray:
+        N = self.num_envs
+        a = batch_actions(actions, N, np.float64).reshape(N)
+        if not np.all(np.isfinite(a)):
+            bad = np.flatnonzero(~np.isfinite(a)).tolist()
+            raise ValueError(f"actions must be finite; sub-environments {bad} are not")
+        return a
+
+    def _hold(self, actions: np.ndarray, active: np.ndarray) -> None:
+        self._out.torque[active] = (np.clip(actions, -1.0, 1.0) * self.config.max_torque)[active]
+
+    def _band(self, i: int) -> float:
+        return float(self._out.band[i])
+
+    def _step_rewards(self) -> np.ndarray:
+        return self._out.terms.sum(axis=1)
+
+    def _observations(self) -> np.ndarray:
+        if self._use_sensors or self.config.observation_noise > 0:
+            return np.stack([self._observation(i) for i in range(self.num_envs)])
+        return self.task.observed(self._out.obs).astype(np.float32)  # no per-env randomness: one cast
 
     def _observation(self, i: int) -> np.ndarray:
         if self._use_sensors:
@@ -327,7 +415,7 @@ class FlexArmVectorEnv(BatchedVectorEnv):
     def _infos(self, mask: np.ndarray, penalty: np.ndarray, errors) -> dict:
         o = self._out
         out = self.task.info(
-            time=self._steps * self.config.control_dt, readout=o.readout, torque=o.torque, target=o.target,
+            time=self._times.copy(), readout=o.readout, torque=o.torque, target=o.target,
             payload_mass=self._payload[:, 0], multipliers=self._sim.x[:, self._layout.multipliers],
             constraint_residual=o.residual, band=o.band, terms=o.terms, penalty=penalty,
             out_of_bounds=_BOUND_NAMES[o.codes], simulation_error=errors,
@@ -335,68 +423,3 @@ class FlexArmVectorEnv(BatchedVectorEnv):
         for k in list(out):
             out["_" + k] = mask.copy()
         return out
-
-    # -- VectorEnv API ------------------------------------------------------------------------
-    def reset(self, *, seed=None, options=None):
-        N = self.num_envs
-        mask, seeds, checked = self._reset_selection(seed, options)
-        for i in np.flatnonzero(mask):
-            self._reset_one(i, seeds[i], checked[i])
-        self._autoreset[mask] = False
-        self._evaluate(np.zeros(N, dtype=bool), 0, mask)
-        for i in np.flatnonzero(mask):
-            self._last_obs[i] = self._observation(i)
-        errors = np.array([""] * N, dtype=object)
-        return self._last_obs.copy(), self._infos(mask, np.zeros(N), errors)
-
-    def step(self, actions):
-        N = self.num_envs
-        a = batch_actions(actions, N, np.float64).reshape(N)
-        if not np.all(np.isfinite(a)):
-            bad = np.flatnonzero(~np.isfinite(a)).tolist()
-            raise ValueError(f"actions must be finite; sub-environments {bad} are not")
-        c = self.config
-        o = self._out
-        sim = self._sim
-        next_step = self.autoreset_mode == AutoresetMode.NEXT_STEP
-        resetting = self._autoreset.copy() if next_step else np.zeros(N, dtype=bool)
-        for i in np.flatnonzero(resetting):
-            self._reset_one(i, None, None)
-        active = ~resetting
-        torque = np.clip(a, -1.0, 1.0) * c.max_torque
-        o.torque[active] = torque[active]
-        np.copyto(self._x_saved, sim.x)
-        self._evaluate(active, c.substeps, np.ones(N, dtype=bool))
-        ok = o.status == OK
-        failed = active & ~ok
-        # the failed ones put back, and every one evaluated at its last good step
-        errors, sim_time = self._put_back_failed(failed, o.status)
-        if failed.any():
-            self._evaluate(np.zeros(N, dtype=bool), 0, np.zeros(N, dtype=bool))
-        self._restart[active] = ~ok[active]
-        self._steps[active] += 1
-        terminated = active & ((o.codes != 0) | failed)
-        truncated = active & ~terminated & (self._steps >= self.max_steps)
-        penalty = np.zeros(N)
-        for i in np.flatnonzero(terminated):
-            penalty[i] = self.task.termination_penalty(int(self._steps[i]), float(o.band[i]))
-        rewards = np.where(active, o.terms.sum(axis=1) + penalty, 0.0)
-        if self._use_sensors or c.observation_noise > 0:
-            obs = np.stack([self._observation(i) for i in range(N)])
-        else:  # no per-env randomness: one cast for the batch
-            obs = self.task.observed(o.obs).astype(np.float32)
-        infos = self._infos(np.ones(N, dtype=bool), penalty, errors)
-        for i, t_good in sim_time.items():
-            infos["time"][i] = t_good
-        rewards[resetting] = 0.0
-        o.status[:] = OK
-        done = terminated | truncated
-        if next_step:
-            self._autoreset = done
-        elif done.any():
-            self._same_step_autoreset(obs, infos, done)
-        self._last_obs = obs
-        return obs.copy(), rewards, terminated, truncated, infos
-
-    def close_extras(self, **kwargs):
-        self.template.close()

@@ -221,3 +221,30 @@ def test_observation_bounds_stay_finite_at_the_corners_of_the_accepted_ranges(pa
         env = FlexArmEnv(params=ArmParameters(**params), max_torque=max_torque, horizon=0.05)
         assert np.all(np.isfinite(env.observation_space.low)) and np.all(np.isfinite(env.observation_space.high))
         check_env(env, skip_render_check=True)
+
+
+def test_sb3_adapter_runs_any_batched_env_id_as_its_single_envs():
+    """FlexArm3-v0 through the SB3 VecEnv: the single env's numbers, its final info, and a clear refusal
+    of an id without a batched version (the residual envs, which wrap a Python controller, have none)."""
+    import gymnasium as gym
+
+    from flexarm_env.envs.sb3 import FlexArmSB3VecEnv
+
+    venv = FlexArmSB3VecEnv(2, env_id="FlexArm3-v0", horizon=0.05)  # 5 steps of 10 ms
+    venv.seed(3)
+    obs = venv.reset()
+    single = gym.make("FlexArm3-v0", horizon=0.05).unwrapped
+    s_obs, _ = single.reset(seed=4)  # sub-environment 1: seed 3 + 1
+    np.testing.assert_array_equal(obs[1], s_obs)
+    a = np.array([[0.5, -0.25, 1.0]] * 2, dtype=np.float32)
+    for k in range(5):
+        obs, rewards, dones, infos = venv.step(a)
+        s_obs, s_reward, terminated, truncated, s_info = single.step(a[1])
+        assert rewards[1] == np.float32(s_reward)
+    assert dones.all() and truncated and infos[1]["TimeLimit.truncated"]
+    np.testing.assert_array_equal(infos[1]["terminal_observation"], s_obs)
+    np.testing.assert_array_equal(infos[1]["joint_angles"], s_info["joint_angles"])
+    with pytest.raises(ValueError, match=re.escape("got shape (2, 1)")):
+        venv.step(np.zeros((2, 1), dtype=np.float32))
+    with pytest.raises(ValueError, match="has no batched version"):
+        FlexArmSB3VecEnv(2, env_id="Acrobot-v1")
