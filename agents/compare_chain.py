@@ -57,7 +57,8 @@ def run_chain(env_id: str, **env_kwargs) -> dict:
         config = env.unwrapped.config
         series["joints"] = tuple(config.params.joints)
         metrics = joint_step_metrics(series["time"], series["joint_angles"], series["tip_deflections"],
-                                     series["torques"], config.target, config.initial, config.max_torque,
+                                     series["torques"], config.task.target, config.task.initial,
+                                     config.task.max_torque,
                                      rewards=rewards)
         out[key] = (series, metrics, controller.name)
     return out
@@ -151,10 +152,10 @@ def main_chain(out: pathlib.Path, arm: str) -> int:
     files = write_chain_outputs(out, results, arm)
     if f"{arm_slug(arm)}.png" not in files:
         print(f"flexarm compare: skipped the figure: {missing_extra('matplotlib')}", file=sys.stderr)
-    config = gym.make(env_id).unwrapped.config
+    task = gym.make(env_id).unwrapped.config.task
     deg = 180 / math.pi
-    print(f"{env_id}: from rest at {_numbers(config.initial, deg)} to {_numbers(config.target, deg)} degrees, "
-          f"|tau| <= {_numbers(config.max_torque)} N m, {config.horizon:g} s, joint loops critically damped at "
+    print(f"{env_id}: from rest at {_numbers(task.initial, deg)} to {_numbers(task.target, deg)} degrees, "
+          f"|tau| <= {_numbers(task.max_torque)} N m, {task.horizon:g} s, joint loops critically damped at "
           f"{DEFAULT_BANDWIDTH:g} rad/s; "
           "composite: fast LQR Q = 35 I, R = 8 I\n")
     print(format_table(results))

@@ -21,8 +21,8 @@ from flexarm_env.tasks.slew import DEFAULT_HORIZON as ONE_LINK_HORIZON
 
 from .residual import RESIDUAL_ENVS
 
-__all__ = ["ONE_LINK", "ONE_LINK_ENV_ID", "ARMS", "ARM_ENV_IDS", "ENV_IDS", "arm_of_id", "arm_slug", "controller_family",
-           "horizon_of", "residual_id_of", "is_residual"]
+__all__ = ["ONE_LINK", "ONE_LINK_ENV_ID", "ARMS", "ARM_ENV_IDS", "ENV_IDS", "arm_of_id", "arm_slug",
+           "controller_family", "horizon_of", "residual_id_of", "is_residual"]
 
 #: The slewing arm of FlexArm-v0 and its variants (a single joint): the default arm.
 ONE_LINK = "one-link"

@@ -218,7 +218,7 @@ def rollout(policy, env, seed=0, options=None) -> dict:
     if chain:
         config = env.unwrapped.config
         run.update(angles=np.array(angle), tips=np.array(tip), torques=np.array(torque), initial=np.array(initial),
-                   max_torque=np.asarray(config.max_torque), joints=tuple(config.params.joints))
+                   max_torque=np.asarray(config.task.max_torque), joints=tuple(config.params.joints))
     else:
         run.update(theta=np.array(angle), tip_deflection=np.array(tip), torque=np.array(torque))
     return run

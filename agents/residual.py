@@ -80,7 +80,7 @@ class ResidualEnv(gym.Wrapper):
             inner = env.observation_space
             self.observation_space = gym.spaces.Box(np.append(inner.low, low).astype(np.float32),
                                                     np.append(inner.high, high).astype(np.float32), dtype=np.float32)
-        self._horizon = float(env.unwrapped.config.horizon)
+        self._horizon = float(env.unwrapped.config.task.horizon)
         self._state = None
         self._base = None
         self._last_action = np.zeros(self.n_joints)

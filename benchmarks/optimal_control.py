@@ -165,7 +165,7 @@ def tracker_options():
     ctrl = TimeOptimalTracking.for_env(env)
     env.close()
     try:
-        prepare_plans(ctrl, e.target - e.initial_angle)
+        prepare_plans(ctrl, e.config.task.target - e.config.task.initial_angle)
     except Exception as err:  # a candidate's plan failed: report it, and measure without candidates
         return {"payloads": None}, f"{type(err).__name__}: {err}"
     return {}, None
@@ -183,7 +183,7 @@ def nmpc_episode(horizon, pin, options):
     env = gymnasium.make("FlexArm-v0")
     ctrl = NonlinearMPC.for_env(env, horizon=horizon, **options)
     e = env.unwrapped
-    prepare_plans(ctrl, e.target - e.initial_angle)
+    prepare_plans(ctrl, e.config.task.target - e.config.task.initial_angle)
     infos, cpu, statuses_all = [], [], []
     predict = ctrl.predict
 

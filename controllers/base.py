@@ -158,15 +158,16 @@ class Controller:
             If the env's observation is not the full state.
         """
         e = env.unwrapped
-        if getattr(e, "observation", "state") != "state":
+        c = e.config
+        if c.observation.kind != "state":
             raise ValueError("the classical controllers need the full-state observation (observation='state')")
         return cls(
-            target=e.target,
-            initial_angle=e.initial_angle,
-            max_torque=e.max_torque,
+            target=c.task.target,
+            initial_angle=c.task.initial_angle,
+            max_torque=c.task.max_torque,
             params=params,
             observation_spec=e.observation_spec,
-            control_dt=e.control_dt,
+            control_dt=c.control_dt,
             **kwargs,
         )
 

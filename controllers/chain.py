@@ -111,10 +111,10 @@ class ChainController:
         """Built for a chain ``env`` (FlexArm2-v0, FlexArm3-v0): its arm, target, torque limits, control period and
         observation."""
         u = env.unwrapped
-        if u.config.observation != "state":
+        if u.config.observation.kind != "state":
             raise ValueError("the chain controllers act on the state observation (observation='state')")
         kwargs.setdefault("params", u.config.params)
-        return cls(target=u.config.target, max_torque=u.config.max_torque, control_dt=u.config.control_dt,
+        return cls(target=u.config.task.target, max_torque=u.config.task.max_torque, control_dt=u.config.control_dt,
                    observation_spec=u.observation_spec, **kwargs)
 
     def commanded_acceleration(self, angles, rates) -> np.ndarray:

@@ -45,18 +45,15 @@ from ..model.chain import ChainParameters, as_chain
 from ..simulation import make_integrator
 from ..tasks.limits import TORQUE_RANGE
 from ..tasks.reach import DEFAULT_ARM, JOINT_ANGLE_BOUND, REACH_ARMS
-from ..validation import MAX_DURATION, MAX_STEP, MAX_SUBSTEPS, MIN_STEP, real
+from ..validation import MAX_DURATION, MAX_STEP, MAX_SUBSTEPS, MIN_STEP, duration, real, time_step
 from .config import MAX_WEIGHT
-from .env_arguments import MAX_NOISE, EpisodeTiming, check_observation
+from .env_arguments import GroupedConfig, ObservationConfig, RenderingConfig, field, put
 
-__all__ = ["ChainConfig", "RESET_OPTIONS", "WEIGHTS", "check_joint_steps", "joint_angles", "joint_ranges"]
+__all__ = ["ChainConfig", "ChainPhysicsConfig", "ReachTaskConfig", "RESET_OPTIONS", "WEIGHTS", "check_joint_steps",
+           "joint_angles", "joint_ranges"]
 
 RESET_OPTIONS = ("target", "initial")
 WEIGHTS = ("angle_weight", "tip_weight", "rate_weight", "torque_weight", "settle_weight")
-
-
-def _field(default, doc: str):
-    return dataclasses.field(default=default, metadata={"doc": doc})
 
 
 def joint_angles(name, value, joints, bound=JOINT_ANGLE_BOUND) -> tuple[float, ...]:
@@ -103,90 +100,28 @@ def joint_ranges(name, value, joints):
 
 
 @dataclasses.dataclass(frozen=True)
-class ChainConfig(EpisodeTiming):
-    """Every argument of FlexArm2-v0 and FlexArm3-v0 (but ``render_mode``), checked; derived values as properties."""
+class ChainPhysicsConfig:
+    """The simulated chain: which arm, its parameters, the integrator and the simulator step."""
 
-    arm: str = _field(DEFAULT_ARM, f"the arm: one of {tuple(REACH_ARMS)} (the fields left None take its defaults)")
-    target: tuple | None = _field(None, "target joint angles (shoulder first) [rad]; None: the arm's (90, 45 "
-                                        "degrees on two links)")
-    initial: tuple | None = _field(None, "joint angles at reset (shoulder first) [rad], at rest; None: all zero")
-    target_range: tuple | None = _field(
-        None, "None or one (low, high) [rad] within +-pi per joint: the target joint angles drawn at every reset "
-              "(goal-conditioned)")
-    initial_range: tuple | None = _field(
-        None, "None or one (low, high) [rad] within +-pi per joint: the joint angles at reset drawn at every reset")
-    horizon: float | None = _field(None, f"episode length [s], at most {MAX_DURATION:g}; None: the arm's (8 s on two "
-                                         f"links)")
-    control_dt: float | None = _field(None, f"control period [s], a whole multiple of dt (at most {MAX_SUBSTEPS} of "
-                                            f"them); None: the arm's (0.01 s)")
-    dt: float | None = _field(None, f"simulator step [s], in [{MIN_STEP:g}, {MAX_STEP:g}]; None: the arm's (2e-3 s)")
-    max_torque: tuple | None = _field(
-        None, f"torques at action 1 (shoulder first) [N m], each in [{TORQUE_RANGE[0]:g}, {TORQUE_RANGE[1]:g}]; "
-              f"None: the arm's ((0.3, 0.1) on two links)")
-    integrator: str = _field("hht", '"hht", "newmark" or "generalized-alpha"')
-    params: ChainParameters | None = _field(
+    arm: str = field(DEFAULT_ARM, f"the arm: one of {tuple(REACH_ARMS)} (the arguments left None take its defaults)")
+    params: ChainParameters | None = field(
         None, "ChainParameters (or TwoLinkParameters) of the arm, as many links as the arm's; None: the arm's")
-    geometric_stiffening: bool | None = _field(None, "keep the links' foreshortening (None: from params, True)")
-    observation: str = _field("state", '"state" (full state) or "sensors" (encoders, strain gauges, accelerometers)')
-    observation_noise: float = _field(0.0, f"std of Gaussian noise on the state observation, in observation units "
-                                           f"(at most {MAX_NOISE:g})")
-    sensor_noise: float = _field(1.0, f"multiplier of the sensor noise standard deviations (at most {MAX_NOISE:g})")
-    angle_weight: float = _field(1.0, f"w_angle (each weight in [0, {MAX_WEIGHT:g}])")
-    tip_weight: float = _field(0.5, "w_tip")
-    rate_weight: float = _field(0.1, "w_rate")
-    torque_weight: float = _field(0.01, "w_torque")
-    settle_weight: float = _field(10.0, "w_settle")
+    integrator: str = field("hht", '"hht", "newmark" or "generalized-alpha"')
+    dt: float | None = field(None, f"simulator step [s], in [{MIN_STEP:g}, {MAX_STEP:g}]; None: the arm's (2e-3 s)")
 
     def __post_init__(self):
         if not isinstance(self.arm, str) or self.arm not in REACH_ARMS:
             raise ValueError(f"arm must be one of {tuple(REACH_ARMS)}, got {self.arm!r}")
         defaults = REACH_ARMS[self.arm]
-        for name in ("target", "horizon", "control_dt", "dt", "max_torque", "params"):
-            if getattr(self, name) is None:
-                object.__setattr__(self, name, getattr(defaults, name))
-        self._check_arm()
-        joints = self.params.joints
-        if self.initial is None:
-            object.__setattr__(self, "initial", (0.0,) * len(joints))
-        self._check_angles(joints)
-        self._check_timing()
-        self._check_actuation(joints)
-        check_observation(self)
-        for name in WEIGHTS:
-            object.__setattr__(self, name, real(name, getattr(self, name), 0.0, MAX_WEIGHT))
-
-    def _check_arm(self) -> None:
         try:
-            params = as_chain(self.params)
+            params = as_chain(defaults.params if self.params is None else self.params)
         except ValueError:
             raise ValueError(f"params must be a ChainParameters or an arm description with a chain(), "
                              f"got {self.params!r}") from None
-        n = REACH_ARMS[self.arm].n_joints
-        if params.n_links != n:
-            raise ValueError(f"params has {params.n_links} links; the {self.arm} arm has {n}")
-        if self.geometric_stiffening is not None:
-            if not isinstance(self.geometric_stiffening, (bool, np.bool_)):
-                raise ValueError(f"geometric_stiffening must be None, True or False, got {self.geometric_stiffening!r}")
-            params = dataclasses.replace(params, geometric_stiffening=bool(self.geometric_stiffening))
-        object.__setattr__(self, "params", params)
-
-    def _check_angles(self, joints) -> None:
-        put = object.__setattr__
-        put(self, "target", joint_angles("target", self.target, joints))
-        put(self, "initial", joint_angles("initial", self.initial, joints))
-        put(self, "target_range", joint_ranges("target_range", self.target_range, joints))
-        put(self, "initial_range", joint_ranges("initial_range", self.initial_range, joints))
-        check_joint_steps(self.target_range or tuple((t, t) for t in self.target),
-                          self.initial_range or tuple((a, a) for a in self.initial), joints,
-                          "target_range" if self.target_range else "target",
-                          "initial_range" if self.initial_range else "initial")
-
-    def _check_actuation(self, joints) -> None:
-        torques = self.max_torque
-        if isinstance(torques, (str, bytes)) or np.ndim(torques) != 1 or len(torques) != len(joints):
-            raise ValueError(f"max_torque must be {len(joints)} torques ({', '.join(joints)}) [N m], got {torques!r}")
-        object.__setattr__(self, "max_torque", tuple(real(f"max_torque[{i}]", v, *TORQUE_RANGE, unit="N m")
-                                                     for i, v in enumerate(torques)))
+        if params.n_links != defaults.n_joints:
+            raise ValueError(f"params has {params.n_links} links; the {self.arm} arm has {defaults.n_joints}")
+        put(self, "params", params)
+        put(self, "dt", time_step(defaults.dt if self.dt is None else self.dt, "dt"))
         if not isinstance(self.integrator, str):
             raise ValueError(f"integrator must be a name, got {self.integrator!r}")
         try:
@@ -194,11 +129,140 @@ class ChainConfig(EpisodeTiming):
         except ValueError as e:
             raise ValueError(f"integrator: {e}") from None
 
-    @property
-    def joints(self) -> tuple[str, ...]:
-        """The arm's joint names, shoulder first."""
-        return self.params.joints
+
+@dataclasses.dataclass(frozen=True)
+class ReachTaskConfig:
+    """The reach: target and start joint angles (fixed or drawn), timing, torque limits, reward weights.
+
+    The fields left None take the arm's defaults (:data:`~flexarm_env.tasks.reach.REACH_ARMS`), and
+    the joint angles and torques are checked against the arm's joints, when the
+    :class:`ChainConfig` is built.
+    """
+
+    target: tuple | None = field(None, "target joint angles (shoulder first) [rad]; None: the arm's (90, 45 "
+                                       "degrees on two links)")
+    initial: tuple | None = field(None, "joint angles at reset (shoulder first) [rad], at rest; None: all zero")
+    target_range: tuple | None = field(
+        None, "None or one (low, high) [rad] within +-pi per joint: the target joint angles drawn at every reset "
+              "(goal-conditioned)")
+    initial_range: tuple | None = field(
+        None, "None or one (low, high) [rad] within +-pi per joint: the joint angles at reset drawn at every reset")
+    horizon: float | None = field(None, f"episode length [s], at most {MAX_DURATION:g}; None: the arm's (8 s on two "
+                                        f"links)")
+    control_dt: float | None = field(None, f"control period [s], a whole multiple of dt (at most {MAX_SUBSTEPS} of "
+                                           f"them); None: the arm's (0.01 s)")
+    max_torque: tuple | None = field(
+        None, f"torques at action 1 (shoulder first) [N m], each in [{TORQUE_RANGE[0]:g}, {TORQUE_RANGE[1]:g}]; "
+              f"None: the arm's ((0.3, 0.1) on two links)")
+    angle_weight: float = field(1.0, f"w_angle (each weight in [0, {MAX_WEIGHT:g}])")
+    tip_weight: float = field(0.5, "w_tip")
+    rate_weight: float = field(0.1, "w_rate")
+    torque_weight: float = field(0.01, "w_torque")
+    settle_weight: float = field(10.0, "w_settle")
+
+    def __post_init__(self):
+        if self.horizon is not None:
+            put(self, "horizon", duration(self.horizon, "horizon"))
+        if self.control_dt is not None:
+            put(self, "control_dt", time_step(self.control_dt, "control_dt"))
+        for name in WEIGHTS:
+            put(self, name, real(name, getattr(self, name), 0.0, MAX_WEIGHT))
+
+    def for_arm(self, arm: str, joints: tuple[str, ...]) -> ReachTaskConfig:
+        """This task with the arm's defaults in the fields left None, every joint angle and torque checked."""
+        defaults = REACH_ARMS[arm]
+        pick = {name: getattr(defaults, name) if getattr(self, name) is None else getattr(self, name)
+                for name in ("target", "horizon", "control_dt", "max_torque")}
+        initial = (0.0,) * len(joints) if self.initial is None else self.initial
+        target = joint_angles("target", pick["target"], joints)
+        initial = joint_angles("initial", initial, joints)
+        target_range = joint_ranges("target_range", self.target_range, joints)
+        initial_range = joint_ranges("initial_range", self.initial_range, joints)
+        check_joint_steps(target_range or tuple((t, t) for t in target),
+                          initial_range or tuple((a, a) for a in initial), joints,
+                          "target_range" if target_range else "target", "initial_range" if initial_range else "initial")
+        torques = pick["max_torque"]
+        if isinstance(torques, (str, bytes)) or np.ndim(torques) != 1 or len(torques) != len(joints):
+            raise ValueError(f"max_torque must be {len(joints)} torques ({', '.join(joints)}) [N m], got {torques!r}")
+        torques = tuple(real(f"max_torque[{i}]", v, *TORQUE_RANGE, unit="N m") for i, v in enumerate(torques))
+        return dataclasses.replace(self, target=target, initial=initial, target_range=target_range,
+                                   initial_range=initial_range, horizon=pick["horizon"],
+                                   control_dt=pick["control_dt"], max_torque=torques)
 
     @property
     def weights(self) -> dict:
         return {name: getattr(self, name) for name in WEIGHTS}
+
+
+@dataclasses.dataclass(frozen=True)
+class ChainConfig(GroupedConfig):
+    """Every argument of FlexArm2-v0 and FlexArm3-v0 (but ``render_mode``), in groups, checked.
+
+    ``ChainConfig.from_arguments(arm="three-link", max_torque=(0.3, 0.2, 0.1))`` builds it from
+    ``gym.make``'s flat keyword arguments; the task's fields left None take the arm's defaults.
+    """
+
+    physics: ChainPhysicsConfig = dataclasses.field(default_factory=ChainPhysicsConfig)
+    task: ReachTaskConfig = dataclasses.field(default_factory=ReachTaskConfig)
+    observation: ObservationConfig = dataclasses.field(default_factory=ObservationConfig)
+    rendering: RenderingConfig = dataclasses.field(default_factory=RenderingConfig)
+
+    #: Arguments that change ``params`` (applied to it before the groups are built).
+    EXTRA_ARGUMENTS = {"geometric_stiffening": (None, "keep the links' foreshortening (None: from params, True)")}
+
+    def __post_init__(self):
+        for name, kind in (("physics", ChainPhysicsConfig), ("task", ReachTaskConfig),
+                           ("observation", ObservationConfig), ("rendering", RenderingConfig)):
+            if not isinstance(getattr(self, name), kind):
+                raise ValueError(f"{name} must be a {kind.__name__}, got {getattr(self, name)!r}")
+        if self.observation.observed_modes is not None:
+            raise ValueError("observed_modes applies to FlexArm-v0's slew; a chain env observes every mode")
+        put(self, "task", self.task.for_arm(self.physics.arm, self.physics.params.joints))
+        self._check_timing(self.physics.dt, self.task.control_dt, self.task.horizon)
+
+    @classmethod
+    def _resolve(cls, arguments: dict) -> dict:
+        """``geometric_stiffening`` applied to ``params`` (the arm's when not given)."""
+        stiffening = arguments.pop("geometric_stiffening", None)
+        if stiffening is None:
+            return arguments
+        if not isinstance(stiffening, (bool, np.bool_)):
+            raise ValueError(f"geometric_stiffening must be None, True or False, got {stiffening!r}")
+        physics = ChainPhysicsConfig(**{k: arguments[k] for k in ("arm", "params") if k in arguments})
+        arguments["params"] = dataclasses.replace(physics.params, geometric_stiffening=bool(stiffening))
+        return arguments
+
+    @property
+    def arm(self) -> str:
+        """The arm's name (``physics.arm``)."""
+        return self.physics.arm
+
+    @property
+    def params(self) -> ChainParameters:
+        """The arm's parameters (``physics.params``)."""
+        return self.physics.params
+
+    @property
+    def joints(self) -> tuple[str, ...]:
+        """The arm's joint names, shoulder first."""
+        return self.physics.params.joints
+
+    @property
+    def control_dt(self) -> float:
+        """The control period [s] (``task.control_dt``)."""
+        return self.task.control_dt
+
+    @property
+    def dt(self) -> float:
+        """The simulator step [s] (``physics.dt``)."""
+        return self.physics.dt
+
+    @property
+    def substeps(self) -> int:
+        """Simulator steps per control period."""
+        return self._substeps
+
+    @property
+    def horizon_steps(self) -> int:
+        """Control steps per episode."""
+        return self._horizon_steps

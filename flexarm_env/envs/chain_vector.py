@@ -65,7 +65,7 @@ class ChainVectorEnv(BatchedVectorEnv):
                  max_episode_steps: int | None = None, **kwargs):
         t = self._setup(num_envs, autoreset_mode, render_mode, max_episode_steps, kwargs)
         c, N = self.config, self.num_envs
-        if c.observation != "state":
+        if c.observation.kind != "state":
             raise ValueError("the batched chain env observes the state; for observation='sensors' use "
                              "vectorization_mode='sync'")
         system = t.system
@@ -80,7 +80,7 @@ class ChainVectorEnv(BatchedVectorEnv):
         self._steps = np.zeros(N, dtype=np.int64)
         nj = self.n_joints = t.n_joints
         self._torques = np.zeros((N, nj))
-        self._targets = np.tile(np.asarray(c.target, dtype=float), (N, 1))
+        self._targets = np.tile(np.asarray(c.task.target, dtype=float), (N, 1))
         self._bands = np.ones((N, nj))
         self._obs = np.zeros((N, self.task.state_spec.dim))
         self._terms = np.zeros((N, len(REWARD_TERMS)))
@@ -120,7 +120,7 @@ class ChainVectorEnv(BatchedVectorEnv):
         return a
 
     def _hold(self, actions: np.ndarray, active: np.ndarray) -> None:
-        self._torques[active] = (np.clip(actions, -1.0, 1.0) * np.asarray(self.config.max_torque))[active]
+        self._torques[active] = (np.clip(actions, -1.0, 1.0) * np.asarray(self.config.task.max_torque))[active]
 
     def _band(self, i: int) -> np.ndarray:
         return self._bands[i]
@@ -136,7 +136,7 @@ class ChainVectorEnv(BatchedVectorEnv):
 
     def _observation(self, i: int) -> np.ndarray:
         """Sub-environment i's observation (its noise from its own generator, as a single env's)."""
-        sigma = self.config.observation_noise
+        sigma = self.config.observation.noise
         if sigma <= 0:
             return self._obs[i].astype(np.float32)
         obs = self._obs[i].copy()
@@ -145,7 +145,7 @@ class ChainVectorEnv(BatchedVectorEnv):
         return np.clip(obs, -b, b).astype(np.float32)
 
     def _observations(self) -> np.ndarray:
-        if self.config.observation_noise <= 0:  # no per-env randomness: one cast for the batch
+        if self.config.observation.noise <= 0:  # no per-env randomness: one cast for the batch
             return self._obs.astype(np.float32)
         return np.stack([self._observation(i) for i in range(self.num_envs)])
 

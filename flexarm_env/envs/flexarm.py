@@ -9,8 +9,6 @@ physics / task / env split): its configuration is a
 
 from __future__ import annotations
 
-import dataclasses
-
 from .arm_env import ArmEnv
 from .config import FlexArmConfig
 from .env_arguments import argument_table, env_signature
@@ -160,15 +158,6 @@ class FlexArmEnv(ArmEnv):
     def params(self):
         """The arm's :class:`~flexarm_env.model.ArmParameters` (n_modes, stiffening applied)."""
         return self.config.params
-
-
-def _config_property(name: str):
-    return property(lambda self: getattr(self.config, name), doc=f"``config.{name}`` (read-only).")
-
-
-for _f in dataclasses.fields(FlexArmConfig):
-    if not hasattr(FlexArmEnv, _f.name):
-        setattr(FlexArmEnv, _f.name, _config_property(_f.name))
 
 
 FlexArmEnv.__init__.__signature__ = env_signature(FlexArmConfig)

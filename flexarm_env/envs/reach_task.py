@@ -56,12 +56,11 @@ from .sensors import (
 )
 
 __all__ = ["ReachTask", "ObservationSpec2", "ReachArrays", "evaluate_reach", "readout_names", "REWARD_TERMS",
-           "BOUND_NAMES", "INFO_KEYS", "RENDER_EXAGGERATION"]
+           "BOUND_NAMES", "INFO_KEYS"]
 
 # The scales, bounds and bands of the reach (RATE_SCALE, RATE_BOUND, TIP_BOUND, MODAL_RATE_FACTOR, ...) are
 # defined in flexarm_env.tasks.reach; the observation's layout (ObservationSpec2) in flexarm_env.tasks.observation.
 # The sensor channels and the read-out row are named per arm (ReachTask.sensor_spec.names, ReachTask.readout_names).
-RENDER_EXAGGERATION = 5.0  # the drawn transverse deflections, times the true ones
 REWARD_KEYS = tuple(f"reward_{n}" for n in REWARD_TERMS)
 
 
@@ -86,7 +85,7 @@ class ReachTask:
     def __init__(self, config: ChainConfig, system=None):
         self.config = config
         self.system = system = chain_arm(config.params) if system is None else system
-        self.physics = MBDSimulator(system, config.integrator, config.dt)
+        self.physics = MBDSimulator(system, config.physics.integrator, config.dt)
         p = config.params
         self.joints, self.links = p.joints, p.links
         self.n_joints = p.n_links
@@ -111,19 +110,19 @@ class ReachTask:
         self.qd_bound = MODAL_RATE_FACTOR * omega * self.q_bound
         self.n_modes = len(ratio)
         self.state_spec = self._state_spec(system, ratio, omega, f"{p!r}")
-        self.sensor_spec, self.sensor_noise = self._sensor_spec(config.sensor_noise)
-        self.observation_spec = self.state_spec if config.observation == "state" else self.sensor_spec
-        w = config.weights
+        self.sensor_spec, self.sensor_noise = self._sensor_spec(config.observation.sensor_noise)
+        self.observation_spec = self.state_spec if config.observation.kind == "state" else self.sensor_spec
+        w = config.task.weights
         self._w = np.array([w["angle_weight"], w["tip_weight"], w["rate_weight"], w["torque_weight"],
                             w["settle_weight"]])
-        self._inv_torque = 1.0 / np.asarray(config.max_torque)
+        self._inv_torque = 1.0 / np.asarray(config.task.max_torque)
         self.readout_names = readout_names(self.joints, self.links)
         self.arrays = self._arrays(points)
         self._arrays_tuple = tuple(self.arrays)  # what evaluate_reach is called with (dispatched faster)
-        self.max_torque = tuple(config.max_torque)
+        self.max_torque = tuple(config.task.max_torque)
         self.observation_bounds = self.observation_spec.bounds
-        self.target = np.array(config.target)
-        self.bands = self.angle_bands(config.target, config.initial)
+        self.target = np.array(config.task.target)
+        self.bands = self.angle_bands(config.task.target, config.task.initial)
         self.torques = np.zeros(self.n_joints)
         self.obs = np.zeros(self.state_spec.dim)
         self.terms = np.zeros(len(REWARD_TERMS))
@@ -197,7 +196,7 @@ class ReachTask:
             raise ValueError(f"unknown reset option(s) {sorted(unknown, key=str)}; use {RESET_OPTIONS}")
         out = {k: joint_angles(f"options[{k!r}]", v, self.joints) for k, v in options.items()}
         if out:
-            c = self.config
+            c = self.config.task
             ends = {}
             for key, drawn in (("target", c.target_range), ("initial", c.initial_range)):
                 if key in out:
@@ -213,7 +212,7 @@ class ReachTask:
     def episode_settings(self, options: dict, rng) -> tuple[np.ndarray, np.ndarray]:
         """(target, initial) joint angles [rad]: drawn (initial first, then target) where the config
         says so, then replaced by what ``options`` names."""
-        c = self.config
+        c = self.config.task
         initial = np.array(c.initial)
         target = np.array(c.target)
         if c.initial_range is not None:
@@ -332,13 +331,13 @@ class ReachTask:
 
     def observation(self, rng) -> np.ndarray:
         """The state (``observation_noise`` from ``rng``, clipped to its bounds) or the sensors, float32."""
-        c = self.config
+        c = self.config.observation
         nj = self.n_joints
-        if c.observation == "state":  # clipped to its bounds by evaluate_reach
-            if c.observation_noise > 0:
+        if c.kind == "state":  # clipped to its bounds by evaluate_reach
+            if c.noise > 0:
                 b = self.state_spec.bounds
                 obs = self.obs.copy()
-                obs[:-nj] += rng.normal(0.0, c.observation_noise, obs.size - nj)
+                obs[:-nj] += rng.normal(0.0, c.noise, obs.size - nj)
                 return np.clip(obs, -b, b).astype(np.float32)
             return self.obs.astype(np.float32)
         sim = self.physics
@@ -380,7 +379,8 @@ class ReachTask:
             xs = np.linspace(0.0, length, 21)
             i = self.i_theta[k]
             R = np.zeros(2) if k == 0 else q[list(self.i_origin[k])]
-            v = RENDER_EXAGGERATION * (self.system.beams[link].modes.shape(xs).T @ q[self.system.modal_slice(link)])
+            shapes = self.system.beams[link].modes.shape(xs).T
+            v = self.config.rendering.exaggeration * (shapes @ q[self.system.modal_slice(link)])
             c, s = np.cos(q[i]), np.sin(q[i])
             points = R + np.column_stack([c * xs - s * v, s * xs + c * v])
             links.append(points if k == 0 else points - points[0] + links[-1][-1])

@@ -96,16 +96,16 @@ class SlewTask:
         self._physics_cache = collections.OrderedDict()
         self.physics = self.physics_for(config.params.payload_mass, config.params.payload_inertia)
         modes = self.physics.modes
-        self.max_torque = (config.max_torque,)
-        self.weights = RewardWeights(**config.weights)
+        self.max_torque = (config.task.max_torque,)
+        self.weights = RewardWeights(**config.task.weights)
         #: the state of every simulated mode, as evaluate_task writes it
-        self.full_observation_spec = ObservationSpec.for_arm(config.params, config.max_torque)
+        self.full_observation_spec = ObservationSpec.for_arm(config.params, config.task.max_torque)
         self.observation_spec, self.observed_index = self.full_observation_spec.observed(config.observed_mode_count)
-        self.vector = self.weights.vector(self.full_observation_spec, config.max_torque, config.control_dt)
+        self.vector = self.weights.vector(self.full_observation_spec, config.task.max_torque, config.control_dt)
         self.sensors: SensorModel | None = None
-        if config.observation == "sensors":
-            self.sensors = sensor_model(modes, config.params.length, self.observation_spec, config.sensor_noise,
-                                        f"{config.params!r}")
+        if config.observation.kind == "sensors":
+            self.sensors = sensor_model(modes, config.params.length, self.observation_spec,
+                                        config.observation.sensor_noise, f"{config.params!r}")
             self.observation_bounds = self.sensors.bounds
         else:
             self.observation_bounds = self.observation_spec.bounds
@@ -118,8 +118,8 @@ class SlewTask:
         self._no_noise = np.zeros(5)
         self._render_xs = np.linspace(0.0, config.params.length, 41)
         self._render_shapes = modes.shape(self._render_xs)
-        self.target, self.initial_angle = config.target, config.initial_angle
-        self.band = self.angle_band(config.target, config.initial_angle)
+        self.target, self.initial_angle = config.task.target, config.task.initial_angle
+        self.band = self.angle_band(self.target, self.initial_angle)
         self.torque = 0.0
 
     def physics_for(self, payload_mass: float, payload_inertia: float):
@@ -128,7 +128,7 @@ class SlewTask:
         key = (payload_mass, payload_inertia)
         cache = self._physics_cache
         physics = cache.get(key)
-        c = self.config
+        c = self.config.physics
         if physics is None:
             p = dataclasses.replace(c.params, payload_mass=payload_mass, payload_inertia=payload_inertia)
             arm = MBDArm if c.model == "mbd" else LagrangeArm
@@ -187,9 +187,9 @@ class SlewTask:
         ``step_sign`` set): then it is the initial angle (an option's, if given) plus the
         signed step.
         """
-        c = self.config
+        c = self.config.task
         options = self.episode_options(options)
-        mass, inertia = c.params.payload_mass, c.params.payload_inertia
+        mass, inertia = self.config.params.payload_mass, self.config.params.payload_inertia
         if c.payload_mass_range is not None:
             mass = float(rng.uniform(*c.payload_mass_range))
         if c.payload_inertia_range is not None:
@@ -271,12 +271,12 @@ class SlewTask:
 
     def observation(self, rng) -> np.ndarray:
         """The state (``observed_modes``; ``observation_noise`` from ``rng``, clipped) or the sensors, float32."""
-        c = self.config
-        if c.observation == "state":
+        c = self.config.observation
+        if c.kind == "state":
             obs = self.observed(self.obs)
-            if c.observation_noise > 0:
+            if c.noise > 0:
                 obs = obs.copy()
-                obs[:-1] += rng.normal(0.0, c.observation_noise, obs.size - 1)
+                obs[:-1] += rng.normal(0.0, c.noise, obs.size - 1)
                 np.clip(obs, -self.observation_bounds, self.observation_bounds, out=obs)
             return obs.astype(np.float32)
         ph = self.physics
@@ -299,7 +299,7 @@ class SlewTask:
         return info
 
     def make_renderer(self) -> ArmRenderer:
-        return ArmRenderer(self.config.params.length, exaggeration=self.config.render_exaggeration)
+        return ArmRenderer(self.config.params.length, exaggeration=self.config.rendering.exaggeration)
 
     def frame(self, renderer: ArmRenderer) -> np.ndarray:
         """The arm (its deflection exaggerated) and the target line."""

@@ -314,7 +314,7 @@ class FlexArmVectorEnv(BatchedVectorEnv):
                  max_episode_steps: int | None = None, **kwargs):
         t = self._setup(num_envs, autoreset_mode, render_mode, max_episode_steps, kwargs)
         c, N = self.config, self.num_envs
-        if c.model != "mbd":
+        if c.physics.model != "mbd":
             raise ValueError("the batched env runs the MBD model; for model='lagrange' use vectorization_mode='sync'")
         self.family = PayloadFamily(c.params)
         physics = t.physics
@@ -329,7 +329,7 @@ class FlexArmVectorEnv(BatchedVectorEnv):
         self._payload = np.zeros((N, 2))
         self._steps = np.zeros(N, dtype=np.int64)
         self._out = TaskArrays(
-            torque=np.zeros(N), target=np.full(N, c.target), band=np.ones(N),
+            torque=np.zeros(N), target=np.full(N, c.task.target), band=np.ones(N),
             obs=np.zeros((N, self.task.observation_size)), terms=np.zeros((N, len(REWARD_TERMS))),
             readout=np.zeros((N, 3)), codes=np.zeros(N, dtype=np.int64), status=np.zeros(N, dtype=np.int64),
             residual=np.zeros(N), noise=np.zeros((N, 5)), sensor_obs=np.zeros((N, 6)),
@@ -372,7 +372,7 @@ class FlexArmVectorEnv(BatchedVectorEnv):
     def _evaluate(self, active: np.ndarray, n_steps: int, observed: np.ndarray) -> None:
         """Step the ``active`` arms, evaluate all; sensor noise for the ``observed`` ones."""
         noise = self._out.noise
-        if self._use_sensors and self.config.sensor_noise > 0:
+        if self._use_sensors and self.config.observation.sensor_noise > 0:
             for i in np.flatnonzero(observed):
                 noise[i] = self._rngs[i].normal(0.0, 1.0, 5)
         batch_step(self._sim, self._settings, n_steps, self._restart, active, self._drives, self._arm,
@@ -387,7 +387,7 @@ class FlexArmVectorEnv(BatchedVectorEnv):
         return a
 
     def _hold(self, actions: np.ndarray, active: np.ndarray) -> None:
-        self._out.torque[active] = (np.clip(actions, -1.0, 1.0) * self.config.max_torque)[active]
+        self._out.torque[active] = (np.clip(actions, -1.0, 1.0) * self.config.task.max_torque)[active]
 
     def _band(self, i: int) -> float:
         return float(self._out.band[i])
@@ -396,7 +396,7 @@ class FlexArmVectorEnv(BatchedVectorEnv):
         return self._out.terms.sum(axis=1)
 
     def _observations(self) -> np.ndarray:
-        if self._use_sensors or self.config.observation_noise > 0:
+        if self._use_sensors or self.config.observation.noise > 0:
             return np.stack([self._observation(i) for i in range(self.num_envs)])
         return self.task.observed(self._out.obs).astype(np.float32)  # no per-env randomness: one cast
 
@@ -404,7 +404,7 @@ class FlexArmVectorEnv(BatchedVectorEnv):
         if self._use_sensors:
             return self._out.sensor_obs[i].astype(np.float32)
         obs = self.task.observed(self._out.obs[i])
-        sigma = self.config.observation_noise
+        sigma = self.config.observation.noise
         if sigma > 0:
             obs = obs.copy()
             obs[:-1] += self._rngs[i].normal(0.0, sigma, obs.size - 1)

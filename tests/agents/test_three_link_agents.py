@@ -61,7 +61,7 @@ def test_every_arm_has_its_cases_and_controllers():
     # the three-link ones: the arm's default target from rest, six goals of three joints in +-90 deg
     ((_, nominal, _),) = CASES["three_link"]
     config = gym.make("FlexArm3-v0").unwrapped.config
-    assert nominal == {"target": tuple(config.target), "initial": (0.0, 0.0, 0.0)}
+    assert nominal == {"target": tuple(config.task.target), "initial": (0.0, 0.0, 0.0)}
     goals = [o["target"] for _, o, _ in CASES["three_link_goals"]]
     assert goals == list(reach_goals(3)) and len(goals) == 6
     assert all(len(g) == 3 and all(abs(v) <= math.pi / 2 for v in g) for g in goals)

@@ -237,7 +237,7 @@ def test_sb3_adapter_runs_any_batched_env_id_as_its_single_envs():
     s_obs, _ = single.reset(seed=4)  # sub-environment 1: seed 3 + 1
     np.testing.assert_array_equal(obs[1], s_obs)
     a = np.array([[0.5, -0.25, 1.0]] * 2, dtype=np.float32)
-    for k in range(5):
+    for _ in range(5):
         obs, rewards, dones, infos = venv.step(a)
         s_obs, s_reward, terminated, truncated, s_info = single.step(a[1])
         assert rewards[1] == np.float32(s_reward)

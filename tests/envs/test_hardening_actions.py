@@ -144,14 +144,16 @@ def test_residual_envs_refuse_actions_that_are_not_real_numbers():
 
 def test_two_link_config_refuses_a_joint_step_over_two_pi():
     with pytest.raises(ValueError, match="2 pi") as caught:
-        ChainConfig(target=(4.0, 0.0), initial=(-3.0, 0.0))
+        ChainConfig.from_arguments(target=(4.0, 0.0), initial=(-3.0, 0.0))
     assert "shoulder" in str(caught.value) and "target" in str(caught.value)
     with pytest.raises(ValueError, match="2 pi"):
-        ChainConfig(target=(0.0, 6.0), initial_range=((-0.5, 0.5), (-1.0, 0.0)))  # elbow: up to 7 rad
+        ChainConfig.from_arguments(target=(0.0, 6.0), initial_range=((-0.5, 0.5), (-1.0, 0.0)))  # elbow: up to 7 rad
     with pytest.raises(ValueError, match="2 pi"):
-        ChainConfig(initial=(3.5, 0.0), target_range=((-3.0, 3.0), (0.0, 0.0)))  # shoulder: up to 6.5 rad
-    ChainConfig(target=(3.0, -3.0), initial=(-3.0, 3.0))  # 6 rad: under 2 pi, accepted
-    ChainConfig(initial_range=((-math.pi, math.pi),) * 2, target_range=((-math.pi, math.pi),) * 2)  # 2 pi at most
+        # shoulder: up to 6.5 rad
+        ChainConfig.from_arguments(initial=(3.5, 0.0), target_range=((-3.0, 3.0), (0.0, 0.0)))
+    ChainConfig.from_arguments(target=(3.0, -3.0), initial=(-3.0, 3.0))  # 6 rad: under 2 pi, accepted
+    everywhere = ((-math.pi, math.pi),) * 2
+    ChainConfig.from_arguments(initial_range=everywhere, target_range=everywhere)  # 2 pi at most
 
 
 #: FlexArm2-v0 from rest at (-1, -1) rad to (0.5, 0.5) rad.

@@ -28,7 +28,8 @@ def test_flexarm_v0_keeps_its_defaults():
         target, theta, mass, initial = _episode_start(env, seed)
         assert (target, theta, mass, initial) == (math.pi / 2, 0.0, 0.1, 0.0)
     c = FlexArmConfig()
-    assert (c.step_range, c.step_sign, c.initial_angle_range, c.observed_modes) == (None, None, None, None)
+    t = c.task
+    assert (t.step_range, t.step_sign, t.initial_angle_range, c.observation.observed_modes) == (None, None, None, None)
     assert c.observed_mode_count == 2
 
 
@@ -154,12 +155,14 @@ def test_every_variant_is_registered_and_passes_both_checkers(env_id):
 
     env = gym.make(env_id)
     assert env.spec.max_episode_steps == 600
+    config = env.unwrapped.config
+    arguments = {**config.arguments(), "n_modes": config.params.n_modes}  # n_modes is the params'
     for key, value in VARIANTS[env_id].items():
-        assert getattr(env.unwrapped.config, key) == value
+        assert arguments[key] == value
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         gym_check_env(env.unwrapped)
         check_env(env.unwrapped, warn=True)
     venv = gym.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point")
-    assert venv.unwrapped.config.step_range == VARIANTS[env_id].get("step_range")
+    assert venv.unwrapped.config.task.step_range == VARIANTS[env_id].get("step_range")
     venv.close()

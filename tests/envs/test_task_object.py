@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from flexarm_env.envs.config import FlexArmConfig
+from flexarm_env.envs.config import FlexArmConfig, SlewTaskConfig
 from flexarm_env.envs.flexarm import FlexArmEnv
 from flexarm_env.envs.slew_task import INFO_KEYS, SlewTask
 from flexarm_env.envs.vector import FlexArmVectorEnv
@@ -62,22 +62,29 @@ def test_both_envs_build_info_with_the_same_keys_from_one_builder():
 
 
 def test_the_env_is_built_from_a_frozen_validated_config():
-    config = FlexArmConfig(max_torque=15.0, n_modes=3)
+    config = FlexArmConfig.from_arguments(max_torque=15.0, n_modes=3)
     assert config.params.n_modes == 3 and config.substeps == 5 and config.horizon_steps == 600
     with pytest.raises(dataclasses.FrozenInstanceError):
-        config.max_torque = 1.0
+        config.task.max_torque = 1.0
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        config.task = None
     with pytest.raises(ValueError, match="max_torque"):
-        FlexArmConfig(max_torque=-1.0)
+        FlexArmConfig.from_arguments(max_torque=-1.0)
+    with pytest.raises(ValueError, match="max_torque"):
+        SlewTaskConfig(max_torque=-1.0)  # each group checks its own fields
+    with pytest.raises(TypeError, match="unknown argument.*max_torgue"):
+        FlexArmConfig.from_arguments(max_torgue=15.0)
     a, b = FlexArmEnv(config=config), FlexArmEnv(max_torque=15.0, n_modes=3)
-    assert a.config == b.config and a.max_torque == 15.0 and a.params.n_modes == 3
+    assert a.config == b.config and a.config.task.max_torque == 15.0 and a.params.n_modes == 3
+    assert FlexArmConfig.from_arguments(**config.arguments()) == config  # the flat arguments round-trip
     np.testing.assert_array_equal(_rollout(a, 3)[0], _rollout(b, 3)[0])
     with pytest.raises(ValueError, match="either config or keyword"):
         FlexArmEnv(config=config, max_torque=15.0)
     with pytest.raises(ValueError, match="config must be a FlexArmConfig"):
         FlexArmEnv(config={"max_torque": 15.0})
     with pytest.raises(AttributeError):
-        a.max_torque = 1.0  # read-only: the configuration is the config's
-    variant = FlexArmEnv(config=dataclasses.replace(config, observation="sensors"))
+        a.params = None  # read-only: the configuration is the config's
+    variant = FlexArmEnv(config=config.replace(observation="sensors"))
     assert variant.task.sensors is not None and variant.observation_space.shape == (6,)
 
 
