@@ -44,7 +44,7 @@ def rigid_arm():
     m = p.beam_mass + p.payload_mass
     xc = (p.beam_mass * p.length / 2 + p.payload_mass * p.length) / m
     J_com = p.rigid_inertia - m * xc**2
-    return Assembly([RigidBody("arm", m, J_com)], [Revolute("joint", GROUND, "arm", (0.0, 0.0), (-xc, 0.0))]).build()
+    return Assembly([RigidBody("arm", m, J_com)], [Revolute("shoulder", GROUND, "arm", (0.0, 0.0), (-xc, 0.0))]).build()
 
 
 def test_feedback_linearization_is_exact_on_the_rigid_model(rng):
