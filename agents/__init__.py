@@ -2,7 +2,7 @@
 
 Importing it registers the residual envs (:data:`agents.residual.RESIDUAL_ENVS`: residual RL on
 composite control, ``FlexArmResidual-v0`` on FlexArm-v0 and one on each chain arm, e.g.
-``FlexArm3Residual-v0`` on FlexArm3-v0).
+``FlexArm3Residual-v1`` on FlexArm3-v0).
 """
 
 from .residual import register as _register_residual

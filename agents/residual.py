@@ -1,6 +1,6 @@
 """Residual RL on any arm: the agent adds a bounded correction to a classical controller.
 
-``FlexArmResidual-v0`` (on FlexArm-v0), ``FlexArm2Residual-v0`` and ``FlexArm3Residual-v0`` (on the chains) are one env,
+``FlexArmResidual-v0`` (on FlexArm-v0), ``FlexArm2Residual-v1`` and ``FlexArm3Residual-v1`` (on the chains) are one env,
 :class:`ResidualEnv`, whose action a in [-1, 1]^n (n joints) is added to a base controller's
 normalized torques (``base``: composite control by default, any controller of
 :func:`controllers.make_controller` that applies to the arm) after scaling by
@@ -16,6 +16,8 @@ own nominal model, like every classical baseline).
 
 from __future__ import annotations
 
+import warnings
+
 import gymnasium as gym
 import numpy as np
 from gymnasium.envs.registration import load_env_creator
@@ -24,13 +26,18 @@ import flexarm_env  # noqa: F401  (registers the arms' envs, whose episode lengt
 from controllers.registry import arm_of, controllers_for, make_controller
 from flexarm_env.validation import flag, real, real_array
 
-__all__ = ["ResidualEnv", "make_residual_env", "RESIDUAL_ID", "RESIDUAL_ENVS", "BASES", "register"]
+__all__ = ["ResidualEnv", "make_residual_env", "make_deprecated_env", "RESIDUAL_ID", "RESIDUAL_ENVS", "DEPRECATED_ENVS",
+           "BASES", "register"]
 
 RESIDUAL_ID = "FlexArmResidual-v0"
 _CHAIN = {"observe_base": True, "observe_time": False}
 #: The registered residual envs: id -> (the env they wrap, their defaults).
-RESIDUAL_ENVS = {RESIDUAL_ID: ("FlexArm-v0", {}), "FlexArm2Residual-v0": ("FlexArm2-v0", _CHAIN),
-                 "FlexArm3Residual-v0": ("FlexArm3-v0", _CHAIN)}
+RESIDUAL_ENVS = {RESIDUAL_ID: ("FlexArm-v0", {}), "FlexArm2Residual-v1": ("FlexArm2-v0", _CHAIN),
+                 "FlexArm3Residual-v1": ("FlexArm3-v0", _CHAIN)}
+#: Ids replaced by a new version (CHANGELOG.md, "Versions of the environments"), kept for one minor release:
+#: old id -> its successor. Made, they warn and are their successor (their old numbers are gone: the chains'
+#: composite control now interpolates its fast gain).
+DEPRECATED_ENVS = {"FlexArm2Residual-v0": "FlexArm2Residual-v1", "FlexArm3Residual-v0": "FlexArm3Residual-v1"}
 #: The classical controllers a residual agent can act on, per arm: cheap for any target (the
 #: optimal-control ones solve a plan per slew, see controllers.optimal; NMPC a problem per step).
 BASES = {"one-link": ("composite", "zvd", "zv", "fl", "pd", "time_optimal"),
@@ -144,8 +151,19 @@ def make_residual_env(env_id: str = "FlexArm-v0", residual_bound: float = 0.25, 
     return ResidualEnv(inner, residual_bound, base, action_rate_weight, observe_base, residual_weight, observe_time)
 
 
+def make_deprecated_env(replaced_by: str, **kwargs) -> gym.Env:
+    """Entry point of a deprecated id: a DeprecationWarning, then its successor's env (``kwargs`` as for it)."""
+    warnings.warn(f"this env id is deprecated: use {replaced_by} (the same env, now versioned; CHANGELOG.md)",
+                  DeprecationWarning, stacklevel=2)
+    return make_residual_env(**{**gym.spec(replaced_by).kwargs, **kwargs})
+
+
 def register() -> None:
     for env_id, (inner, defaults) in RESIDUAL_ENVS.items():
         if env_id not in gym.registry:
             gym.register(id=env_id, entry_point="agents.residual:make_residual_env",
                          max_episode_steps=gym.spec(inner).max_episode_steps, kwargs={"env_id": inner, **defaults})
+    for env_id, successor in DEPRECATED_ENVS.items():
+        if env_id not in gym.registry:
+            gym.register(id=env_id, entry_point="agents.residual:make_deprecated_env",
+                         max_episode_steps=gym.spec(successor).max_episode_steps, kwargs={"replaced_by": successor})

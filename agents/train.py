@@ -91,7 +91,7 @@ def make_env_fn(env_id: str, env_kwargs: dict):
 
 def env_id_of(env: str | None, residual: bool) -> str | None:
     """The env of ``flexarm train --env ENV [--residual]``: ``env`` (FlexArm-v0 if None), or with
-    ``residual`` the residual env on its arm (FlexArm3-v0 -> FlexArm3Residual-v0). ConfigError if
+    ``residual`` the residual env on its arm (FlexArm3-v0 -> FlexArm3Residual-v1). ConfigError if
     ``env`` is not one of :data:`~agents.env_ids.ENV_IDS` or has no residual env."""
     env = ENV_ID if env is None else env
     if env not in ENV_IDS:
@@ -625,7 +625,7 @@ def main(argv=None) -> int:
                              "resuming, the run's)")
     parser.add_argument("--residual", action="store_true",
                         help="train on the residual env of --env's arm (a bounded correction added to composite "
-                             "control: FlexArmResidual-v0 on FlexArm-v0, FlexArm3Residual-v0 on FlexArm3-v0, ...) "
+                             "control: FlexArmResidual-v0 on FlexArm-v0, FlexArm3Residual-v1 on FlexArm3-v0, ...) "
                              "instead of the env itself (default: off)")
     parser.add_argument("--timesteps", type=int, default=None,
                         help="total env steps of the run, counting earlier sessions when resuming "

@@ -1,5 +1,5 @@
 """Env steps per second of the chain envs (FlexArm2-v0, FlexArm3-v0) against Acrobot-v1 and Reacher-v5, in one run,
-and what composite control costs on each arm.
+and what composite control costs on each arm (FlexArm-v0 too).
 
     python benchmarks/bench_chain.py [--steps 5000] [--repeats 5]
 
@@ -10,9 +10,12 @@ needs the ``bench`` extra (``pip install 'flexarm[bench]'``: mujoco); without it
 skipped. One FlexArm2-v0 step is 5 simulator steps of 2 ms of the 10-coordinate, 4-constraint
 multibody DAE (HHT, Newton) and the compiled task; one FlexArm3-v0 step the same on 15
 coordinates and 6 constraints. The goals: FlexArm2-v0 at least 1x Acrobot-v1, FlexArm3-v0 at
-least 0.5x, composite control at most 20 % of its env's step (the last table: the median time
-of the controller's ``predict`` over the first 300 steps of the move against the env's ``step``,
-and the ratio of their totals, which counts the fast gains the schedule computes on the way).
+least 0.5x, composite control at most 20 % of its env's step on every arm (the last table: the
+median time of the controller's ``predict`` over the first 300 steps of the move against the env's
+``step``, measured side by side, and the ratio of their totals, which counts the fast gains the
+chains' schedules solve on the way; :func:`controller_cost`). Composite control's ``predict`` is one
+compiled call (:mod:`controllers.composite_kernel`); the controller is built, and its kernel loaded,
+before the clock starts, as the env is made and reset.
 """
 
 from __future__ import annotations
@@ -29,6 +32,8 @@ import flexarm_env  # noqa: F401
 from controllers.registry import make_controller
 
 CHAINS = ("FlexArm2-v0", "FlexArm3-v0")
+#: The envs of the composite-control table: the one-link arm and the chains.
+COMPOSITE_ENVS = ("FlexArm-v0", *CHAINS)
 CASES = [("FlexArm2-v0", {}), ("FlexArm2-v0", {"observation": "sensors"}), ("FlexArm2Goals-v0", {}),
          ("FlexArm3-v0", {}), ("Acrobot-v1", {}), ("Reacher-v5", {})]
 
@@ -89,11 +94,11 @@ def main(argv=None):
         single = rates[:, [c for c, _ in cases].index(env_id)]
         print(f"{env_id + ' batched, N = 256 (env-steps/s)':42s} {np.median(batched[:, j]):9.0f} "
               f"{np.median(batched[:, j] / acrobot):14.2f}   ({np.median(batched[:, j] / single):.1f}x the single env)")
-    print(f"\n{'composite control, first 300 steps':42s} {'predict [ms]':>12s} {'env step [ms]':>14s} {'ratio':>7s} "
+    print(f"\n{'composite control, first 300 steps':42s} {'predict [us]':>12s} {'env step [us]':>14s} {'ratio':>7s} "
           f"{'ratio of totals':>16s}")
-    for env_id in CHAINS:
+    for env_id in COMPOSITE_ENVS:
         control, step, totals = controller_cost(env_id)
-        print(f"{env_id:42s} {1e3 * control:12.3f} {1e3 * step:14.3f} {control / step:7.2f} {totals:16.2f}")
+        print(f"{env_id:42s} {1e6 * control:12.1f} {1e6 * step:14.1f} {control / step:7.2f} {totals:16.2f}")
     return rates
 
 

@@ -26,7 +26,13 @@ k's relative to link k-1's tip cross-section), their rates and the modal coordin
   :math:`\eta_1'' = \tilde K(-P_{ff}\eta_1 + P_{fr}\tau_f)` with :math:`\eta_1 = \zeta - \bar\zeta`,
   :math:`\eta_2 = \varepsilon\dot\zeta`, is stabilised by the sampled-data LQR of the paper's
   weights (Q = 35 I, R = 8 I), and :math:`\tau = \bar\tau + \tau_f`. :math:`P` depends on the
-  joint angles beyond the shoulder: the gain is scheduled on them (recomputed per 0.01 rad).
+  joint angles beyond the shoulder: the gain is scheduled on them, solved at the nodes of a
+  0.049 rad grid the first time the arm comes near them and interpolated multilinearly between
+  (:class:`~controllers.gain_schedule.GainSchedule`: second-order accurate, within 0.3 % of the
+  gain solved at the angles, where the former rounding to 0.01 rad was first order, 1.5 %).
+  :meth:`ChainComposite.control` is the law written out, the reference; :meth:`ChainComposite.predict`
+  computes it compiled, in one call per observation batch (:mod:`controllers.composite_kernel`:
+  the same torques to 2e-12, about 5 us a step instead of 300 to 500).
   ``slow_frame`` says which joint angles the slow law and the schedule read: ``"joint"`` (the
   measured ones, against the previous link's deformed tip) or ``"root"``, the angles between the
   links' root frames, :math:`\theta_k + \phi_{k-1}'(L)^T q_{k-1}`: the rigid arm's configuration,
@@ -49,11 +55,13 @@ import numpy as np
 
 from flexarm_env.model.chain import as_chain, chain_arm
 from flexarm_env.model.chain_lagrange import ChainLagrangeModel
-from flexarm_env.model.chain_projection import RigidChainTerms
+from flexarm_env.model.chain_projection import RigidChainSeries, RigidChainTerms
 from flexarm_env.tasks.reach import DEFAULT_ARM, REACH_ARMS
 from flexarm_env.validation import real, time_step
 
-from .lqr import sampled_lqr
+from .composite_kernel import CHAIN_NOT_FINITE, chain_composite_predict, pack_chain_law
+from .gain_schedule import NODES_PER_TURN, GainSchedule
+from .lqr import sampled_lqr, sampled_lqr_kernel
 
 __all__ = ["ChainController", "ChainPD", "ChainFeedbackLinearization", "ChainComposite", "DEFAULT_BANDWIDTH",
            "SLOW_FRAMES"]
@@ -153,18 +161,18 @@ class ChainController:
         obs = np.asarray(observation, dtype=float)
         batch = obs.ndim == 2
         rows = obs if batch else obs[None]
-        i_target, i_error, i_rate, i_q, i_qd = self._observation_names()
-        scales = self.observation_spec.scales
-        actions = []
-        for row in rows:
-            v = row * scales
-            target = v[i_target]
-            if not np.allclose(target, self.target, atol=1e-6):
-                self.retarget(target)
-            angles = target + v[i_error]
-            actions.append(self.torques(0.0, angles, v[i_rate], v[i_q], v[i_qd]) / self.max_torque)
-        a = np.array(actions, dtype=np.float32)
+        a = np.array([self.row_action(row) for row in rows], dtype=np.float32)
         return (a if batch else a[0]), None
+
+    def row_action(self, row) -> np.ndarray:
+        """The action of one state observation row (retargeting first if its target is new)."""
+        i_target, i_error, i_rate, i_q, i_qd = self._observation_names()
+        v = row * self.observation_spec.scales
+        target = v[i_target]
+        if not np.allclose(target, self.target, atol=1e-6):
+            self.retarget(target)
+        angles = target + v[i_error]
+        return self.torques(0.0, angles, v[i_rate], v[i_q], v[i_qd]) / self.max_torque
 
     def retarget(self, target) -> None:
         """Aim at another target [rad] (the goal-conditioned env draws one per episode)."""
@@ -241,10 +249,19 @@ class ChainComposite(ChainController):
         R may also be one weight per joint).
     slow_frame : "joint" or "root", the joint angles of the slow law (module docstring); :meth:`for_env`
         takes the env's arm's.
+
+    Attributes
+    ----------
+    schedule : :class:`~controllers.gain_schedule.GainSchedule` of the fast gain, its nodes solved by
+        :meth:`node_gain`.
+    last_split : (slow, fast) joint torques [N m] of the last :meth:`control` call or :meth:`predict` row.
     """
 
     name = "composite control"
-    SCHEDULE_STEP = 0.01  # [rad] of each scheduled joint angle between recomputed fast gains
+    #: [rad] between the fast gain's schedule nodes in each joint angle beyond the shoulder (2 pi / 128 =
+    #: 0.049 rad; another value is rounded to the nearest that divides a turn): the gain is solved at the
+    #: nodes and interpolated multilinearly between them (:mod:`controllers.gain_schedule`).
+    SCHEDULE_STEP = 2.0 * math.pi / NODES_PER_TURN
 
     @classmethod
     def for_env(cls, env, **kwargs):
@@ -280,33 +297,76 @@ class ChainComposite(ChainController):
         if weights.size != nj:
             raise ValueError(f"R must be one weight or {nj} (one per joint), got {R!r}")
         self.R = np.diag([real(f"R[{j}]", r, 0.0, low_open=True) for j, r in enumerate(weights)])
-        self._gains = {}
-        self.last_split = (np.zeros(nj), np.zeros(nj))
+        self._split = np.zeros((2, nj))
         self.rigid = RigidChainTerms(self.params)  # M_L and h at q_f = 0, from the compiled multibody kernel
+        self.series = RigidChainSeries(self.rigid)  # the same as trigonometric series, for the compiled law
+        nodes = max(1, round(2.0 * math.pi / self.SCHEDULE_STEP))
+        self.schedule = GainSchedule(self.node_gain, nj - 1, (nj, 2 * nf), nodes)
+        self._missing = np.zeros((2 ** (nj - 1), nj - 1), dtype=np.int64)
+        self._law = None  # (observation spec, packed law) of the compiled predict
+        self.load_compiled_law()
+
+    def load_compiled_law(self) -> None:
+        """Load (or compile) :meth:`predict`'s kernels now, as the env loads its own at reset: the law on no rows,
+        the regulator on a 1 x 1 system. Loading takes a few tens of ms once per process (numba reads the
+        code from its cache)."""
+        floats = np.zeros(0)
+        ints = np.array([0, 0, 2, 0, 0, 0], dtype=np.int64)  # a law of no joints
+        s = self.schedule
+        chain_composite_predict(floats, ints, np.zeros((0, 1)), 0, self.target, 1.0, self.max_torque, s.table, s.gains,
+                                np.zeros((0, self.n_joints), dtype=np.float32), self._split, self._missing)
+        one = np.ones((1, 1))
+        sampled_lqr_kernel(0.0 * one, one, one, one, 1.0)
+
+    @property
+    def last_split(self) -> tuple[np.ndarray, np.ndarray]:
+        """(slow, fast) joint torques [N m] of the last :meth:`control` call or :meth:`predict` row."""
+        return self._split[0].copy(), self._split[1].copy()
+
+    @last_split.setter
+    def last_split(self, split) -> None:
+        self._split[0], self._split[1] = split
 
     def _blocks(self, scheduled):
         """The compliance's blocks at the joint angles beyond the shoulder ``scheduled`` (q_f = 0)."""
         nj = self.n_joints
         angles = np.zeros(nj)
         angles[1:] = scheduled
-        P = np.linalg.inv(self.rigid.terms(angles, np.zeros(nj))[0])
+        P = np.linalg.inv(self.series.terms(angles, np.zeros(nj))[0])  # the projection's M_L to 1e-14
         return P[:nj, :nj], P[:nj, nj:], P[nj:, :nj], P[nj:, nj:]
 
-    def fast_gain(self, scheduled) -> np.ndarray:
-        """The sampled-data LQR gain of the fast subsystem at these joint angles beyond the shoulder, (n, 2 n_f)."""
-        key = tuple(round(float(a) / self.SCHEDULE_STEP) for a in np.ravel(scheduled))
-        K = self._gains.get(key)
-        if K is None:
-            _, _, P_fr, P_ff = self._blocks(np.array(key) * self.SCHEDULE_STEP)
-            nf = P_ff.shape[0]
-            A = np.zeros((2 * nf, 2 * nf))
-            A[:nf, nf:] = np.eye(nf)
-            A[nf:, :nf] = -self.K_tilde @ P_ff
-            B = np.zeros((2 * nf, self.n_joints))
-            B[nf:] = self.K_tilde @ P_fr
-            K, _, _ = sampled_lqr(A, B, self.Q, self.R, self.control_dt / self.epsilon)
-            self._gains[key] = K
+    def fast_subsystem(self, scheduled) -> tuple[np.ndarray, np.ndarray]:
+        """(A_f, B_f) of the fast subsystem at the joint angles beyond the shoulder ``scheduled`` [rad], in the
+        fast time: eta' = A_f eta + B_f tau_f, A_f = [0 I; -K~ P_ff 0], B_f = [0; K~ P_fr]."""
+        _, _, P_fr, P_ff = self._blocks(np.ravel(scheduled))
+        nf = P_ff.shape[0]
+        A = np.zeros((2 * nf, 2 * nf))
+        A[:nf, nf:] = np.eye(nf)
+        A[nf:, :nf] = -self.K_tilde @ P_ff
+        B = np.zeros((2 * nf, self.n_joints))
+        B[nf:] = self.K_tilde @ P_fr
+        return A, B
+
+    def solved_gain(self, scheduled) -> np.ndarray:
+        """The sampled-data LQR gain (n, 2 n_f) solved at exactly these angles (scipy's
+        :func:`~controllers.lqr.sampled_lqr`): what the schedule interpolates."""
+        A, B = self.fast_subsystem(scheduled)
+        return sampled_lqr(A, B, self.Q, self.R, self.control_dt / self.epsilon)[0]
+
+    def node_gain(self, scheduled) -> np.ndarray:
+        """:meth:`solved_gain` by the compiled regulator (:func:`~controllers.lqr.sampled_lqr_kernel`, the
+        same gain to 1e-11 in 0.1 to 0.3 ms, where scipy takes 1 to 2), scipy's if its doubling does not
+        converge: the schedule's nodes."""
+        A, B = self.fast_subsystem(scheduled)
+        K, _, doublings = sampled_lqr_kernel(A, B, self.Q, self.R, self.control_dt / self.epsilon)
+        if doublings < 0 or not np.all(np.isfinite(K)):
+            return self.solved_gain(scheduled)
         return K
+
+    def fast_gain(self, scheduled) -> np.ndarray:
+        """The fast subsystem's sampled-data LQR gain (n, 2 n_f) at these joint angles beyond the shoulder
+        [rad], interpolated in :attr:`schedule` (its nodes solved on first use)."""
+        return self.schedule.gain(np.ravel(np.asarray(scheduled, dtype=float)))
 
     def _rigid_terms(self, angles, rates):
         """(M_L, h) of the reduced model at the measured joints with q_f = 0: its mass matrix and
@@ -322,6 +382,8 @@ class ChainComposite(ChainController):
         return M[:nj, :nj] @ self.commanded_acceleration(angles, rates) - h[:nj]
 
     def control(self, t, angles, rates, q_f, q_f_dot) -> np.ndarray:
+        """The composite torques [N m], unsaturated (module docstring): the reference law, which
+        :meth:`predict` computes compiled."""
         nj = self.n_joints
         if self.slow_frame == "root":
             angles, rates = self.root_angles(angles, q_f), self.root_angles(rates, q_f_dot)
@@ -334,3 +396,45 @@ class ChainComposite(ChainController):
         fast = -self.fast_gain(angles[1:]) @ eta
         self.last_split = (slow, fast)
         return slow + fast
+
+    def compiled_law(self) -> tuple[np.ndarray, np.ndarray]:
+        """The law's constants for :func:`~controllers.composite_kernel.chain_composite_predict`
+        (:func:`~controllers.composite_kernel.pack_chain_law`), packed once per observation spec."""
+        if self._law is None or self._law[0] is not self.observation_spec:
+            if self.observation_spec is None:
+                raise ValueError("predict needs the env's observation_spec (build the controller with for_env)")
+            m, nj = self.model, self.n_joints
+            slopes = np.zeros((nj, m.n - nj))
+            for k in range(1, nj):
+                sl = m.modal_slices[k - 1]
+                slopes[k, sl.start - nj:sl.stop - nj] = m.links[k - 1].slope
+            law = pack_chain_law(self.epsilon, self.observation_spec.scales, slopes, self.K_ff,
+                                 self._observation_names(), self.slow_frame, self.schedule.nodes_per_turn, self.series)
+            self._law = (self.observation_spec, *law)
+        return self._law[1:]
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        """:meth:`ChainController.predict` with the law compiled: the same actions (module docstring)."""
+        law = self._law
+        floats, ints = self.compiled_law() if law is None or law[0] is not self.observation_spec else law[1:]
+        obs = np.asarray(observation, dtype=float)
+        batch = obs.ndim == 2
+        rows = np.ascontiguousarray(obs if batch else obs.reshape(1, -1))
+        actions = np.empty((rows.shape[0], self.n_joints), dtype=np.float32)
+        s = self.schedule
+        first, status, changed = chain_composite_predict(floats, ints, rows, 0, self.target, self.omega_c,
+                                                         self.max_torque, s.table, s.gains, actions, self._split,
+                                                         self._missing)
+        while status:
+            if status == CHAIN_NOT_FINITE:  # the reference law says what is wrong (it raises)
+                actions[first] = self.row_action(rows[first])
+                first += 1
+            else:  # the nodes of the row's cell that the schedule lacks
+                s.add_missing(self._missing, status)
+            first, status, more = chain_composite_predict(floats, ints, rows, first, self.target, self.omega_c,
+                                                          self.max_torque, s.table, s.gains, actions, self._split,
+                                                          self._missing)
+            changed |= more
+        if changed:
+            self.retarget(self.target)
+        return (actions if batch else actions[0]), None

@@ -19,6 +19,8 @@ simulate    :func:`flexarm_env.simulation.simulate` of the MBD arm (default)
 sensors     ``FlexArm-v0`` with ``observation="sensors"`` (``--all``)
 model       the model's read-outs the controllers use: mass matrix, generalized force,
             tip position, energy, linearization (``--all``)
+composite   composite control's compiled ``predict`` on the one-link arm and a chain, and
+            the chains' compiled sampled-data regulator (default)
 ==========  ==========================================================================
 """
 
@@ -110,6 +112,29 @@ def _chain() -> str:
     return "single and batched"
 
 
+def _composite() -> str:
+    import numpy as np
+
+    from controllers.chain import ChainComposite  # lazy: the controllers are a layer above flexarm_env
+    from controllers.composite import CompositeControl  # lazy: as above
+
+    from .model import ArmParameters
+    from .tasks.observation import ObservationSpec, ObservationSpec2
+    from .tasks.slew import DEFAULT_MAX_TORQUE
+
+    one = CompositeControl(observation_spec=ObservationSpec.for_arm(ArmParameters(), DEFAULT_MAX_TORQUE))
+    obs = np.zeros(one.observation_spec.dim, dtype=np.float32)
+    one.predict(obs)
+    one.predict(np.stack([obs, obs]), state=np.zeros((2, one.state_size)), episode_start=np.ones(2, dtype=bool))
+    chain = ChainComposite()  # one compile serves every chain; a state observation of unit scales
+    joints, modal = chain.params.joints, [n for n in chain.rigid.system.coordinate_names if ".q" in n]
+    names = ([f"{j}_{kind}" for kind in ("error", "rate") for j in joints] + modal + [f"{n}_rate" for n in modal]
+             + [f"{j}_target" for j in joints])
+    chain.observation_spec = ObservationSpec2(tuple(names), np.ones(len(names)), np.ones(len(names)))
+    chain.predict(np.full(len(names), 0.3, dtype=np.float32))  # off the grid: solves the schedule's nodes
+    return "CompositeControl and ChainComposite predict, fast gains"
+
+
 #: name -> (runner, description); the runner returns a short note on what it ran.
 TARGETS = {
     "env": (_env, "FlexArm-v0 with each MBD integrator"),
@@ -118,12 +143,13 @@ TARGETS = {
     "sensors": (_sensors, "FlexArm-v0 with sensor observations"),
     "model": (_model, "model read-outs and linearization (controllers)"),
     "chain": (_chain, "the chain envs (FlexArm2-v0, FlexArm3-v0), single and batched"),
+    "composite": (_composite, "composite control's compiled law and fast gains (controllers)"),
 }
-DEFAULT_TARGETS = ("env", "vector", "simulate", "chain")
+DEFAULT_TARGETS = ("env", "vector", "simulate", "chain", "composite")
 
 
 #: Rough cold compile time of each target [s] (this machine), to split them between parallel jobs.
-COLD_SECONDS = {"env": 30, "vector": 32, "simulate": 12, "sensors": 10, "model": 8, "chain": 46}
+COLD_SECONDS = {"env": 30, "vector": 32, "simulate": 12, "sensors": 10, "model": 8, "chain": 46, "composite": 18}
 
 
 def split_targets(names, jobs: int) -> list[list[str]]:

@@ -45,7 +45,7 @@ FlexArm2-v0:
   policy_kwargs:
     net_arch: [256, 256]
 
-FlexArm2Residual-v0:
+FlexArm2Residual-v1:
   n_timesteps: 60000
   policy: MlpPolicy
   learning_rate: 0.0003
@@ -76,7 +76,7 @@ FlexArm3-v0:
   policy_kwargs:
     net_arch: [256, 256]
 
-FlexArm3Residual-v0:
+FlexArm3Residual-v1:
   n_timesteps: 60000
   policy: MlpPolicy
   learning_rate: 0.0003

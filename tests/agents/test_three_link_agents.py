@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
-import agents  # noqa: F401 - registers FlexArm3Residual-v0
+import agents  # noqa: F401 - registers FlexArm3Residual-v1
 import flexarm_env  # noqa: F401
 from agents.config import ConfigError
 from agents.env_ids import ARM_ENV_IDS, ARMS, ENV_IDS, arm_of_id, horizon_of, residual_id_of
@@ -24,8 +24,8 @@ def test_the_arm_of_every_env_id_comes_from_the_registry():
     assert ARM_ENV_IDS == {"one-link": "FlexArm-v0", "two-link": "FlexArm2-v0", "three-link": "FlexArm3-v0"}
     expected = {"FlexArm-v0": "one-link", "FlexArmResidual-v0": "one-link", "FlexArmTargets-v0": "one-link",
                 "FlexArmUnmodelled-v0": "one-link", "FlexArmTargetsUnmodelled-v0": "one-link",
-                "FlexArm2-v0": "two-link", "FlexArm2Goals-v0": "two-link", "FlexArm2Residual-v0": "two-link",
-                "FlexArm3-v0": "three-link", "FlexArm3Residual-v0": "three-link"}
+                "FlexArm2-v0": "two-link", "FlexArm2Goals-v0": "two-link", "FlexArm2Residual-v1": "two-link",
+                "FlexArm3-v0": "three-link", "FlexArm3Residual-v1": "three-link"}
     assert {e: arm_of_id(e) for e in expected} == expected
     for arm in ("two-link", "three-link"):  # the registration and the env agree
         assert gym.make(ARM_ENV_IDS[arm]).unwrapped.config.arm == arm
@@ -33,10 +33,10 @@ def test_the_arm_of_every_env_id_comes_from_the_registry():
         with pytest.raises(ValueError):
             arm_of_id(bad)
     # what an agent may train on: each arm's env, then its residual envs
-    assert ENV_IDS == ("FlexArm-v0", "FlexArmResidual-v0", "FlexArm2-v0", "FlexArm2Residual-v0", "FlexArm3-v0",
-                       "FlexArm3Residual-v0")
+    assert ENV_IDS == ("FlexArm-v0", "FlexArmResidual-v0", "FlexArm2-v0", "FlexArm2Residual-v1", "FlexArm3-v0",
+                       "FlexArm3Residual-v1")
     assert set(RESIDUAL_ENVS) <= set(ENV_IDS)
-    assert residual_id_of("FlexArm3-v0") == residual_id_of("FlexArm3Residual-v0") == "FlexArm3Residual-v0"
+    assert residual_id_of("FlexArm3-v0") == residual_id_of("FlexArm3Residual-v1") == "FlexArm3Residual-v1"
     assert residual_id_of("FlexArm-v0") == "FlexArmResidual-v0"
     with pytest.raises(ValueError, match="no residual env"):
         residual_id_of("FlexArmTargets-v0")
@@ -113,8 +113,8 @@ def test_train_takes_any_env_id(tmp_path, capsys):
 
     assert env_id_of(None, False) == "FlexArm-v0" and env_id_of(None, True) == "FlexArmResidual-v0"
     assert env_id_of("FlexArm3-v0", False) == "FlexArm3-v0"
-    assert env_id_of("FlexArm3-v0", True) == "FlexArm3Residual-v0"
-    assert env_id_of("FlexArm2-v0", True) == "FlexArm2Residual-v0"
+    assert env_id_of("FlexArm3-v0", True) == "FlexArm3Residual-v1"
+    assert env_id_of("FlexArm2-v0", True) == "FlexArm2Residual-v1"
     with pytest.raises(ConfigError, match="unknown env id"):
         env_id_of("FlexArm9-v0", False)
     hyper = tmp_path / "ppo.yml"
@@ -146,7 +146,7 @@ def test_train_refuses_an_unknown_env(tmp_path, capsys):
 def _config(**overrides):
     from agents.sweep.config import parse_sweep_config
 
-    raw = {"name": "t", "algos": ["sac"], "seeds": [0], "env_ids": ["FlexArm3-v0", "FlexArm3Residual-v0"],
+    raw = {"name": "t", "algos": ["sac"], "seeds": [0], "env_ids": ["FlexArm3-v0", "FlexArm3Residual-v1"],
            "controllers": ["three_link_composite"], "hyperparams": {"sac": {"n_timesteps": 100}}}
     raw.update(overrides)
     return parse_sweep_config(raw, "test")
@@ -157,8 +157,8 @@ def test_a_three_link_sweep():
     from agents.sweep.trial import UNSETTLED_SCORE, score, unsettled_score
 
     assert ENV_SHORT == {"FlexArm-v0": "scratch", "FlexArmResidual-v0": "residual",
-                         "FlexArm2-v0": "two_link_scratch", "FlexArm2Residual-v0": "two_link_residual",
-                         "FlexArm3-v0": "three_link_scratch", "FlexArm3Residual-v0": "three_link_residual"}
+                         "FlexArm2-v0": "two_link_scratch", "FlexArm2Residual-v1": "two_link_residual",
+                         "FlexArm3-v0": "three_link_scratch", "FlexArm3Residual-v1": "three_link_residual"}
     config = _config()
     assert config.cases == ("three_link",)  # the arm's nominal case by default
     assert [r.name.split("_")[1:3] for r in config.runs()] == [["three", "link"]] * 2

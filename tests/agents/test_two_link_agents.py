@@ -6,7 +6,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-import agents  # noqa: F401 - registers FlexArm2Residual-v0
+import agents  # noqa: F401 - registers FlexArm2Residual-v1
 import flexarm_env  # noqa: F401
 from agents.config import ConfigError
 from agents.evaluate import CASES, evaluate, rollout, run_metrics
@@ -18,7 +18,7 @@ from controllers.chain import ChainComposite
 def test_the_residual_env_at_zero_correction_is_its_base_controller():
     plain = gym.make("FlexArm2-v0").unwrapped
     base = ChainComposite.for_env(plain)
-    residual = gym.make("FlexArm2Residual-v0", residual_weight=0.1)
+    residual = gym.make("FlexArm2Residual-v1", residual_weight=0.1)
     obs_p, _ = plain.reset(seed=0)
     obs_r, _ = residual.reset(seed=0)
     assert residual.observation_space.shape == (plain.observation_space.shape[0] + 2,)
@@ -43,7 +43,7 @@ def test_the_residual_env_at_zero_correction_is_its_base_controller():
 ])
 def test_bad_residual_arguments_are_named(kwargs, message):
     with pytest.raises(ValueError, match=message):
-        gym.make("FlexArm2Residual-v0", **kwargs)
+        gym.make("FlexArm2Residual-v1", **kwargs)
 
 
 def test_residual_actions_are_checked():

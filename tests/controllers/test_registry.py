@@ -12,7 +12,7 @@ from controllers.registry import controllers_for
 
 ONE_LINK = ("FlexArm-v0", "FlexArmTargets-v0", "FlexArmUnmodelled-v0", "FlexArmTargetsUnmodelled-v0",
             "FlexArmResidual-v0")
-CHAINS = ("FlexArm2-v0", "FlexArm2Goals-v0", "FlexArm2Residual-v0", "FlexArm3-v0", "FlexArm3Residual-v0")
+CHAINS = ("FlexArm2-v0", "FlexArm2Goals-v0", "FlexArm2Residual-v1", "FlexArm3-v0", "FlexArm3Residual-v1")
 
 
 @pytest.mark.parametrize("env_id", ONE_LINK + CHAINS)

@@ -25,16 +25,17 @@ import flexarm_env  # noqa: F401
 FOLDER = pathlib.Path(__file__).with_name("recorded")
 #: The ids recorded (every registered flexarm env).
 ENV_IDS = ("FlexArm-v0", "FlexArmTargets-v0", "FlexArmUnmodelled-v0", "FlexArmTargetsUnmodelled-v0",
-           "FlexArmResidual-v0", "FlexArm2-v0", "FlexArm2Goals-v0", "FlexArm2Residual-v0", "FlexArm3-v0",
-           "FlexArm3Residual-v0")
+           "FlexArmResidual-v0", "FlexArm2-v0", "FlexArm2Goals-v0", "FlexArm2Residual-v1", "FlexArm3-v0",
+           "FlexArm3Residual-v1")
 STEPS = 150
 SEEDS = (0, 7)
 
 
 def flexarm_ids() -> list[str]:
-    """The flexarm envs in Gymnasium's registry."""
+    """The flexarm envs in Gymnasium's registry (but the deprecated ids, which are their successors)."""
     return sorted(i for i, spec in gym.registry.items()
-                  if str(spec.entry_point).startswith(("flexarm_env.", "agents.")))
+                  if str(spec.entry_point).startswith(("flexarm_env.", "agents."))
+                  and not str(spec.entry_point).endswith("make_deprecated_env"))
 
 
 def rollout(env_id: str) -> dict[str, np.ndarray]:

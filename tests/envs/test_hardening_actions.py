@@ -123,7 +123,7 @@ def test_residual_envs_refuse_actions_that_are_not_real_numbers():
 
     import agents  # noqa: F401  (registers the residual envs)
 
-    for env_id, shape in (("FlexArmResidual-v0", (1,)), ("FlexArm2Residual-v0", (2,))):
+    for env_id, shape in (("FlexArmResidual-v0", (1,)), ("FlexArm2Residual-v1", (2,))):
         env = gym.make(env_id)
         env.reset(seed=0)
         inner = env.unwrapped

@@ -5,7 +5,7 @@
 name: three_link_smoke
 algos: [sac]
 seeds: [0]
-env_ids: [FlexArm3-v0, FlexArm3Residual-v0]
+env_ids: [FlexArm3-v0, FlexArm3Residual-v1]
 timesteps: 3000
 eval_freq: 1000
 hyperparams:

@@ -5,7 +5,7 @@
 name: two_link_residual
 algos: [sac]
 seeds: [0, 1, 2]
-env_ids: [FlexArm2Residual-v0]
+env_ids: [FlexArm2Residual-v1]
 eval_freq: 10000
 env_kwargs:
   target_range: [[-1.5707963267948966, 1.5707963267948966], [-1.5707963267948966, 1.5707963267948966]]
