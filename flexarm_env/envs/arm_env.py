@@ -98,7 +98,7 @@ class ArmEnv(Rendered, gym.Env):
         self._max_torque = tuple(self.task.max_torque)
         self._expected = "a number or an array of shape (1,)" if nj == 1 else f"an array of shape ({nj},)"
         self._shapes = ((1,), ()) if nj == 1 else ((nj,),)
-        self._substeps, self._horizon_steps = config.substeps, config.horizon_steps
+        self._substeps, self._horizon_steps = config.substeps, config.horizon_steps  # what every step reads
         self._steps = 0
         self._renderer = None
 
@@ -109,13 +109,13 @@ class ArmEnv(Rendered, gym.Env):
 
     @property
     def substeps(self) -> int:
-        """Simulator steps per control step."""
-        return self._substeps
+        """Simulator steps per control step (``config.substeps``)."""
+        return self.config.substeps
 
     @property
     def horizon_steps(self) -> int:
-        """Control steps per episode."""
-        return self._horizon_steps
+        """Control steps per episode (``config.horizon_steps``)."""
+        return self.config.horizon_steps
 
     # -- gym API -----------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):

@@ -211,10 +211,7 @@ class ChainConfig(GroupedConfig):
     EXTRA_ARGUMENTS = {"geometric_stiffening": (None, "keep the links' foreshortening (None: from params, True)")}
 
     def __post_init__(self):
-        for name, kind in (("physics", ChainPhysicsConfig), ("task", ReachTaskConfig),
-                           ("observation", ObservationConfig), ("rendering", RenderingConfig)):
-            if not isinstance(getattr(self, name), kind):
-                raise ValueError(f"{name} must be a {kind.__name__}, got {getattr(self, name)!r}")
+        self._check_groups()
         if self.observation.observed_modes is not None:
             raise ValueError("observed_modes applies to FlexArm-v0's slew; a chain env observes every mode")
         put(self, "task", self.task.for_arm(self.physics.arm, self.physics.params.joints))
@@ -238,31 +235,6 @@ class ChainConfig(GroupedConfig):
         return self.physics.arm
 
     @property
-    def params(self) -> ChainParameters:
-        """The arm's parameters (``physics.params``)."""
-        return self.physics.params
-
-    @property
     def joints(self) -> tuple[str, ...]:
         """The arm's joint names, shoulder first."""
         return self.physics.params.joints
-
-    @property
-    def control_dt(self) -> float:
-        """The control period [s] (``task.control_dt``)."""
-        return self.task.control_dt
-
-    @property
-    def dt(self) -> float:
-        """The simulator step [s] (``physics.dt``)."""
-        return self.physics.dt
-
-    @property
-    def substeps(self) -> int:
-        """Simulator steps per control period."""
-        return self._substeps
-
-    @property
-    def horizon_steps(self) -> int:
-        """Control steps per episode."""
-        return self._horizon_steps

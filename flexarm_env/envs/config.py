@@ -229,10 +229,7 @@ class FlexArmConfig(GroupedConfig):
     }
 
     def __post_init__(self):
-        for name, kind in (("physics", ArmPhysicsConfig), ("task", SlewTaskConfig),
-                           ("observation", ObservationConfig), ("rendering", RenderingConfig)):
-            if not isinstance(getattr(self, name), kind):
-                raise ValueError(f"{name} must be a {kind.__name__}, got {getattr(self, name)!r}")
+        self._check_groups()
         self._check_timing(self.physics.dt, self.task.control_dt, self.task.horizon)
         if self.observation.observed_modes is not None:
             integer("observed_modes", self.observation.observed_modes, 1, self.physics.params.n_modes)
@@ -255,32 +252,7 @@ class FlexArmConfig(GroupedConfig):
                 raise ValueError(f"{name}: {e}") from None
         return arguments
 
-    # -- derived --------------------------------------------------------------------
-    @property
-    def params(self) -> ArmParameters:
-        """The arm's parameters (``physics.params``)."""
-        return self.physics.params
-
-    @property
-    def control_dt(self) -> float:
-        """The control period [s] (``task.control_dt``)."""
-        return self.task.control_dt
-
-    @property
-    def dt(self) -> float:
-        """The simulator step [s] (``physics.dt``)."""
-        return self.physics.dt
-
-    @property
-    def substeps(self) -> int:
-        """Simulator steps per control period."""
-        return self._substeps
-
-    @property
-    def horizon_steps(self) -> int:
-        """Control steps per episode."""
-        return self._horizon_steps
-
+    # -- derived (and params, dt, control_dt, substeps, horizon_steps: GroupedConfig) ------
     @property
     def observed_mode_count(self) -> int:
         """Modes in the state observation (``observed_modes``, or every simulated one)."""

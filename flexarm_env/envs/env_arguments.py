@@ -131,10 +131,33 @@ class GroupedConfig:
         """A copy with the flat keyword ``arguments`` changed (checked as at construction)."""
         return type(self).from_arguments(**{**self.arguments(), **arguments})
 
+    def _check_groups(self) -> None:
+        """Each group an instance of its class (its field's ``default_factory``)."""
+        for group in dataclasses.fields(self):
+            value, kind = getattr(self, group.name), group.default_factory
+            if not isinstance(value, kind):
+                raise ValueError(f"{group.name} must be a {kind.__name__}, got {value!r}")
+
     def _check_timing(self, dt: float, control_dt: float, horizon: float) -> None:
         """The whole multiples every step reads (:attr:`substeps`, :attr:`horizon_steps`)."""
         put(self, "_substeps", steps_in(control_dt, dt, "control_dt", "dt", max_steps=MAX_SUBSTEPS))
         put(self, "_horizon_steps", steps_in(horizon, control_dt, "horizon", "control_dt"))
+
+    # -- what every configuration derives ------------------------------------------------
+    @property
+    def params(self):
+        """The arm's parameters (``physics.params``)."""
+        return self.physics.params
+
+    @property
+    def control_dt(self) -> float:
+        """The control period [s] (``task.control_dt``)."""
+        return self.task.control_dt
+
+    @property
+    def dt(self) -> float:
+        """The simulator step [s] (``physics.dt``)."""
+        return self.physics.dt
 
     @property
     def substeps(self) -> int:
