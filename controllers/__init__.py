@@ -1,4 +1,5 @@
-"""Classical controllers of the flexible arm, as SB3-style policies and torque laws.
+"""Classical controllers of the flexible arms, as SB3-style policies and torque laws, under one base
+(:class:`Controller`): :class:`OneLinkController` for the paper's arm, :class:`ChainController` for any chain.
 
 * :class:`FeedbackLinearization`: the paper's MBD feedback linearization (eqs. 5-8);
 * :class:`CompositeControl`: slow feedback linearization + fast LQR (eqs. 9-20);
@@ -15,12 +16,14 @@
 """
 
 from .base import Controller
+from .chain import ChainComposite, ChainController, ChainFeedbackLinearization, ChainPD
 from .composite import CompositeControl
 from .feedback_linearization import FeedbackLinearization
 from .gains import gains_from_first_mode
 from .input_shaping import ShapedSlew, time_optimal_slew
 from .lqr import dlqr, lqr, sampled_lqr
 from .metrics import step_metrics
+from .one_link import OneLinkController
 from .optimal.nmpc import NonlinearMPC
 from .optimal.tracking import TimeOptimalTracking
 from .pd import PDController
@@ -28,6 +31,11 @@ from .registry import CONTROLLERS, REGISTRY, arm_of, make_controller
 
 __all__ = [
     "Controller",
+    "OneLinkController",
+    "ChainController",
+    "ChainPD",
+    "ChainFeedbackLinearization",
+    "ChainComposite",
     "FeedbackLinearization",
     "CompositeControl",
     "PDController",

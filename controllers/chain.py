@@ -57,8 +57,9 @@ from flexarm_env.model.chain import as_chain, chain_arm
 from flexarm_env.model.chain_lagrange import ChainLagrangeModel
 from flexarm_env.model.chain_projection import RigidChainSeries, RigidChainTerms
 from flexarm_env.tasks.reach import DEFAULT_ARM, REACH_ARMS
-from flexarm_env.validation import real, time_step
+from flexarm_env.validation import real
 
+from .base import Controller
 from .composite_kernel import CHAIN_NOT_FINITE, chain_composite_predict, pack_chain_law
 from .gain_schedule import NODES_PER_TURN, GainSchedule
 from .lqr import sampled_lqr, sampled_lqr_kernel
@@ -73,8 +74,9 @@ DEFAULT_BANDWIDTH = 1.0
 SLOW_FRAMES = ("joint", "root")
 
 
-class ChainController:
-    """Base of the chain controllers: measured state -> joint torques [N m], an SB3-style ``predict``.
+class ChainController(Controller):
+    """Base of the chain controllers, a :class:`~controllers.base.Controller` on n joints: measured state ->
+    joint torques [N m], an SB3-style ``predict``.
 
     Parameters
     ----------
@@ -103,27 +105,23 @@ class ChainController:
         target = defaults.target if target is None else target
         max_torque = defaults.max_torque if max_torque is None else max_torque
         self.target = np.array([real(f"target[{i}]", v, unit="rad") for i, v in enumerate(np.ravel(target))])
-        self.max_torque = np.array([real(f"max_torque[{i}]", v, 0.0, low_open=True, unit="N m")
-                                    for i, v in enumerate(np.ravel(max_torque))])
-        if self.target.shape != (nj,) or self.max_torque.shape != (nj,):
+        if self.target.shape != (nj,) or np.size(max_torque) != nj:
             raise ValueError(f"target and max_torque must each hold {nj} values ({', '.join(self.params.joints)})")
-        self.control_dt = time_step(defaults.control_dt if control_dt is None else control_dt, "control_dt")
+        limits = list(np.ravel(np.asarray(max_torque, dtype=object)))  # each value as given, for the checks
+        self._interface(limits, defaults.control_dt if control_dt is None else control_dt, observation_spec, nj)
         self.omega_c = real("bandwidth", bandwidth, 0.0, low_open=True, unit="rad/s")
         self.model = ChainLagrangeModel(self.params)
-        self.observation_spec = observation_spec
         self._names = None
         self.retarget(self.target)
 
     @classmethod
-    def for_env(cls, env, **kwargs):
-        """Built for a chain ``env`` (FlexArm2-v0, FlexArm3-v0): its arm, target, torque limits, control period and
-        observation."""
-        u = env.unwrapped
-        if u.config.observation.kind != "state":
-            raise ValueError("the chain controllers act on the state observation (observation='state')")
-        kwargs.setdefault("params", u.config.params)
-        return cls(target=u.config.task.target, max_torque=u.config.task.max_torque, control_dt=u.config.control_dt,
-                   observation_spec=u.observation_spec, **kwargs)
+    def env_arguments(cls, env) -> dict:
+        """What :meth:`~controllers.base.Controller.for_env` reads from a chain env (FlexArm2-v0, FlexArm3-v0; its
+        observation the state): its arm (the model, by default), target, torque limits, control period and
+        observation spec."""
+        c = env.config
+        return dict(params=c.params, target=c.task.target, max_torque=c.task.max_torque, control_dt=c.control_dt,
+                    observation_spec=env.observation_spec)
 
     def commanded_acceleration(self, angles, rates) -> np.ndarray:
         """a = omega_c^2 (theta_d - theta) - 2 omega_c dtheta/dt [rad/s^2]."""
@@ -156,8 +154,7 @@ class ChainController:
 
         The law depends on the observation only (the target is read from it), so no state is kept.
         """
-        if self.observation_spec is None:
-            raise ValueError("predict needs the env's observation_spec (build the controller with for_env)")
+        self.require_observation_spec()
         obs = np.asarray(observation, dtype=float)
         batch = obs.ndim == 2
         rows = obs if batch else obs[None]
@@ -264,10 +261,9 @@ class ChainComposite(ChainController):
     SCHEDULE_STEP = 2.0 * math.pi / NODES_PER_TURN
 
     @classmethod
-    def for_env(cls, env, **kwargs):
-        """As :meth:`ChainController.for_env`, with the slow law's joint angles of the env's arm."""
-        kwargs.setdefault("slow_frame", REACH_ARMS[env.unwrapped.config.arm].composite_slow_frame)
-        return super().for_env(env, **kwargs)
+    def env_arguments(cls, env) -> dict:
+        """As :meth:`ChainController.env_arguments`, with the slow law's joint angles of the env's arm."""
+        return {**super().env_arguments(env), "slow_frame": REACH_ARMS[env.config.arm].composite_slow_frame}
 
     def root_angles(self, angles, q_f) -> np.ndarray:
         """The angles between the links' root frames, theta_k + phi_{k-1}'(L)^T q_{k-1} (or their rates, given
@@ -401,8 +397,7 @@ class ChainComposite(ChainController):
         """The law's constants for :func:`~controllers.composite_kernel.chain_composite_predict`
         (:func:`~controllers.composite_kernel.pack_chain_law`), packed once per observation spec."""
         if self._law is None or self._law[0] is not self.observation_spec:
-            if self.observation_spec is None:
-                raise ValueError("predict needs the env's observation_spec (build the controller with for_env)")
+            self.require_observation_spec()
             m, nj = self.model, self.n_joints
             slopes = np.zeros((nj, m.n - nj))
             for k in range(1, nj):

@@ -47,14 +47,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import Controller
 from .composite_kernel import one_link_composite_predict
 from .lqr import lqr, sampled_lqr
+from .one_link import OneLinkController
 
 __all__ = ["CompositeControl"]
 
 
-class CompositeControl(Controller):
+class CompositeControl(OneLinkController):
     r"""Composite control: slow feedback linearization plus a fast LQR on the elastic forces.
 
     .. math::
@@ -68,7 +68,7 @@ class CompositeControl(Controller):
     Parameters
     ----------
     *args, **kwargs
-        Those of :class:`~controllers.base.Controller` (target [rad], initial angle [rad],
+        Those of :class:`~controllers.one_link.OneLinkController` (target [rad], initial angle [rad],
         ``max_torque`` [N m], ``params``, ``observation_spec``, ``control_dt`` [s], ``model``).
     kp : float, optional
         Joint-loop proportional gain of the slow control [1/s^2] (default: the rule of
@@ -179,7 +179,7 @@ class CompositeControl(Controller):
         return law
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
-        """:meth:`Controller.predict`, the law compiled (module docstring): the same actions and policy state."""
+        """:meth:`OneLinkController.predict`, the law compiled (module docstring): the same actions and policy state."""
         spec = self.observation_spec
         if self._law is None or spec is None or spec.n_modes != len(self.model.flex):
             return super().predict(observation, state, episode_start, deterministic)
@@ -351,7 +351,7 @@ class CompositeControl(Controller):
         r"""Composite torque :math:`T = \bar T - K [\eta_1; \eta_2]` [N m], before saturation.
 
         :math:`\eta_1 = K_{ff} q - \bar\zeta`, :math:`\eta_2 = \varepsilon K_{ff} \dot q`;
-        the parameters are those of :meth:`Controller.control` (``t`` and
+        the parameters are those of :meth:`OneLinkController.control` (``t`` and
         ``initial_angle`` are not read). Sets :attr:`last_split`.
         """
         slow = self.slow_state(theta, theta_dot)

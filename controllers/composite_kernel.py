@@ -43,7 +43,7 @@ is then, exactly, :math:`\bar T = J a + c\,\dot\theta^2` and :math:`\bar\zeta = 
 with J, c, :math:`z_T`, :math:`z_\omega` found once from the reference law
 (:meth:`~controllers.composite.CompositeControl.compiled_constants`), and
 :math:`T_f = -K[\eta_1; \eta_2]` with the constant gain. The kernel also advances the policy state as
-:meth:`~controllers.base.Controller.predict` does for a time-invariant law.
+:meth:`~controllers.one_link.OneLinkController.predict` does for a time-invariant law.
 """
 
 from __future__ import annotations

@@ -37,12 +37,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import Controller
+from .one_link import OneLinkController
 
 __all__ = ["FeedbackLinearization"]
 
 
-class FeedbackLinearization(Controller):
+class FeedbackLinearization(OneLinkController):
     r"""The paper's feedback linearization in multibody form (eqs. 5-8), for a step to the target.
 
     .. math::
@@ -55,7 +55,7 @@ class FeedbackLinearization(Controller):
     Parameters
     ----------
     *args, **kwargs
-        Those of :class:`~controllers.base.Controller` (target [rad], initial angle [rad],
+        Those of :class:`~controllers.one_link.OneLinkController` (target [rad], initial angle [rad],
         ``max_torque`` [N m], ``params``, ``observation_spec``, ``control_dt`` [s], ``model``).
     kp : float, optional
         Joint-loop proportional gain [1/s^2] (default: the rule of
@@ -96,7 +96,7 @@ class FeedbackLinearization(Controller):
     def control(self, t, theta, theta_dot, q, q_dot, target, initial_angle) -> float:
         """Joint torque [N m] of the eq. 8 accelerations by inverse dynamics, before saturation.
 
-        The parameters are those of :meth:`Controller.control` (``t`` and ``initial_angle``
+        The parameters are those of :meth:`OneLinkController.control` (``t`` and ``initial_angle``
         are not read).
         """
         a_theta = self.commanded_acceleration(theta, theta_dot, target)

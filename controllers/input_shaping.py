@@ -24,7 +24,7 @@ from flexarm_env.model import ArmParameters
 from flexarm_env.model.lagrange import LagrangeModel
 from flexarm_env.tasks.slew import DEFAULT_MAX_TORQUE
 
-from .base import Controller
+from .one_link import OneLinkController
 
 __all__ = ["Shaper", "zv", "zvd", "ShapedSlew", "first_mode", "time_optimal_slew"]
 
@@ -140,7 +140,7 @@ def _bang_bang(t, step, torque, inertia):
     return acc, rate, angle
 
 
-class ShapedSlew(Controller):
+class ShapedSlew(OneLinkController):
     r"""Shaped rigid minimum-time reference, tracked by a PD loop with torque feedforward.
 
     .. math::
@@ -154,7 +154,7 @@ class ShapedSlew(Controller):
     Parameters
     ----------
     *args, **kwargs
-        Those of :class:`~controllers.base.Controller` (target [rad], initial angle [rad],
+        Those of :class:`~controllers.one_link.OneLinkController` (target [rad], initial angle [rad],
         ``max_torque`` [N m], ``params``, ``observation_spec``, ``control_dt`` [s], ``model``).
     shaper : {"ZVD", "ZV"}, optional
         The shaper (case-insensitive; default "ZVD").
@@ -227,7 +227,7 @@ class ShapedSlew(Controller):
     def control(self, t, theta, theta_dot, q, q_dot, target, initial_angle) -> float:
         """Joint torque [N m] before saturation: the feedforward plus the PD on the reference.
 
-        The parameters are those of :meth:`Controller.control`; ``t`` and ``initial_angle``
+        The parameters are those of :meth:`OneLinkController.control`; ``t`` and ``initial_angle``
         place the reference.
         """
         step = target - initial_angle

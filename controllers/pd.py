@@ -6,12 +6,12 @@ same kp, kv the PD is feedback linearization without the configuration-dependent
 
 from __future__ import annotations
 
-from .base import Controller
+from .one_link import OneLinkController
 
 __all__ = ["PDController"]
 
 
-class PDController(Controller):
+class PDController(OneLinkController):
     r"""A PD joint loop scaled by the rigid arm's inertia :math:`J` about the joint [kg m^2].
 
     .. math::
@@ -21,7 +21,7 @@ class PDController(Controller):
     Parameters
     ----------
     *args, **kwargs
-        Those of :class:`~controllers.base.Controller` (target [rad], initial angle [rad],
+        Those of :class:`~controllers.one_link.OneLinkController` (target [rad], initial angle [rad],
         ``max_torque`` [N m], ``params``, ``observation_spec``, ``control_dt`` [s], ``model``).
     kp : float, optional
         Joint-loop proportional gain [1/s^2] (default: the rule of
@@ -46,5 +46,5 @@ class PDController(Controller):
         self.inertia = self.model.params.rigid_inertia
 
     def control(self, t, theta, theta_dot, q, q_dot, target, initial_angle) -> float:
-        """Joint torque [N m] before saturation; the parameters are those of :meth:`Controller.control`."""
+        """Joint torque [N m] before saturation; the parameters are those of :meth:`OneLinkController.control`."""
         return self.inertia * (self.kp * (target - theta) - self.kv * theta_dot)

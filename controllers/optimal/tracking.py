@@ -41,7 +41,7 @@ from flexarm_env.tasks.observation import ObservationSpec
 from flexarm_env.tasks.slew import DEFAULT_MAX_TORQUE
 from flexarm_env.validation import duration, steps_in
 
-from ..base import Controller
+from ..one_link import OneLinkController
 from .casadi_import import casadi
 from .model import OptimalControlModel
 from .time_optimal import InfeasibleSlewError, SolveError, sampled_substeps, solve_time_optimal
@@ -83,13 +83,13 @@ class Plan:
     costs: np.ndarray
 
 
-class TimeOptimalTracking(Controller):
+class TimeOptimalTracking(OneLinkController):
     """Track the sampled minimum-time slew with a time-varying LQR (see the module docstring).
 
     Parameters
     ----------
     *args, **kwargs
-        Those of :class:`~controllers.base.Controller` (target, initial angle, ``max_torque``,
+        Those of :class:`~controllers.one_link.OneLinkController` (target, initial angle, ``max_torque``,
         ``params``, ``observation_spec``, ``control_dt``, ``model``).
     tip_bound : float or None, optional
         Bound on the planned tip deflection [m] (default 0.05; None: unbounded, 97 mm for

@@ -61,7 +61,7 @@ def test_controllers_as_policies_and_their_errors():
     np.testing.assert_allclose(batch[0], action)
     with pytest.raises(ValueError, match="state observation"):
         ChainPD.for_env(gym.make("FlexArm2-v0", observation="sensors"))
-    with pytest.raises(ValueError, match="observation_spec"):
+    with pytest.raises(ValueError, match="observation spec"):
         ChainPD().predict(obs)
     with pytest.raises(ValueError, match="max_torque"):
         ChainPD(max_torque=(0.3, 0.0))

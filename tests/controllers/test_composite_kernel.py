@@ -10,10 +10,10 @@ import scipy.linalg
 
 import flexarm_env  # noqa: F401
 from controllers import CompositeControl, make_controller
-from controllers.base import Controller
 from controllers.chain import ChainComposite, ChainController
 from controllers.gain_schedule import INTERPOLATION_BOUND, GainSchedule
 from controllers.lqr import sampled_lqr, sampled_lqr_kernel
+from controllers.one_link import OneLinkController
 
 #: What the compiled laws must match of the reference ones (measured 1e-14 on one link, 2e-12 on the chains).
 RTOL = 1e-9
@@ -45,7 +45,7 @@ def test_the_one_link_compiled_law_is_the_reference_law(rng):
 
 
 def test_the_one_link_compiled_predict_keeps_the_policy_state(rng):
-    """The same actions and policy states as Controller.predict (the reference), with and without a state,
+    """The same actions and policy states as OneLinkController.predict (the reference), with and without a state,
     with episode starts, on a batch; a model without the rotational symmetry keeps the reference path."""
     env = gym.make("FlexArm-v0")
     policy, reference = make_controller("composite", env), make_controller("composite", env)
@@ -54,7 +54,7 @@ def test_the_one_link_compiled_predict_keeps_the_policy_state(rng):
     for k in range(40):
         start = np.array([k % 7 == 0])
         a, state = policy.predict(obs, state=state, episode_start=start)
-        b, ref_state = Controller.predict(reference, obs, state=ref_state, episode_start=start)
+        b, ref_state = OneLinkController.predict(reference, obs, state=ref_state, episode_start=start)
         np.testing.assert_allclose(a, b, rtol=0, atol=1e-6)  # float32 actions of torques equal to 1e-14
         np.testing.assert_array_equal(state, ref_state)
         obs, *_ = env.step(a)
@@ -62,7 +62,7 @@ def test_the_one_link_compiled_predict_keeps_the_policy_state(rng):
     for kwargs in ({}, {"state": np.array([[1.0, 0.2], [2.0, 0.3], [0.5, 0.1]])},
                    {"state": np.ones((3, 2)), "episode_start": np.array([True, False, False])}):
         a, s = policy.predict(batch, **kwargs)
-        b, t = Controller.predict(reference, batch, **kwargs)
+        b, t = OneLinkController.predict(reference, batch, **kwargs)
         np.testing.assert_allclose(a, b, rtol=0, atol=1e-6)
         np.testing.assert_array_equal(s, t)
         assert a.shape == (3, 1) and a.dtype == np.float32
@@ -73,7 +73,7 @@ def test_the_one_link_compiled_predict_keeps_the_policy_state(rng):
     policy.slow_torque = reference.slow_torque = tilted
     policy._law = policy.compiled_constants()
     assert policy._law is None
-    np.testing.assert_array_equal(policy.predict(batch)[0], Controller.predict(reference, batch)[0])
+    np.testing.assert_array_equal(policy.predict(batch)[0], OneLinkController.predict(reference, batch)[0])
 
 
 def chain_observation(controller, angles, rates, q_f, q_f_dot, target):

@@ -8,8 +8,8 @@ import pytest
 
 import flexarm_env  # noqa: F401
 from controllers import make_controller
-from controllers.base import NEW_EPISODE_JUMP
 from controllers.metrics import step_metrics
+from controllers.one_link import NEW_EPISODE_JUMP
 
 TARGET = math.pi / 2
 
@@ -115,7 +115,7 @@ def test_a_new_episode_is_seen_in_the_observation():
     np.testing.assert_allclose(clock(np.stack([move] * 3), episode_start=np.ones(3, dtype=bool)), [dt] * 3)
 
 
-@pytest.mark.parametrize("noise", [0.0, 0.01])
+@pytest.mark.parametrize("noise", [0.0, pytest.param(0.01, marks=pytest.mark.slow)])
 def test_evaluate_policy_on_a_batch_equals_the_loop_without_state(noise):
     from stable_baselines3.common.evaluation import evaluate_policy
 
