@@ -113,6 +113,7 @@ def test_every_case_pins_the_task():
     assert {15, 30, 60, 120, 180} <= set(TARGETS) and min(TARGETS) < 0
 
 
+@pytest.mark.slow
 def test_an_agent_trained_on_the_family_is_evaluated_on_the_pinned_cases(tmp_path):
     hyper = tmp_path / "sac.yml"
     hyper.write_text(yaml.safe_dump({"FlexArmResidual-v0": {

@@ -40,6 +40,7 @@ def _buffer_size(path):
     return buffer.size() * buffer.n_envs
 
 
+@pytest.mark.slow
 def test_resume_continues_its_own_run_and_appends(tmp_path, hyper):
     out = tmp_path / "runs"
     other, _ = train("sac", timesteps=80, seed=1, out=out, eval_freq=40, progress=False, hyperparams_file=hyper,
@@ -256,6 +257,7 @@ def test_cli_errors_name_the_problem(tmp_path, args, message):
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())  # no empty run folder
 
 
+@pytest.mark.slow
 def test_a_run_killed_past_its_resume_point_resumes_and_keeps_what_it_wrote(tmp_path, hyper):
     """A session killed hard (SIGKILL, power loss) leaves evaluations and policy checkpoints after its
     newest resume point: resuming from that point moves them aside (nothing deleted) and goes on."""

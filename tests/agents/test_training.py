@@ -116,6 +116,7 @@ def test_bad_input_gives_a_message_and_no_traceback(args, message, tmp_path):
     assert "Traceback" not in out.stderr
 
 
+@pytest.mark.slow
 def test_batched_evaluation_gives_the_single_env_numbers():
     from agents.evaluate import TARGETS, evaluate
     from agents.policies import PolicySpec

@@ -66,6 +66,7 @@ def test_the_torque_variation_floor():
             torque_variation_floor(**{"inertia": J, "step": theta, "settling_time": 0.5, **bad})
 
 
+@pytest.mark.slow
 def test_every_controller_varies_its_torque_more_than_the_floor():
     from agents.evaluate import evaluate
     from agents.policies import PolicySpec

@@ -70,6 +70,7 @@ def test_linear_one_mode_matches_the_closed_form(cache):
     assert s.final_error < 1e-4
 
 
+@pytest.mark.slow
 def test_rigid_limit_as_the_beam_stiffens(cache):
     """As EI grows the minimum time falls to the rigid bound 2 sqrt(theta J / T) = 0.482 s."""
     times = [solve(cache, params=ArmParameters(n_modes=1, flexural_rigidity=ei)).t_final for ei in (60, 600, 60000)]
@@ -151,6 +152,7 @@ def test_bad_inputs_are_named(cache):
     assert not cache.exists() or not any(cache.iterdir())  # nothing solved, nothing cached
 
 
+@pytest.mark.slow
 def test_infeasible_tip_bound_reported_by_the_solver(cache):
     """A bound the quick estimate lets through (it asks 0.531 s of the 0.555 s allowed) but no
     slew within the time limit meets (40 mm takes 0.588 s): IPOPT finds the problem infeasible."""
