@@ -41,6 +41,15 @@ k's relative to link k-1's tip cross-section), their rates and the modal coordin
   (the closed loop's spectral radius linearised at the target is 1.53 with ``"joint"``, 0.997 with
   ``"root"``); on two links both are stable and ``"joint"`` gives the smaller peaks. The default is
   the arm's (:attr:`~flexarm_env.tasks.reach.ReachArm.composite_slow_frame`).
+  ``torque_margin`` (:meth:`ChainComposite.feasible_scale`) scales the slow law's commanded accelerations
+  down together until its torque is within a margin of the limits, so that the quasi-steady elastic forces
+  are those of a torque the motors can give. On FlexArm3-v0 the unscaled slow law asks for about five times
+  the limits at the start and the fast loop, chasing the deflection of a torque never applied, holds every
+  joint at its limit for most of the first second: peak tips 52.9 / 25.7 / 4.0 mm, above joint PD's
+  39.6 / 13.9 / 2.3 mm at the same bandwidth. With the margin 0.9 (the three-link arm's default) they are
+  26.4 / 11.7 / 1.95 mm and the move settles from 8.97 s (8.37 s unscaled). The two-link arm keeps the
+  unscaled law (its recorded results); there the margin would lower the peaks from 39.6 / 4.4 to about
+  26 / 3 mm and settle 0.3 s later.
 
 The reduced model is :class:`~flexarm_env.model.chain_lagrange.ChainLagrangeModel`, whose
 accelerations equal the multibody model's to 1e-12 (tests/model/test_two_link_lagrange.py,
@@ -246,6 +255,9 @@ class ChainComposite(ChainController):
         R may also be one weight per joint).
     slow_frame : "joint" or "root", the joint angles of the slow law (module docstring); :meth:`for_env`
         takes the env's arm's.
+    torque_margin : None, or m in (0, 1]: the slow law's commanded accelerations are scaled down together
+        until its torque is within m times the limits (:meth:`feasible_scale`); :meth:`for_env` takes the
+        env's arm's (0.9 on the three-link arm, none on the two-link arm).
 
     Attributes
     ----------
@@ -263,7 +275,9 @@ class ChainComposite(ChainController):
     @classmethod
     def env_arguments(cls, env) -> dict:
         """As :meth:`ChainController.env_arguments`, with the slow law's joint angles of the env's arm."""
-        return {**super().env_arguments(env), "slow_frame": REACH_ARMS[env.config.arm].composite_slow_frame}
+        arm = REACH_ARMS[env.config.arm]
+        return {**super().env_arguments(env), "slow_frame": arm.composite_slow_frame,
+                "torque_margin": arm.composite_torque_margin}
 
     def root_angles(self, angles, q_f) -> np.ndarray:
         """The angles between the links' root frames, theta_k + phi_{k-1}'(L)^T q_{k-1} (or their rates, given
@@ -275,11 +289,14 @@ class ChainComposite(ChainController):
             out[k] += m.links[k - 1].slope @ q_f[sl.start - nj:sl.stop - nj]
         return out
 
-    def __init__(self, *args, Q: float = 35.0, R: float = 8.0, slow_frame: str = "joint", **kwargs):
+    def __init__(self, *args, Q: float = 35.0, R: float = 8.0, slow_frame: str = "joint",
+                 torque_margin: float | None = None, **kwargs):
         super().__init__(*args, **kwargs)
         if slow_frame not in SLOW_FRAMES:
             raise ValueError(f"slow_frame must be one of {SLOW_FRAMES}, got {slow_frame!r}")
         self.slow_frame = slow_frame
+        self.torque_margin = None if torque_margin is None else real("torque_margin", torque_margin, 0.0, 1.0,
+                                                                     low_open=True)
         m, nj = self.model, self.n_joints
         nf = m.n - nj
         self.K_ff = m.K[nj:, nj:]
@@ -371,11 +388,32 @@ class ChainComposite(ChainController):
         return self.rigid.terms(angles, rates)
 
     def slow_torque(self, angles, rates, terms=None) -> np.ndarray:
-        """The rigid arm's computed torque (q_f = 0) for the commanded joint accelerations [N m];
-        ``terms``: :meth:`_rigid_terms` already evaluated."""
+        """The rigid arm's computed torque (q_f = 0) for the commanded joint accelerations [N m], scaled by
+        :meth:`feasible_scale` under a ``torque_margin``; ``terms``: :meth:`_rigid_terms` already evaluated."""
         nj = self.n_joints
         M, h = self._rigid_terms(angles, rates) if terms is None else terms
-        return M[:nj, :nj] @ self.commanded_acceleration(angles, rates) - h[:nj]
+        inertial = M[:nj, :nj] @ self.commanded_acceleration(angles, rates)
+        return self.feasible_scale(inertial, h[:nj]) * inertial - h[:nj]
+
+    def feasible_scale(self, inertial, h_r) -> float:
+        r"""The largest :math:`s \in [0, 1]` with :math:`|s\,(M_{rr} a)_j - h_j| \le m\,\tau_{max,j}` on every
+        joint, m the ``torque_margin`` (1 without one: the law unscaled). ``inertial`` is :math:`M_{rr} a`.
+
+        Scaling the commanded accelerations together keeps their direction (the rigid joints still move
+        together) and asks for a torque the motors can give, which the singular-perturbation design assumes:
+        its quasi-steady elastic forces are those of the slow torque. Unscaled, on FlexArm3-v0 the slow law
+        asks for about five times the limits at the start, the quasi-steady forces are those of a torque that
+        is never applied, and the fast loop, chasing them, holds every joint at its limit for most of the
+        first second.
+        """
+        if self.torque_margin is None:
+            return 1.0
+        s = 1.0
+        for j, t_a in enumerate(inertial):
+            if abs(t_a) > 1e-15:
+                limit = self.torque_margin * self.max_torque[j]
+                s = min(s, max((math.copysign(limit, t_a) + h_r[j]) / t_a, 0.0))
+        return s
 
     def control(self, t, angles, rates, q_f, q_f_dot) -> np.ndarray:
         """The composite torques [N m], unsaturated (module docstring): the reference law, which
@@ -404,7 +442,8 @@ class ChainComposite(ChainController):
                 sl = m.modal_slices[k - 1]
                 slopes[k, sl.start - nj:sl.stop - nj] = m.links[k - 1].slope
             law = pack_chain_law(self.epsilon, self.observation_spec.scales, slopes, self.K_ff,
-                                 self._observation_names(), self.slow_frame, self.schedule.nodes_per_turn, self.series)
+                                 self._observation_names(), self.slow_frame, self.schedule.nodes_per_turn, self.series,
+                                 self.torque_margin)
             self._law = (self.observation_spec, *law)
         return self._law[1:]
 

@@ -22,7 +22,9 @@ Per observation row, :func:`chain_composite_predict`:
 3. :math:`M_L, h` at :math:`q_f = 0`: the projection of the multibody model written as exact trigonometric
    series in the joint angles (:func:`~flexarm_env.model.chain_projection.rigid_series_terms`, a few hundred
    multiply-adds);
-4. slow torque :math:`\bar\tau = M_{L,rr} a - h_r` (the rigid arm's computed torque);
+4. slow torque :math:`\bar\tau = M_{L,rr} s a - h_r` (the rigid arm's computed torque), with s = 1 or, under
+   a torque margin, the largest s in [0, 1] that keeps it within the margin times the limits
+   (:meth:`~controllers.chain.ChainComposite.feasible_scale`);
 5. quasi-steady elastic forces :math:`\bar\zeta = P_{ff}^{-1}[P_{fr}(\bar\tau + h_r) + P_{ff} h_f]`. With
    the Schur complement, :math:`P_{ff}^{-1}P_{fr} = -M_{L,fr}M_{L,rr}^{-1}`, and
    :math:`\bar\tau + h_r = M_{L,rr} a`, so :math:`\bar\zeta = h_f - M_{L,fr}\,a`: no inverse at all (the
@@ -65,12 +67,13 @@ __all__ = ["pack_chain_law", "law_views", "chain_composite_predict", "one_link_c
 CHAIN_NOT_FINITE = -1
 
 
-def pack_chain_law(epsilon, scales, root_slopes, K_ff, index, slow_frame, nodes_per_turn, series):
+def pack_chain_law(epsilon, scales, root_slopes, K_ff, index, slow_frame, nodes_per_turn, series, torque_margin=None):
     r"""Everything :func:`chain_composite_predict` reads but the state: (floats, ints), for :func:`law_views`
     (few arguments: numba checks each argument's type on every call).
 
     The law's floats: :math:`\varepsilon`, the observation's scales (dim), the root-frame slopes (n_joints,
-    n_f: row k holds link k-1's tip slope on its modal columns), :math:`K_{ff}` (n_f, n_f); its ints: n_joints,
+    n_f: row k holds link k-1's tip slope on its modal columns), :math:`K_{ff}` (n_f, n_f), the torque margin (0:
+    none; :meth:`~controllers.chain.ChainComposite.feasible_scale`); its ints: n_joints,
     n_f, dim, 1 if the slow frame is "root", the grid's nodes per turn, then the observation indices of the
     targets, the errors, the rates (n_joints each), the modal coordinates and the modal rates (n_f each).
     Then the arm's rest-shape terms, ``series`` a :class:`~flexarm_env.model.chain_projection.RigidChainSeries`:
@@ -79,7 +82,8 @@ def pack_chain_law(epsilon, scales, root_slopes, K_ff, index, slow_frame, nodes_
     i_target, i_error, i_rate, i_q, i_qd = (np.asarray(i, dtype=np.int64) for i in index)
     nj, nf = len(i_target), len(i_q)
     law_f = np.concatenate([[float(epsilon)], np.asarray(scales, dtype=float),
-                            *(np.asarray(a, dtype=float).ravel() for a in (root_slopes, K_ff))])
+                            *(np.asarray(a, dtype=float).ravel() for a in (root_slopes, K_ff)),
+                            [0.0 if torque_margin is None else float(torque_margin)]])
     law_i = np.concatenate([[nj, nf, len(scales), int(slow_frame == "root"), int(nodes_per_turn)],
                             i_target, i_error, i_rate, i_q, i_qd]).astype(np.int64)
     lengths = [len(law_f), len(series.floats), len(law_i), len(series.ints)]
@@ -148,6 +152,18 @@ def chain_row_torques(law_f, law_i, sf, si, target, omega_c, max_torque, angles,
     a = np.empty(nj)
     for j in range(nj):
         a[j] = omega_c * omega_c * (target[j] - angles[j]) - 2.0 * omega_c * rates[j]
+    margin = law_f[1 + dim + nj * nf + nf * nf]
+    if margin > 0.0:  # ChainComposite.feasible_scale
+        s = 1.0
+        for j in range(nj):
+            t_a = 0.0
+            for c in range(nj):
+                t_a += M_L[j, c] * a[c]
+            if abs(t_a) > 1e-15:
+                limit = margin * max_torque[j] if t_a > 0.0 else -margin * max_torque[j]
+                s = min(s, max((limit + h[j]) / t_a, 0.0))
+        for j in range(nj):
+            a[j] *= s
     eta = np.empty(2 * nf)
     for i in range(nf):
         zeta_bar = h[nj + i]  # h_f - M_fr a

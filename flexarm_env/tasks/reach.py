@@ -29,7 +29,8 @@ __all__ = [
 
 @dataclasses.dataclass(frozen=True)
 class ReachArm:
-    """What a reach on one arm defaults to (every field is an env argument of the same name)."""
+    """What a reach on one arm defaults to (every field but the two ``composite_`` ones, which composite control
+    reads, is an env argument of the same name)."""
 
     params: ChainParameters
     max_torque: tuple[float, ...]  # [N m] per joint, shoulder first
@@ -41,6 +42,10 @@ class ReachArm:
     #: against the previous link's tip cross-section, Siciliano and Book's) or "root" (between the
     #: links' root frames: the measured angle plus the previous link's tip slope); see controllers.chain
     composite_slow_frame: str = "joint"
+    #: composite control's torque margin: None (the slow law as Siciliano and Book write it), or m in (0, 1]:
+    #: its commanded joint accelerations are scaled down together until its torque is within m times the
+    #: torque limits (controllers.chain.ChainComposite's torque_margin)
+    composite_torque_margin: float | None = None
 
     @property
     def n_joints(self) -> int:
@@ -58,7 +63,7 @@ REACH_ARMS = {
     "two-link": ReachArm(TwoLinkParameters(stator_inertia=1e-2, n_modes=(2, 2)).chain(), (0.3, 0.1),
                          (math.pi / 2, math.pi / 4), 2e-3, 0.01, 8.0),
     "three-link": ReachArm(THREE_LINK, (0.3, 0.15, 0.05), (math.pi / 4, math.pi / 6, math.pi / 6), 2e-3, 0.01, 10.0,
-                           composite_slow_frame="root"),
+                           composite_slow_frame="root", composite_torque_margin=0.9),
 }
 DEFAULT_ARM = "two-link"
 _TWO = REACH_ARMS[DEFAULT_ARM]

@@ -147,31 +147,70 @@ def test_the_three_link_composite_fast_design_is_stable_in_its_own_model():
         assert radius < 1.0  # measured 0.9975 straight
 
 
-def test_composite_control_settles_the_three_joint_move_on_root_frame_angles():
-    """FlexArm3-v0's (45, 30, 30) degree move: composite control (its slow law on the links' root-frame
-    angles, the arm's default) settles it, which neither PD nor FL does within the 10 s. Measured: settled
-    from 8.37 s, end errors (-2.3, -0.1, -3.2) mrad; peak tips 52.9 / 25.7 / 4.0 mm, larger than PD's
-    (39.6 / 13.9 / 2.3 mm). On the measured joint angles the same law diverges (joint errors beyond 0.1 rad)."""
-    results = {}
-    for slow_frame in ("root", "joint"):
-        env = gym.make("FlexArm3-v0")
-        controller = ChainComposite.for_env(env, slow_frame=slow_frame)
-        obs, _ = env.reset(seed=0)
-        settled_at, peaks = None, np.zeros(3)
-        for _ in range(env.spec.max_episode_steps):
-            action, _ = controller.predict(obs)
-            obs, _, terminated, truncated, info = env.step(action)
-            peaks = np.maximum(peaks, np.abs(info["tip_deflections"]))
-            settled_at = (settled_at or info["time"]) if info["settled"] else None
-            if terminated or truncated:
-                break
-        results[slow_frame] = (terminated, settled_at, peaks, info)
-    terminated, settled_at, peaks, info = results["root"]
-    assert not terminated and settled_at is not None and settled_at < 9.0
-    assert np.all(np.abs(info["joint_angles"] - info["target"]) < 5e-3) and np.all(peaks < 0.06)
-    assert ChainComposite.for_env(gym.make("FlexArm3-v0")).slow_frame == "root"
-    assert ChainComposite.for_env(gym.make("FlexArm2-v0")).slow_frame == "joint"
-    terminated, settled_at, _, info = results["joint"]
+def _three_link_move(controller):
+    """FlexArm3-v0's move under ``controller``: (terminated, settled from [s] or None, peak tips [m], last info)."""
+    env = gym.make("FlexArm3-v0")
+    obs, _ = env.reset(seed=0)
+    settled_at, peaks = None, np.zeros(3)
+    for _ in range(env.spec.max_episode_steps):
+        action, _ = controller.predict(obs)
+        obs, _, terminated, truncated, info = env.step(action)
+        peaks = np.maximum(peaks, np.abs(info["tip_deflections"]))
+        settled_at = (settled_at or info["time"]) if info["settled"] else None
+        if terminated or truncated:
+            break
+    return terminated, settled_at, peaks, info
+
+
+def test_composite_control_settles_the_three_joint_move_with_smaller_peaks_than_pd():
+    """FlexArm3-v0's (45, 30, 30) degree move: composite control (the arm's defaults: the slow law on the links'
+    root-frame angles, its torque within 0.9 of the limits) settles it, which PD does not within the 10 s, with
+    smaller peak tips on every link than PD at the same bandwidth. Measured: settled from 8.97 s, end errors
+    (-0.8, -1.4, -3.2) mrad, peak tips 26.4 / 11.7 / 1.95 mm against PD's 39.6 / 13.9 / 2.27 mm. Unscaled
+    (torque_margin=None) the peaks are 52.9 / 25.7 / 4.0 mm, above PD's."""
+    env = gym.make("FlexArm3-v0")
+    composite = ChainComposite.for_env(env)
+    assert composite.slow_frame == "root" and composite.torque_margin == 0.9
+    terminated, settled_at, peaks, info = _three_link_move(composite)
+    assert not terminated and settled_at is not None and settled_at < 9.2
+    assert np.all(np.abs(info["joint_angles"] - info["target"]) < 5e-3)
+    _, pd_settled, pd_peaks, _ = _three_link_move(ChainPD.for_env(env))
+    assert pd_settled is None and np.all(peaks < 0.9 * pd_peaks), (peaks, pd_peaks)  # 33 / 16 / 14 % below
+    _, _, unscaled_peaks, _ = _three_link_move(ChainComposite.for_env(env, torque_margin=None))
+    assert np.all(unscaled_peaks > pd_peaks)  # the margin is what brings them below
+
+
+def test_the_torque_margin_keeps_the_slow_torque_within_the_limits_in_the_commanded_direction():
+    env = gym.make("FlexArm3-v0")
+    composite = ChainComposite.for_env(env)
+    rng = np.random.default_rng(3)
+    scaled = 0
+    for _ in range(50):
+        angles, rates = rng.uniform(-1.0, 1.0, 3), rng.uniform(-0.5, 0.5, 3)
+        M, h = composite._rigid_terms(angles, rates)
+        inertial = M[:3, :3] @ composite.commanded_acceleration(angles, rates)
+        s = composite.feasible_scale(inertial, h[:3])
+        slow = composite.slow_torque(angles, rates)
+        np.testing.assert_allclose(slow, s * inertial - h[:3], rtol=1e-12, atol=1e-15)
+        assert 0.0 <= s <= 1.0
+        excess = np.abs(slow) - 0.9 * composite.max_torque
+        if 0.0 < s < 1.0:  # scaled: within the margin on every joint, on it on one
+            scaled += 1
+            assert np.all(excess <= 1e-12) and np.max(excess) > -1e-12
+        elif s == 1.0:
+            assert np.all(excess <= 1e-12)
+    assert scaled > 10
+    with pytest.raises(ValueError, match="torque_margin"):
+        ChainComposite.for_env(env, torque_margin=1.5)
+    assert ChainComposite.for_env(gym.make("FlexArm2-v0")).torque_margin is None
+
+
+def test_composite_control_on_the_measured_joint_angles_diverges_on_three_links():
+    """On the measured joint angles the three-link law diverges (joint errors beyond 0.1 rad): the previous
+    links' tip slopes reach the slow law's rate feedback."""
+    env = gym.make("FlexArm3-v0")
+    terminated, settled_at, _, info = _three_link_move(ChainComposite.for_env(env, slow_frame="joint"))
     assert settled_at is None and (terminated or np.abs(info["joint_angles"] - info["target"]).max() > 0.1)
+    assert ChainComposite.for_env(gym.make("FlexArm2-v0")).slow_frame == "joint"
     with pytest.raises(ValueError, match="slow_frame must be one of"):
         ChainComposite.for_env(gym.make("FlexArm3-v0"), slow_frame="tip")
