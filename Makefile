@@ -9,7 +9,7 @@ STAMP := $(VENV)/.installed
 #   make demo TORCH_INDEX=https://download.pytorch.org/whl/cpu
 TORCH_INDEX ?=
 
-.PHONY: demo test test-slow test-all lint warmup bench sweep clean
+.PHONY: demo test test-slow test-all lint docs warmup bench sweep clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -53,6 +53,15 @@ sweep: warmup
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
+
+DOCS_STAMP := $(VENV)/.docs-installed
+$(DOCS_STAMP): $(PY) pyproject.toml
+	$(PIP) install -e ".[docs]"
+	touch $(DOCS_STAMP)
+
+# The documentation site into site/ (strict: any warning fails the build).
+docs: $(DOCS_STAMP)
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_simulator.py

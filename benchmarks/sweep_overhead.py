@@ -141,7 +141,7 @@ def report_lines(config_path, config, cpus, times, serial, swept):
         f"identical: {'yes' if same else 'NO'}.", "",
         "On a cluster of N CPUs the sweep's wall time is about "
         "ceil(trials / N) x (the longest run) + the fixed start-up: for the 5 seeds x 4 algorithms x 2 formulations "
-        "of issue 12 (40 runs) at this budget, "
+        "of the family sweep (40 runs) at this budget, "
         + ", ".join(f"{n} CPUs ~ {math.ceil(40 / n) * max(per_run) + init_s:.0f} s" for n in (2, 8, 40)) + ".",
     ]
     return lines, same

@@ -25,4 +25,5 @@ def test_the_readme_is_a_front_page():
     text = (ROOT / "README.md").read_text()
     assert len(text.splitlines()) <= 250
     assert not re.search(r"\b[Ii]ssues? \d+", text)
-    assert not re.search(r"\b[Ii]ssues? \d+", (ROOT / "docs" / "guide.md").read_text())
+    for page in sorted((ROOT / "docs").rglob("*.md")):  # the documentation site's pages too
+        assert not re.search(r"\b[Ii]ssues? \d+|\b(this|one) (2-core )?session\b", page.read_text()), page
