@@ -82,6 +82,7 @@ from .policies import (
     parse_agent,
     pretrained_specs,
 )
+from .progress import Progress
 from .ray_cluster import check_address, connect
 from .run_folder import check_writable
 from .text import plain_text, plural
@@ -399,7 +400,7 @@ def without_missing_extras(specs) -> tuple[list, list[str]]:
     return kept, [f"skipped {', '.join(names)}: {missing_extra('casadi')}"]
 
 
-def evaluate(specs, cases, max_torque=DEFAULT_MAX_TORQUE, batched=True, address=None):
+def evaluate(specs, cases, max_torque=DEFAULT_MAX_TORQUE, batched=True, address=None, progress=False):
     """Every policy on every case: (rows of metrics, {case: {variant: {policy: series}}}).
 
     Each policy runs the cases of its own arm (:data:`ARM_CASES`: FlexArm-v0's, or a chain arm's,
@@ -407,15 +408,21 @@ def evaluate(specs, cases, max_torque=DEFAULT_MAX_TORQUE, batched=True, address=
     Policies on FlexArm-v0 run each group of variants sharing env kwargs as one batched
     rollout (``batched``); residual agents, whose env wraps a controller, run one by one.
     With ``address`` (``local`` for an embedded Ray, ``auto``, ``host:port``) each (policy,
-    group) is a Ray task; the rows are the same, in the same order, as without.
+    group) is a Ray task; the rows are the same, in the same order, as without. ``progress``:
+    report the episodes done, the time and an estimate of the rest on stderr (:mod:`agents.progress`).
     """
     cases = [c for c in cases if any(_of_arm(spec, c) for spec in specs)]  # each policy on its arm's cases
     series, tasks = _groups(cases)
     jobs = [(spec, case, kw, episodes) for spec in specs for case, kw, episodes in tasks if _of_arm(spec, case)]
+    report = Progress("flexarm evaluate", sum(len(j[3]) for j in jobs)) if progress and jobs else None
     if address is None:
-        outputs = [evaluate_group(spec, case, kw, episodes, max_torque, batched) for spec, case, kw, episodes in jobs]
+        outputs = []
+        for spec, case, kw, episodes in jobs:
+            outputs.append(evaluate_group(spec, case, kw, episodes, max_torque, batched))
+            if report is not None:
+                report.advance(len(episodes), f"{spec.name} on {case}")
     else:
-        outputs = _run_on_ray(jobs, address, max_torque, batched)
+        outputs = _run_on_ray(jobs, address, max_torque, batched, report)
     rows = []
     for (spec, case, _, episodes), (group_rows, runs) in zip(jobs, outputs):
         rows += group_rows
@@ -427,7 +434,7 @@ def evaluate(specs, cases, max_torque=DEFAULT_MAX_TORQUE, batched=True, address=
     return rows, series
 
 
-def _run_on_ray(jobs, address, max_torque, batched):
+def _run_on_ray(jobs, address, max_torque, batched, report=None):
     import ray
 
     connect(check_address(address))
@@ -438,6 +445,12 @@ def _run_on_ray(jobs, address, max_torque, batched):
             blobs[spec.path] = ray.put(pathlib.Path(spec.path).read_bytes())
     refs = [task.remote(spec, blobs.get(spec.path) if spec.kind == "agent" else None, case, kw, episodes, max_torque,
                         batched) for spec, case, kw, episodes in jobs]
+    if report is not None:
+        pending = {ref: (spec, case, len(episodes)) for ref, (spec, case, _, episodes) in zip(refs, jobs)}
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            spec, case, n = pending.pop(ready[0])
+            report.advance(n, f"{spec.name} on {case}")
     return ray.get(refs)
 
 
@@ -489,6 +502,27 @@ def format_summary(summary) -> str:
 
     rule = "|" + "|".join(("-" * (w + 2)) if i < 3 else ("-" * (w + 1) + ":") for i, w in enumerate(widths)) + "|"
     lines = [line(table[0]), rule] + [line(row) for row in table[1:]]
+    return "\n".join(lines)
+
+
+#: Above this many rows the printed summary is :func:`format_compact`'s (the full table goes to summary.md).
+COMPACT_ABOVE = 30
+
+
+def format_compact(summary) -> str:
+    """One row per (policy, case): its variants, the median and worst settling time [s] and the worst peak tip
+    [mm] over them (the full table, one row per variant, is :func:`format_summary`'s)."""
+    groups = {}
+    for r in summary:
+        groups.setdefault((r["policy"], r["case"]), []).append(r)
+    lines = ["| policy | case | variants | median settle [s] | worst settle [s] | worst peak tip [mm] |",
+             "|---|---|---:|---:|---:|---:|"]
+    for (policy, case), rs in groups.items():
+        settle = np.array([r["settling_time"] for r in rs])
+        worst = float(np.max(settle))
+        median = float(np.median(settle))
+        tip = 1e3 * max(r["peak_tip_deflection"] for r in rs)
+        lines.append(f"| {policy} | {case} | {len(rs)} | {median:.3f} | {worst:.3f} | {tip:.1f} |")
     return "\n".join(lines)
 
 
@@ -593,7 +627,7 @@ def main(argv=None) -> int:
         check_writable(out)  # before the evaluation, not after it
         for note in notes:
             print(f"flexarm evaluate: {note}", file=sys.stderr)
-        rows, series = evaluate(specs, cases, address=args.address)
+        rows, series = evaluate(specs, cases, address=args.address, progress=True)
         if not rows:  # pragma: no cover - plan_cases leaves a case for some policy
             raise ConfigError("nothing was evaluated")
     except (ConfigError, ValueError, OSError) as e:
@@ -613,7 +647,11 @@ def main(argv=None) -> int:
             raise
         files = None
         print(f"flexarm evaluate: skipped the figures: {missing_extra('matplotlib')}", file=sys.stderr)
-    print(text)
+    if len(summary) > COMPACT_ABOVE:
+        print(format_compact(summary))
+        print(f"(one row per policy and case; every variant in {out / 'summary.md'})")
+    else:
+        print(text)
     fell_back = [r for r in summary if r["solver_fallbacks"]]
     for r in fell_back:
         print(f"{r['policy']} / {r['case']} / {r['variant']}: {r['solver_fallbacks']} control steps fell back to "
