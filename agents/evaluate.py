@@ -526,6 +526,27 @@ def format_compact(summary) -> str:
     return "\n".join(lines)
 
 
+#: (colour, line style) per policy: the ten colours of matplotlib's cycle solid, then dashed, then dotted.
+POLICY_STYLES = tuple((f"C{c}", ls) for ls in ("-", "--", ":") for c in range(10))
+
+
+def policy_styles(names) -> dict:
+    """A distinct (colour, line style) for each of ``names`` (in order), the same in every figure of a run."""
+    names = list(dict.fromkeys(names))
+    return {name: POLICY_STYLES[k % len(POLICY_STYLES)] for k, name in enumerate(names)}
+
+
+def legend_below(fig, ax) -> None:
+    """``ax``'s legend under the figure's axes, as many columns as its width holds, so it covers no data or
+    title; the axes are laid out above it."""
+    handles, names = ax.get_legend_handles_labels()
+    width, height = fig.get_size_inches()
+    columns = max(1, min(len(names), int(width / 1.6)))
+    rows = -(-len(names) // columns)
+    fig.legend(handles, names, loc="lower center", ncol=columns, fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0.0, min(0.5, (0.2 * rows + 0.1) / height), 1.0, 1.0))
+
+
 def plot(out: pathlib.Path, series, summary) -> list[pathlib.Path]:
     import matplotlib
 
@@ -533,13 +554,14 @@ def plot(out: pathlib.Path, series, summary) -> list[pathlib.Path]:
     import matplotlib.pyplot as plt
 
     files = []
+    styles = policy_styles(r["policy"] for r in summary)
     for case, variants in series.items():
         labels = list(variants)
         shown = [labels[i] for i in SHOWN[case] if i < len(labels)]
         fig, axes = plt.subplots(3, len(shown), figsize=(4.2 * len(shown), 7.5), dpi=100, squeeze=False, sharex=True)
         for j, label in enumerate(shown):
-            for k, (name, run) in enumerate(variants[label].items()):
-                color = f"C{k % 10}"
+            for name, run in variants[label].items():
+                color, line = styles[name]
                 if "angles" in run:  # a chain: the shoulder solid, the elbow (link 2) dashed, ... (LINE_STYLES)
                     for joint, (style, _) in zip(range(run["angles"].shape[1]), LINE_STYLES):
                         axes[0, j].plot(run["t"], np.degrees(run["angles"][:, joint]), color=color, ls=style, lw=1.2,
@@ -548,9 +570,9 @@ def plot(out: pathlib.Path, series, summary) -> list[pathlib.Path]:
                         axes[2, j].step(run["t"], run["torques"][:, joint], where="post", color=color, ls=style,
                                         lw=1.0)
                     continue
-                axes[0, j].plot(run["t"], np.degrees(run["theta"]), color=color, lw=1.2, label=name)
-                axes[1, j].plot(run["t"], 1e3 * run["tip_deflection"], color=color, lw=1.2)
-                axes[2, j].step(run["t"], run["torque"], where="post", color=color, lw=1.0)
+                axes[0, j].plot(run["t"], np.degrees(run["theta"]), color=color, ls=line, lw=1.2, label=name)
+                axes[1, j].plot(run["t"], 1e3 * run["tip_deflection"], color=color, ls=line, lw=1.2)
+                axes[2, j].step(run["t"], run["torque"], where="post", color=color, ls=line, lw=1.0)
             axes[0, j].set_title(label)
             axes[2, j].set_xlabel("t [s]")
         axes[0, 0].set_ylabel("joint angle [deg]")
@@ -558,9 +580,8 @@ def plot(out: pathlib.Path, series, summary) -> list[pathlib.Path]:
         axes[2, 0].set_ylabel("torque [N m]")
         for ax in axes.ravel():
             ax.grid(alpha=0.3)
-        axes[0, -1].legend(fontsize=7, loc="lower right")
         fig.suptitle(f"{ARM_CASES[CASE_ARMS[case]].title}: {case}")
-        fig.tight_layout()
+        legend_below(fig, axes[0, 0])
         path = out / f"{case}.png"
         fig.savefig(path)
         plt.close(fig)
@@ -568,20 +589,20 @@ def plot(out: pathlib.Path, series, summary) -> list[pathlib.Path]:
     payload = [r for r in summary if r["case"] == "payload"]
     if payload:
         fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3.5), dpi=100)
-        for k, name in enumerate(dict.fromkeys(r["policy"] for r in payload)):
+        for name in dict.fromkeys(r["policy"] for r in payload):
             rs = [r for r in payload if r["policy"] == name]
             m = [float(r["variant"].split()[1]) for r in rs]
             ts = [min(r["settling_time"], 3.0) for r in rs]
-            a1.plot(m, ts, "o-", color=f"C{k % 10}", label=name)
-            a2.plot(m, [1e3 * r["peak_tip_deflection"] for r in rs], "o-", color=f"C{k % 10}")
+            color, line = styles[name]
+            a1.plot(m, ts, marker="o", color=color, ls=line, label=name)
+            a2.plot(m, [1e3 * r["peak_tip_deflection"] for r in rs], marker="o", color=color, ls=line)
         a1.set_xlabel("payload [kg]")
         a1.set_ylabel("settling time [s] (3 = not settled)")
         a2.set_xlabel("payload [kg]")
         a2.set_ylabel("peak tip deflection [mm]")
-        a1.legend(fontsize=7)
         for ax in (a1, a2):
             ax.grid(alpha=0.3)
-        fig.tight_layout()
+        legend_below(fig, a1)
         path = out / "payload_settling.png"
         fig.savefig(path)
         plt.close(fig)
