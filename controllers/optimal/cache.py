@@ -16,6 +16,11 @@ An entry that fails any of this is ignored with one warning naming it and why, a
 again (the new solution replaces it). Entries are written to a temporary file and renamed
 into place, so concurrent processes (a sweep's workers) never see half a file and the last
 writer wins with an identical entry.
+
+The package ships the plans its demo and its standard evaluation cases need
+(:data:`SHIPPED_DIR`, written by ``python benchmarks/ship_plans.py``): the default cache
+falls back on them, read and checked exactly like the user's own entries, so a fresh install
+solves no NLP for them. A user's entry of the same key takes precedence.
 """
 
 from __future__ import annotations
@@ -32,18 +37,27 @@ import zipfile
 
 import numpy as np
 
-__all__ = ["cache_dir", "load", "store", "entry_path", "read_arrays", "MAX_ELEMENTS", "MAX_ENTRY_BYTES"]
+__all__ = ["cache_dir", "load", "store", "entry_path", "read_arrays", "MAX_ELEMENTS", "MAX_ENTRY_BYTES", "SHIPPED_DIR",
+           "PLAN_CACHE_VARIABLE"]
 
 #: Most elements of one array of an entry (a plan of 100 000 periods of an 8-mode arm holds
 #: 1.8 million states).
 MAX_ELEMENTS = 2_000_000
 #: Largest entry file [bytes], and largest array in it once uncompressed.
 MAX_ENTRY_BYTES = 64 * 2**20
+#: The plans shipped with the package (read-only), which the default cache falls back on.
+SHIPPED_DIR = pathlib.Path(__file__).resolve().parent / "plans"
+#: An environment variable naming the cache's folder; the cache it names is used alone (no shipped plans), as
+#: ``benchmarks/ship_plans.py`` needs to solve the plans it ships.
+PLAN_CACHE_VARIABLE = "FLEXARM_PLAN_CACHE"
 
 
 def cache_dir(directory=None) -> pathlib.Path:
+    """``directory``, else ``$FLEXARM_PLAN_CACHE``, else ``$XDG_CACHE_HOME/flexarm/optimal`` (default ``~/.cache``)."""
     if directory is not None:
         return pathlib.Path(directory)
+    if os.environ.get(PLAN_CACHE_VARIABLE):
+        return pathlib.Path(os.environ[PLAN_CACHE_VARIABLE])
     base = pathlib.Path(os.environ.get("XDG_CACHE_HOME") or pathlib.Path.home() / ".cache")
     return base / "flexarm" / "optimal"
 
@@ -91,10 +105,17 @@ def read_arrays(path, names) -> dict:
 
 def load(key: dict, build, names, directory=None):
     """The cached solution of ``key`` (``build(arrays)`` of the entry's arrays ``names``), or
-    None when there is no entry or it is not to be trusted (one warning saying why)."""
+    None when there is no entry or it is not to be trusted (one warning saying why). The default
+    cache (``directory`` None) falls back on the shipped plans (:data:`SHIPPED_DIR`)."""
     path = entry_path(key, directory)
-    if not path.is_file():
-        return None
+    solution = _load_entry(path, key, build, names) if path.is_file() else None
+    shipped = SHIPPED_DIR / path.name
+    if solution is None and directory is None and not os.environ.get(PLAN_CACHE_VARIABLE) and shipped.is_file():
+        solution = _load_entry(shipped, key, build, names)
+    return solution
+
+
+def _load_entry(path: pathlib.Path, key: dict, build, names):
     try:
         arrays = read_arrays(path, ["__key__", *names])
         stored = arrays.pop("__key__")
@@ -103,7 +124,7 @@ def load(key: dict, build, names, directory=None):
         return build(arrays)
     except Exception as e:  # any unreadable, inconsistent or tampered entry is solved again
         warnings.warn(f"ignoring the optimal-control cache entry {str(path)!r} (solving again): {e}", RuntimeWarning,
-                      stacklevel=3)
+                      stacklevel=4)
         return None
 
 
