@@ -25,5 +25,6 @@ def test_the_readme_is_a_front_page():
     text = (ROOT / "README.md").read_text()
     assert len(text.splitlines()) <= 250
     assert not re.search(r"\b[Ii]ssues? \d+", text)
+    history = r"\b[Ii]ssues?[ -]\d+|[Tt]he issue's|earlier day|\b(this|one) (2-core )?session\b"
     for page in sorted((ROOT / "docs").rglob("*.md")):  # the documentation site's pages too
-        assert not re.search(r"\b[Ii]ssues? \d+|\b(this|one) (2-core )?session\b", page.read_text()), page
+        assert not re.search(history, page.read_text()), page
