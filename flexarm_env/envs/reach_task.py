@@ -347,14 +347,14 @@ class ReachTask:
 
     def episode_info(self, steps: int, penalty: float, code: int, error: str) -> dict:
         """The step's ``info`` (:data:`~flexarm_env.envs.reach_kernel.INFO_KEYS`)."""
-        r = self.readout
+        r = self.readout.copy()  # one copy, whose slices the info holds (nothing else writes it)
         nj = self.n_joints
         sim = self.physics
         dt_c = self.config.control_dt
         terms = (-dt_c * self.terms).tolist()
-        info = {"time": steps * dt_c if not error else sim.t, "joint_angles": r[0:nj].copy(),
-                "joint_rates": r[nj:2 * nj].copy(), "tip_deflections": r[2 * nj:3 * nj].copy(),
-                "tip_position": r[3 * nj:3 * nj + 2].copy(), "torques": self.torques.copy(),
+        info = {"time": steps * dt_c if not error else sim.t, "joint_angles": r[0:nj],
+                "joint_rates": r[nj:2 * nj], "tip_deflections": r[2 * nj:3 * nj],
+                "tip_position": r[3 * nj:3 * nj + 2], "torques": self.torques.copy(),
                 "target": self.target.copy(), "multipliers": sim.lam.copy(),
                 "constraint_residual": self._residual, "settled": bool(r[3 * nj + 2])}
         for name, value in zip(REWARD_KEYS, terms, strict=True):
