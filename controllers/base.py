@@ -39,7 +39,7 @@ class Controller:
     """Base class of every controller: measured state -> n joint torques [N m], saturated.
 
     Subclasses set :attr:`n_joints`, :attr:`max_torque` and :attr:`control_dt` (through
-    :meth:`_interface`), and implement :meth:`torques`, :meth:`predict` and
+    :meth:`init_interface`), and implement :meth:`torques`, :meth:`predict` and
     :meth:`env_arguments`.
 
     Attributes
@@ -63,7 +63,7 @@ class Controller:
     time_invariant = False
     n_joints = 1
 
-    def _interface(self, max_torque, control_dt, observation_spec, n_joints: int = 1) -> None:
+    def init_interface(self, max_torque, control_dt, observation_spec, n_joints: int = 1) -> None:
         """Check and set the interface every controller shares: torque limits [N m], positive and finite
         (one value, or one per joint), the control period [s] and the env's observation spec."""
         values = np.ravel(np.asarray(max_torque, dtype=object))

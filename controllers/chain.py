@@ -98,6 +98,7 @@ class ChainController(Controller):
     """
 
     name = "chain controller"
+    time_invariant = True  # laws of the observation alone: predict() keeps no state
 
     def __init__(self, target=None, max_torque=None, params=None, control_dt: float | None = None,
                  bandwidth: float = DEFAULT_BANDWIDTH, observation_spec=None):
@@ -117,7 +118,7 @@ class ChainController(Controller):
         if self.target.shape != (nj,) or np.size(max_torque) != nj:
             raise ValueError(f"target and max_torque must each hold {nj} values ({', '.join(self.params.joints)})")
         limits = list(np.ravel(np.asarray(max_torque, dtype=object)))  # each value as given, for the checks
-        self._interface(limits, defaults.control_dt if control_dt is None else control_dt, observation_spec, nj)
+        self.init_interface(limits, defaults.control_dt if control_dt is None else control_dt, observation_spec, nj)
         self.omega_c = real("bandwidth", bandwidth, 0.0, low_open=True, unit="rad/s")
         self.model = ChainLagrangeModel(self.params)
         self._names = None

@@ -118,7 +118,7 @@ class OneLinkController(Controller):
     ):
         self.target = float(target)
         self.initial_angle = float(initial_angle)
-        self._interface(max_torque, control_dt, observation_spec)
+        self.init_interface(max_torque, control_dt, observation_spec)
         self.model = model if model is not None else ArmModel(params or ArmParameters())
         self._memory = None  # (state, theta, theta_dot, target) per env, of the last predict()
         #: The current env's extra policy-state columns (``state_size - 2``), a view that
