@@ -143,10 +143,13 @@ class ArmEnv(Rendered, gym.Env):
 
     def torques(self, action) -> list[float]:
         """The joint torques [N m] of an action, checked (ValueError before anything changes) and clipped."""
-        a = real_array("action", action, self._expected)
-        if a.shape not in self._shapes:
-            raise ValueError(f"action must have shape ({self.n_joints},), got shape {a.shape}")
-        values = a.reshape(-1).tolist()
+        if type(action) is np.ndarray and action.dtype == np.float32 and action.shape == self._shapes[0]:
+            values = action.tolist()  # the agents' and the checkers' form: float32 of the action space's shape
+        else:
+            a = real_array("action", action, self._expected)
+            if a.shape not in self._shapes:
+                raise ValueError(f"action must have shape ({self.n_joints},), got shape {a.shape}")
+            values = a.reshape(-1).tolist()
         for v in values:
             if not math.isfinite(v):
                 raise ValueError(f"action must be finite, got {values[0] if len(values) == 1 else values!r}")

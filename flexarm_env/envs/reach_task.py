@@ -351,14 +351,13 @@ class ReachTask:
         nj = self.n_joints
         sim = self.physics
         dt_c = self.config.control_dt
-        terms = (-dt_c * self.terms).tolist()
+        terms = [-dt_c * v for v in self.terms.tolist()]  # as (-dt_c * self.terms).tolist(), without the array
         info = {"time": steps * dt_c if not error else sim.t, "joint_angles": r[0:nj],
                 "joint_rates": r[nj:2 * nj], "tip_deflections": r[2 * nj:3 * nj],
                 "tip_position": r[3 * nj:3 * nj + 2], "torques": self.torques.copy(),
                 "target": self.target.copy(), "multipliers": sim.lam.copy(),
                 "constraint_residual": self._residual, "settled": bool(r[3 * nj + 2])}
-        for name, value in zip(REWARD_KEYS, terms, strict=True):
-            info[name] = value
+        info.update(zip(REWARD_KEYS, terms, strict=True))
         info["reward_termination"] = penalty
         info["out_of_bounds"] = BOUND_NAMES[code]
         info["simulation_error"] = error
