@@ -119,3 +119,8 @@ nav:
       - Batched envs and SB3: api/vector.md
       - Controllers: api/controllers.md
   - Developer guide: developer.md
+
+# Math: MathJax 3 shipped with the docs (docs/javascripts/mathjax, Apache-2.0), so pages typeset offline.
+extra_javascript:
+  - javascripts/mathjax-config.js
+  - javascripts/mathjax/tex-svg.js

@@ -139,3 +139,15 @@ def test_a_browser_renders_the_pages_with_their_title_and_navigation(site, confi
     assert header[:8] == b"\x89PNG\r\n\x1a\n"
     assert (int.from_bytes(header[16:20], "big"), int.from_bytes(header[20:24], "big")) == (1280, 900)
 
+
+
+def test_the_math_is_typeset_offline(site, tmp_path):
+    """The docstrings' math (arithmatex) is typeset by the MathJax shipped with the docs, with no network."""
+    if not CHROMIUM.exists():
+        pytest.skip(f"no headless browser: {CHROMIUM} is not installed (apt-get install chromium)")
+    assert (site / "javascripts" / "mathjax" / "tex-svg.js").is_file()
+    page = html_path(site, "api/controllers.md")
+    assert 'class="arithmatex"' in page.read_text()
+    run = _chromium("--virtual-time-budget=5000", "--dump-dom", page.as_uri(), tmp=tmp_path)
+    assert run.returncode == 0, run.stderr
+    assert run.stdout.count("<mjx-container") >= 10, "MathJax typeset no formula"
