@@ -41,6 +41,7 @@ from flexarm_env.validation import MAX_SUBSTEPS, duration, real, steps_in, time_
 from .compare_chain import main_chain
 from .env_ids import ARM_ENV_IDS, ONE_LINK
 from .extras import available, missing_extra
+from .progress import Progress
 from .text import plain_text, plural
 
 __all__ = ["check_arguments", "write_outputs", "format_rows", "main"]
@@ -209,7 +210,15 @@ def main(argv=None) -> int:
     if not figures:
         print(f"flexarm compare: skipped the figures: {missing_extra('matplotlib')}", file=sys.stderr)
     try:
-        runs, walls, controllers = run_comparison(args.t_final, args.dt, args.control_dt, args.max_torque, skip=skip)
+        report = []  # the Progress, made on the first run (which says how many there are)
+
+        def on_run(label, done, total):
+            if not report:
+                report.append(Progress("flexarm compare", total))
+            report[0].advance(1, label)
+
+        runs, walls, controllers = run_comparison(args.t_final, args.dt, args.control_dt, args.max_torque, skip=skip,
+                                                  on_run=on_run)
     except ValueError as e:
         parser.exit(2, f"flexarm compare: error: {e}\n")
     rows = metrics_rows(runs, args.max_torque)

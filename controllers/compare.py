@@ -39,7 +39,7 @@ def _controllers(control_dt, max_torque, params, skip=()):
 
 
 def run_comparison(t_final=DEFAULT_HORIZON, dt=1e-3, control_dt=DEFAULT_CONTROL_DT, max_torque=DEFAULT_MAX_TORQUE,
-                   params=ArmParameters(), skip=()):
+                   params=ArmParameters(), skip=(), on_run=None):
     """Simulate every run of the comparison.
 
     Feedback linearization (``"fl"``) and composite control (``"composite"``) on each of
@@ -62,6 +62,8 @@ def run_comparison(t_final=DEFAULT_HORIZON, dt=1e-3, control_dt=DEFAULT_CONTROL_
     skip : collection of str, optional
         Short names of controllers left out (the optimal ones where CasADi is missing);
         the other runs are the same, in the same order.
+    on_run : callable, optional
+        Called after each simulation with ``(label, runs done, runs in all)``, e.g. to show progress.
 
     Returns
     -------
@@ -84,12 +86,14 @@ def run_comparison(t_final=DEFAULT_HORIZON, dt=1e-3, control_dt=DEFAULT_CONTROL_
     runs, walls = {}, {}
     plan = [(c, m, i) for c in ON_EVERY_FORMULATION if c in controllers for m, i in FORMULATIONS]
     plan += [(c, "mbd", "hht") for c in controllers if c not in ON_EVERY_FORMULATION]
-    for name, model, integrator in plan:
+    for k, (name, model, integrator) in enumerate(plan):
         t0 = time.perf_counter()
         runs[(name, model, integrator)] = simulate(
             controllers[name], t_final, model, integrator, dt, params, control_dt=control_dt
         )
         walls[(name, model, integrator)] = time.perf_counter() - t0
+        if on_run is not None:
+            on_run(f"{name} on {model}-{integrator}", k + 1, len(plan))
     return runs, walls, controllers
 
 

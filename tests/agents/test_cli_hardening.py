@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import os
+import re
 import subprocess
 import sys
 
@@ -27,9 +28,14 @@ def error_line(capsys, status: int, command: str) -> str:
     return lines[0]
 
 
+#: A progress line of agents.progress ("flexarm compare:  40 % (fl on mbd-hht), 3 s, ..."): not a message.
+PROGRESS = re.compile(r"^flexarm \w+: +\d+ % ")
+
+
 def said(err: str) -> list[str]:
-    """The lines of stderr but the compile notice (printed when the numba cache is cold)."""
-    return [line for line in err.strip().splitlines() if not line.startswith("flexarm: compiling")]
+    """The lines of stderr but the compile notice (printed when the numba cache is cold) and progress lines."""
+    return [line for line in err.strip().splitlines()
+            if not line.startswith("flexarm: compiling") and not PROGRESS.match(line)]
 
 
 def block(monkeypatch, *modules):
