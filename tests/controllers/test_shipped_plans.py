@@ -1,9 +1,11 @@
 """The package ships the time-optimal plans of its demo and standard cases: a fresh install solves none of
 them, and a shipped plan is checked on load like any cache entry."""
 
+import json
 import shutil
 import warnings
 
+import numpy as np
 import pytest
 
 pytest.importorskip("casadi", reason="the optimal extra is not installed: pip install -e '.[optimal]'")
@@ -65,8 +67,14 @@ def test_a_tampered_shipped_plan_is_refused_and_solved_again(tmp_path, monkeypat
 
 
 def test_an_explicit_plan_cache_is_used_alone(tmp_path, monkeypatch):
+    """The default cache falls back on a shipped plan; a cache named by FLEXARM_PLAN_CACHE does not."""
+    shipped = next(plan_cache.SHIPPED_DIR.glob("*.npz"))
+    with np.load(shipped, allow_pickle=False) as entry:
+        key = json.loads(str(entry["__key__"]))
+    assert plan_cache.entry_path(key).name == shipped.name
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    monkeypatch.delenv(plan_cache.PLAN_CACHE_VARIABLE, raising=False)
+    assert plan_cache.load(key, lambda arrays: arrays, []) is not None  # the shipped entry
     monkeypatch.setenv(plan_cache.PLAN_CACHE_VARIABLE, str(tmp_path / "mine"))
     assert plan_cache.cache_dir() == tmp_path / "mine"
-    name = next(plan_cache.SHIPPED_DIR.glob("*.npz")).name
-    monkeypatch.setattr(plan_cache, "entry_path", lambda key, directory=None: tmp_path / "mine" / name)
-    assert plan_cache.load({"any": 1}, lambda arrays: arrays, []) is None  # not the shipped one
+    assert plan_cache.load(key, lambda arrays: arrays, []) is None  # not the shipped one
